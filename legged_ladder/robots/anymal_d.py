@@ -1,0 +1,90 @@
+"""ANYmal D model builder: the hand-written base MJCF plus a foot choice (and, later, terrain).
+
+The base MJCF (resources/robots/anymal_d/anymal_d.xml) carries the legs up to an empty ``<LEG>_FOOT``
+body at the foot centre; ``build_spec`` adds the chosen foot's geoms there, so a foot is one argument.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import mujoco
+import numpy as np
+
+RESOURCES = Path(__file__).resolve().parents[2] / "resources"
+ANYMAL_D_XML = RESOURCES / "robots" / "anymal_d" / "anymal_d.xml"
+
+LEGS = ("LF", "RF", "LH", "RH")
+JOINTS_PER_LEG = ("HAA", "HFE", "KFE")
+JOINT_NAMES = tuple(f"{leg}_{j}" for leg in LEGS for j in JOINTS_PER_LEG)
+FOOT_BODIES = tuple(f"{leg}_FOOT" for leg in LEGS)
+THIGH_BODIES = tuple(f"{leg}_THIGH" for leg in LEGS)
+SHANK_BODIES = tuple(f"{leg}_SHANK" for leg in LEGS)
+
+BALL_FOOT_RADIUS_M = 0.031455
+TORQUE_LIMIT_NM = 80.0
+VELOCITY_LIMIT_RAD_S = 8.5
+# Default standing pose (rad), ANYmal C/D convention: HAA 0, HFE +-0.4, KFE -+0.8 (front / hind).
+DEFAULT_JOINT_POS = {"HAA": (0.0, 0.0), "HFE": (0.4, -0.4), "KFE": (-0.8, 0.8)}
+SPAWN_BASE_HEIGHT_M = 0.62
+
+# Robot geoms collide with terrain only: robot contype=1/conaffinity=0, terrain contype=0/conaffinity=1.
+TERRAIN_CONTYPE, TERRAIN_CONAFFINITY = 0, 1
+
+
+def default_joint_pos() -> np.ndarray:
+    """Default standing joint positions (12,) in JOINT_NAMES order."""
+    return np.array([DEFAULT_JOINT_POS[j][0 if leg[1] == "F" else 1]
+                     for leg in LEGS for j in JOINTS_PER_LEG], dtype=np.float64)
+
+
+def _add_ball_foot(spec: mujoco.MjSpec) -> None:
+    for leg in LEGS:
+        spec.body(f"{leg}_FOOT").add_geom(
+            name=f"{leg}_foot", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[BALL_FOOT_RADIUS_M, 0, 0],
+            rgba=[0.15, 0.15, 0.15, 1])
+
+
+@dataclass(frozen=True)
+class FootSpec:
+    """A foot option: ``add(spec)`` puts the foot geoms (and any extra mass) into the four foot bodies."""
+
+    name: str
+    add: Callable[[mujoco.MjSpec], None]
+    description: str
+
+
+FOOTS: dict[str, FootSpec] = {
+    "ball": FootSpec("ball", _add_ball_foot, f"ANYmal D's sphere foot, radius {BALL_FOOT_RADIUS_M} m"),
+}
+
+
+def register_foot(foot: FootSpec) -> None:
+    """Adds a foot option (the hook module registers its variants here)."""
+    FOOTS[foot.name] = foot
+
+
+def add_flat_ground(spec: mujoco.MjSpec, friction: float = 1.0) -> None:
+    """An infinite ground plane at z = 0 that the robot collides with."""
+    spec.worldbody.add_geom(
+        name="ground", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05],
+        contype=TERRAIN_CONTYPE, conaffinity=TERRAIN_CONAFFINITY, friction=[friction, 0.005, 0.0001],
+        rgba=[0.5, 0.55, 0.6, 1])
+
+
+def build_spec(foot: str = "ball", ground: bool = True) -> mujoco.MjSpec:
+    """The ANYmal D spec with the given foot; ``ground`` adds a flat ground plane."""
+    if foot not in FOOTS:
+        raise ValueError(f"unknown foot {foot!r}; choose one of {sorted(FOOTS)}")
+    spec = mujoco.MjSpec.from_file(str(ANYMAL_D_XML))
+    FOOTS[foot].add(spec)
+    if ground:
+        add_flat_ground(spec)
+    return spec
+
+
+def build_model(foot: str = "ball", ground: bool = True) -> mujoco.MjModel:
+    """Compiles the ANYmal D model with the given foot (see ``FOOTS``)."""
+    return build_spec(foot, ground).compile()
