@@ -65,7 +65,7 @@ class SimConfig:
     device: str | None = None  # None/'auto' picks CUDA when present
     decimation: int = 8  # physics (= actuator) substeps per policy step: 400 Hz / 50 Hz
     nconmax: int = 24  # contacts per world (shared pool of nconmax * num_envs)
-    njmax: int = 112  # constraint rows per world (pyramidal condim 3: 4 rows per contact + joint limits)
+    njmax: int = 96  # constraint rows per world (elliptic condim 3: 3 rows per contact + joint limits)
     batched_fields: Sequence[str] = ("geom_friction", "body_mass")  # model fields with one row per world
     use_graph: bool = True  # record the substep loop and the reset in warp graphs (CUDA and CPU)
 
@@ -121,9 +121,7 @@ class Simulator:
         self.batched_fields = tuple(sorted(batched))
         with wp.ScopedDevice(self.wp_device):
             self.model = mjw.put_model(mjm, batch_sizes={f: self.num_envs for f in self.batched_fields})
-            mjd = mujoco.MjData(mjm)
-            mujoco.mj_forward(mjm, mjd)
-            self.data = mjw.put_data(mjm, mjd, nworld=self.num_envs, nconmax=cfg.nconmax, njmax=cfg.njmax)
+            self.data = mjw.make_data(mjm, nworld=self.num_envs, nconmax=cfg.nconmax, njmax=cfg.njmax)
 
         # actuated joints: hinge joints whose qpos/qvel addresses are contiguous (after the free joint)
         trn = mjm.actuator_trnid[:, 0]
@@ -132,7 +130,7 @@ class Simulator:
         if not (np.all(np.diff(mjm.jnt_qposadr[trn]) == 1) and np.all(np.diff(mjm.jnt_dofadr[trn]) == 1)):
             raise ValueError("actuated joints must have contiguous qpos/qvel addresses in actuator order")
 
-        self.wp_q_target = wp.array(np.tile(mjd.qpos[self.joint_qadr:self.joint_qadr + self.nu],
+        self.wp_q_target = wp.array(np.tile(mjm.qpos0[self.joint_qadr:self.joint_qadr + self.nu],
                                             (self.num_envs, 1)), dtype=float, device=self.wp_device)
         self._wp_reset_mask = wp.zeros(self.num_envs, dtype=bool, device=self.wp_device)
         self._wp_reset_qpos = wp.zeros((self.num_envs, self.nq), dtype=float, device=self.wp_device)

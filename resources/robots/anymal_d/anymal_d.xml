@@ -35,7 +35,11 @@
 -->
 <mujoco model="anymal_d">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.0025" integrator="implicitfast" cone="pyramidal" solver="Newton"
+  <!-- 400 Hz physics = the PD rate. Elliptic friction cones with impratio 10: with the default pyramidal
+       cone, MuJoCo's soft friction lets the A-frame standing pose (feet 13 cm ahead of/behind the hips)
+       creep outward until the robot sits down (0.62 -> 0.21 m in 5 s under kp = 80); elliptic + impratio
+       10 holds it (0.576 -> 0.567 m in 5 s). -->
+  <option timestep="0.0025" integrator="implicitfast" cone="elliptic" impratio="10" solver="Newton"
           iterations="10" ls_iterations="20"/>
 
   <default>

@@ -1,0 +1,29 @@
+"""Shared, session-scoped models and sims: the first mjwarp step compiles kernels (~40 s on CPU)."""
+
+import pytest
+import torch
+
+from legged_ladder.robots import build_model
+from legged_ladder.sim import SimConfig, Simulator
+from legged_ladder.sim.bench import standing_qpos
+
+
+@pytest.fixture(scope="session")
+def ball_model():
+    return build_model("ball")
+
+
+@pytest.fixture(scope="session")
+def sim4(ball_model):
+    """Four CPU worlds with per-world friction and mass. Tests reset the worlds they use."""
+    return Simulator(ball_model, SimConfig(num_envs=4, device="cpu",
+                                           batched_fields=("geom_friction", "body_mass")))
+
+
+@pytest.fixture
+def stand(sim4):
+    """Resets all four worlds to the standing spawn pose and returns that qpos."""
+    qpos = standing_qpos(sim4.nq)
+    sim4.reset(torch.arange(4), qpos)
+    sim4.q_target[:] = qpos[7:]
+    return qpos

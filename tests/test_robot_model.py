@@ -1,0 +1,54 @@
+import mujoco
+import numpy as np
+import pytest
+
+from legged_ladder.robots import JOINT_NAMES, build_model
+from legged_ladder.robots.anymal_d import BALL_FOOT_RADIUS_M, FOOT_BODIES
+
+
+def test_total_mass(ball_model):
+    assert abs(ball_model.body_mass.sum() - 51.8) / 51.8 < 0.01
+
+
+def test_zero_configuration_foot_centres(ball_model):
+    d = mujoco.MjData(ball_model)
+    d.qpos[:] = 0
+    d.qpos[3] = 1
+    mujoco.mj_kinematics(ball_model, d)
+    expected = {"LF": (0.473, 0.318), "RF": (0.473, -0.318), "LH": (-0.473, 0.318), "RH": (-0.473, -0.318)}
+    for body in FOOT_BODIES:
+        x, y = expected[body[:2]]
+        np.testing.assert_allclose(d.xpos[ball_model.body(body).id], [x, y, -0.6775], atol=1e-3)
+
+
+def test_joint_ranges_as_published(ball_model):
+    haa = {"LF": (-0.785, 0.611), "LH": (-0.785, 0.611), "RF": (-0.611, 0.785), "RH": (-0.611, 0.785)}
+    for name in JOINT_NAMES:
+        lo, hi = ball_model.joint(name).range
+        if name.endswith("HAA"):
+            assert (lo, hi) == pytest.approx(haa[name[:2]])
+        else:
+            assert (lo, hi) == pytest.approx((-3 * np.pi, 3 * np.pi), abs=1e-4)
+
+
+def test_drives_and_ball_foot(ball_model):
+    assert ball_model.nu == 12
+    np.testing.assert_allclose(ball_model.actuator_ctrlrange, [[-80, 80]] * 12)
+    for leg in ("LF", "RF", "LH", "RH"):
+        geom = ball_model.geom(f"{leg}_foot")
+        assert geom.type == mujoco.mjtGeom.mjGEOM_SPHERE
+        assert geom.size[0] == pytest.approx(BALL_FOOT_RADIUS_M)
+
+
+def test_names_the_env_addresses(ball_model):
+    for leg in ("LF", "RF", "LH", "RH"):
+        for body in ("HIP", "THIGH", "SHANK", "FOOT"):
+            assert ball_model.body(f"{leg}_{body}").id > 0
+        assert ball_model.site(f"{leg}_foot").id >= 0
+    assert ball_model.site("imu").id >= 0
+    assert {ball_model.sensor(i).name for i in range(ball_model.nsensor)} >= {"imu_acc", "imu_gyro", "base_contact"}
+
+
+def test_unknown_foot_is_a_clear_error():
+    with pytest.raises(ValueError, match=r"unknown foot 'flipper'.*ball"):
+        build_model("flipper")

@@ -1,0 +1,110 @@
+import numpy as np
+import pytest
+import torch
+
+from legged_ladder.sim import SimConfig, Simulator, resolve_device
+from legged_ladder.sim.bench import standing_qpos
+
+
+def test_stands_under_pd_for_two_seconds(sim4, stand):
+    heights, base_contact = [], []
+    steps = int(round(2.0 / sim4.dt))
+    for _ in range(steps):
+        health = sim4.step()
+        assert not health.bad.any()
+        assert sim4.joint_torque.abs().max() <= 80.0 + 1e-4
+        heights.append(sim4.qpos[:, 2].clone())
+        base_contact.append(sim4.sensor("base_contact")[:, 0].clone())
+    heights = torch.stack(heights)
+    settled = heights[-10:].mean(0)
+    assert (settled > 0.4).all(), settled
+    assert ((heights[int(0.5 / sim4.dt):] - settled).abs() < 0.03).all()
+    assert torch.stack(base_contact).sum() == 0
+    # all four feet carry the weight (contact force on the foot is minus the sensor's force)
+    fz = torch.stack([-sim4.sensor(f"{leg}_foot_contact")[:, 3] for leg in ("LF", "RF", "LH", "RH")], 1)
+    np.testing.assert_allclose(fz.sum(1).numpy(), 51.748 * 9.81, rtol=0.05)
+
+
+def test_masked_reset_touches_only_selected_worlds(sim4, stand):
+    for _ in range(5):
+        sim4.step()
+    before_qpos, before_qvel = sim4.qpos.clone(), sim4.qvel.clone()
+    new = standing_qpos(sim4.nq)
+    new[0] = 3.0
+    sim4.reset(torch.tensor([False, True, False, True]), new, torch.full((sim4.nv,), 0.5))
+    for w in (0, 2):
+        assert torch.equal(sim4.qpos[w], before_qpos[w]) and torch.equal(sim4.qvel[w], before_qvel[w])
+    for w in (1, 3):
+        assert torch.allclose(sim4.qpos[w], new) and torch.allclose(sim4.qvel[w], torch.full((sim4.nv,), 0.5))
+        assert sim4.xpos[w, sim4.body_id("base"), 0] == pytest.approx(3.0)  # derived poses recomputed
+
+
+def test_per_world_mass_and_friction(sim4, stand):
+    mass, friction = sim4.model_field("body_mass"), sim4.model_field("geom_friction")
+    base, ground = sim4.body_id("base"), sim4.geom_id("ground")
+    mass0, friction0 = mass.clone(), friction.clone()
+    try:
+        mass[1, base] += 15.0  # world 1 carries a payload
+        # world 2 stands on ice (MuJoCo takes the larger friction of the two geoms: lower both)
+        for geom in [ground] + [sim4.geom_id(f"{leg}_foot") for leg in ("LF", "RF", "LH", "RH")]:
+            friction[2, geom, 0] = 0.05
+        sim4.set_const()
+        for _ in range(50):
+            sim4.step()
+        h = sim4.qpos[:, 2]
+        assert torch.allclose(sim4.qpos[3], sim4.qpos[0], atol=1e-4)  # untouched worlds agree
+        assert h[1] < h[0] - 0.01  # heavier robot sags more
+        feet = [sim4.body_id(f"{leg}_FOOT") for leg in ("LF", "RF", "LH", "RH")]
+        spread = lambda w: (sim4.xpos[w, feet, :2] - sim4.xpos[w, base, :2]).norm(dim=-1).mean()
+        assert spread(2) > spread(0) + 0.02  # feet splay on low friction
+    finally:
+        mass.copy_(mass0)
+        friction.copy_(friction0)
+        sim4.set_const()
+
+
+def test_unbatched_field_is_a_clear_error(sim4):
+    with pytest.raises(ValueError, match="geom_size.*batched_fields"):
+        sim4.model_field("geom_size")
+
+
+def test_nonfinite_state_is_reported_and_resettable(sim4, stand):
+    sim4.qvel[1, 0] = float("nan")
+    health = sim4.step()
+    assert health.nonfinite.tolist() == [False, True, False, False]
+    assert health.bad.tolist() == [False, True, False, False]
+    assert torch.isfinite(sim4.qpos[[0, 2, 3]]).all()
+    sim4.reset(health.bad, stand)
+    assert not sim4.step().bad.any()
+
+
+def test_constraint_overflow_is_reported_per_world(ball_model):
+    # 4 foot contacts need 12 rows (elliptic, condim 3); 8 rows overflow on the ground but not in the air
+    sim = Simulator(ball_model, SimConfig(num_envs=3, device="cpu", njmax=8))
+    on_ground, in_air = standing_qpos(sim.nq), standing_qpos(sim.nq)
+    on_ground[2], in_air[2] = 0.58, 5.0  # feet 1 cm into the ground / far above it
+    sim.reset(torch.arange(3), on_ground)
+    sim.reset(torch.tensor([0]), in_air)
+    sim.q_target[:] = on_ground[7:]
+    health = sim.step()
+    assert health.lost_state.tolist() == [False, True, True]
+    assert health.bad.tolist() == [False, True, True]
+    assert int(sim.total_bad) == 2
+    sim.reset(health.bad, in_air)  # the caller resets them
+    assert not sim.step().bad.any()
+
+
+def test_bad_input_errors(ball_model, sim4):
+    with pytest.raises(ValueError, match="unknown device 'tpu'"):
+        resolve_device("tpu")
+    with pytest.raises(ValueError, match="unknown device 'tpu'"):
+        Simulator(ball_model, SimConfig(num_envs=2, device="tpu"))
+    with pytest.raises(ValueError, match="num_envs must be >= 1, got 0"):
+        Simulator(ball_model, SimConfig(num_envs=0, device="cpu"))
+    with pytest.raises(ValueError, match="qpos must have 19 columns"):
+        sim4.reset(torch.tensor([0]), torch.zeros(5))
+    with pytest.raises(ValueError, match=r"env ids must lie in \[0, 4\)"):
+        sim4.reset(torch.tensor([7]), standing_qpos(sim4.nq))
+    if not torch.cuda.is_available():
+        with pytest.raises(ValueError, match="CUDA device"):
+            resolve_device("cuda:0")
