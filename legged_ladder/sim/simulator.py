@@ -121,6 +121,8 @@ class Simulator:
         self.batched_fields = tuple(sorted(batched))
         with wp.ScopedDevice(self.wp_device):
             self.model = mjw.put_model(mjm, batch_sizes={f: self.num_envs for f in self.batched_fields})
+            # overflows are reported per world through step()'s Health and counted, not printed per world
+            self.model.opt.warn_overflow = 0
             self.data = mjw.make_data(mjm, nworld=self.num_envs, nconmax=cfg.nconmax, njmax=cfg.njmax)
 
         # actuated joints: hinge joints whose qpos/qvel addresses are contiguous (after the free joint)
@@ -159,7 +161,8 @@ class Simulator:
         self.joint_torque = t(d.actuator_force)  # [N, nu] torque applied by the motors (Nm)
         self.xpos, self.xquat = t(d.xpos), t(d.xquat)  # [N, nbody, 3], [N, nbody, 4] (w, x, y, z)
         self.xmat = t(d.xmat)  # [N, nbody, 3, 3]
-        self.cvel = t(d.cvel)  # [N, nbody, 6] (angular, linear) about the subtree com, world frame
+        self.cvel = t(d.cvel)  # [N, nbody, 6] (angular, linear) at subtree_com of the body's root, world frame
+        self.subtree_com = t(d.subtree_com)  # [N, nbody, 3]
         self.site_xpos = t(d.site_xpos)
         self.xfrc_applied = t(d.xfrc_applied)  # [N, nbody, 6] (force, torque) in the world frame
         self.sensordata = t(d.sensordata)  # [N, nsensordata]

@@ -1,0 +1,208 @@
+"""Typed configs of the legged env (legged_gym's sections) and of training (-> rsl-rl runner dict).
+
+Defaults carry the paper's values where it gives them: 50 Hz policy over a 400 Hz PD loop, 4096 envs,
+10 s episodes, termination beyond 100 degrees of base pitch or roll.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from legged_ladder.utils.config import to_dict
+
+
+@dataclass
+class EnvSection:
+    num_envs: int = 4096
+    episode_length_s: float = 10.0
+    seed: int = 1
+    send_timeouts: bool = True  # extras["time_outs"] for value bootstrapping
+
+
+@dataclass
+class TerrainSection:
+    kind: str = "rough"  # "flat" | "rough" (boxes and slopes)
+    rough_fraction: float = 0.75  # share of worlds with boxes/slopes, the rest flat
+    num_boxes: int = 12  # static box geoms per world (some tilted into slopes)
+    num_slopes: int = 4  # of those boxes, how many are tilted ramps
+    area_half_size_m: float = 4.0  # boxes are scattered in [-a, a]^2 around the spawn
+    clear_radius_m: float = 0.7  # no box within this distance of the spawn point or the goal
+    box_height_m: tuple[float, float] = (0.03, 0.12)
+    box_size_m: tuple[float, float] = (0.3, 1.0)  # edge length range
+    slope_deg: tuple[float, float] = (5.0, 20.0)
+    friction: float = 1.0
+    curriculum: bool = True  # difficulty in [0, 1] per world: + step on reaching the goal, - step on failing
+    initial_difficulty: float = 0.3
+    curriculum_step: float = 0.1
+
+
+@dataclass
+class CommandsSection:
+    """Goal reaching: a goal position and heading, no command time (paper, Teacher Policy Training)."""
+
+    goal_distance_m: tuple[float, float] = (1.0, 5.0)  # from the spawn point
+    goal_base_height_m: float = 0.55  # goal for the base: this high above the ground at the goal
+    goal_radius_m: float = 0.15  # delta_goal: within this distance of the goal (also "standing mode")
+
+
+@dataclass
+class InitStateSection:
+    base_height_m: float = 0.62
+    random_yaw: bool = True
+    joint_pos_noise_rad: float = 0.1
+    base_lin_vel_noise_m_s: float = 0.3
+    base_ang_vel_noise_rad_s: float = 0.3
+
+
+@dataclass
+class ControlSection:
+    actuator: str = "pd"  # "pd" (the learned actuator net comes with its issue)
+    stiffness_nm_per_rad: float = 80.0
+    damping_nms_per_rad: float = 2.0
+    action_scale: float = 0.5  # q* = q_default + action_scale * action (rad)
+    decimation: int = 8  # 400 Hz PD / 50 Hz policy
+
+
+@dataclass
+class AssetSection:
+    foot: str = "ball"  # "ball" or a hook variant
+
+
+@dataclass
+class DomainRandSection:
+    randomize_friction: bool = True
+    friction_range: tuple[float, float] = (0.3, 1.2)  # foot friction coefficient, sampled per world
+    randomize_base_mass: bool = True
+    added_mass_range_kg: tuple[float, float] = (-3.0, 5.0)
+    push_robots: bool = True
+    push_interval_s: float = 5.0
+    max_push_vel_m_s: float = 0.5  # added to the base's planar velocity
+    external_force_base_n: float = 20.0  # constant per episode, uniform in [-f, f] per axis (world frame)
+    external_torque_base_nm: float = 5.0
+    external_force_feet_n: float = 5.0
+
+
+@dataclass
+class RewardScales:
+    """Table I of the paper: each coefficient multiplies ``_reward_<name>``, then the policy dt."""
+
+    position_tracking: float = 3.0
+    heading_tracking: float = 0.5
+    base_motion: float = 0.2
+    joints: float = -0.001
+    action_rate: float = -0.01
+    action_smoothness: float = -0.01
+    foot_slippage: float = -0.25
+    flat_orientation: float = -1.0
+    stand_still: float = -0.5
+    stand_still_contact: float = -0.5
+    collision: float = -0.1
+    base_collision: float = -1.0
+
+
+@dataclass
+class RewardsSection:
+    scales: RewardScales = field(default_factory=RewardScales)
+    max_speed_m_s: float = 0.7  # v_over = max(0, |v_b| - 0.7)
+    only_positive_rewards: bool = False
+
+
+@dataclass
+class NormalizationSection:
+    """Observation scales (multiplied before noise) and action clipping."""
+
+    lin_vel: float = 2.0
+    ang_vel: float = 0.25
+    joint_pos: float = 1.0
+    joint_vel: float = 0.05
+    goal_distance_clip_m: float = 5.0
+    clip_observations: float = 100.0
+    clip_actions: float = 100.0
+
+
+@dataclass
+class NoiseSection:
+    """Uniform noise (in observation units before scaling) on the policy observations."""
+
+    add_noise: bool = True
+    noise_level: float = 1.0
+    gravity: float = 0.05
+    lin_vel: float = 0.1
+    ang_vel: float = 0.2
+    joint_pos: float = 0.01
+    joint_vel: float = 1.5
+
+
+@dataclass
+class SimSection:
+    device: str | None = None  # None: CUDA when present
+    nconmax: int = 32
+    njmax: int = 128
+    use_graph: bool = True
+
+
+@dataclass
+class LeggedEnvCfg:
+    env: EnvSection = field(default_factory=EnvSection)
+    terrain: TerrainSection = field(default_factory=TerrainSection)
+    commands: CommandsSection = field(default_factory=CommandsSection)
+    init_state: InitStateSection = field(default_factory=InitStateSection)
+    control: ControlSection = field(default_factory=ControlSection)
+    asset: AssetSection = field(default_factory=AssetSection)
+    domain_rand: DomainRandSection = field(default_factory=DomainRandSection)
+    rewards: RewardsSection = field(default_factory=RewardsSection)
+    normalization: NormalizationSection = field(default_factory=NormalizationSection)
+    noise: NoiseSection = field(default_factory=NoiseSection)
+    sim: SimSection = field(default_factory=SimSection)
+
+
+# ------------------------------------------------------------------------------------------ training
+@dataclass
+class PolicyModelCfg:
+    class_name: str = "MLPModel"
+    hidden_dims: tuple[int, ...] = (512, 256, 128)
+    activation: str = "elu"
+    obs_normalization: bool = True
+    init_std: float = 1.0
+
+
+@dataclass
+class AlgorithmCfg:
+    class_name: str = "PPO"
+    num_learning_epochs: int = 5
+    num_mini_batches: int = 4
+    clip_param: float = 0.2
+    gamma: float = 0.99
+    lam: float = 0.95
+    value_loss_coef: float = 1.0
+    entropy_coef: float = 0.005
+    learning_rate: float = 1e-3
+    max_grad_norm: float = 1.0
+    schedule: str = "adaptive"
+    desired_kl: float = 0.01
+
+
+@dataclass
+class TrainCfg:
+    experiment_name: str = "anymal_d_rough"
+    run_name: str = ""
+    max_iterations: int = 1500
+    num_steps_per_env: int = 48  # the paper's teacher batch: 48 steps per env
+    save_interval: int = 50
+    seed: int = 1
+    actor: PolicyModelCfg = field(default_factory=PolicyModelCfg)
+    critic: PolicyModelCfg = field(default_factory=PolicyModelCfg)
+    algorithm: AlgorithmCfg = field(default_factory=AlgorithmCfg)
+    obs_groups: dict = field(default_factory=lambda: {"actor": ["policy"], "critic": ["policy", "privileged"]})
+    logger: str = "tensorboard"
+
+    def to_rsl_rl(self) -> dict:
+        """The runner dict of rsl-rl 5.5 (class names resolved by rsl-rl)."""
+        cfg = to_dict(self)
+        for key in ("actor", "critic"):
+            model = cfg[key]
+            std = model.pop("init_std")
+            if key == "actor":
+                model["distribution_cfg"] = {"class_name": "GaussianDistribution", "init_std": std,
+                                             "std_type": "scalar"}
+        return cfg

@@ -1,0 +1,452 @@
+"""Goal-reaching legged env on the batched MuJoCo-Warp sim, implementing rsl-rl 5.5's VecEnv.
+
+Every world spawns its robot at its own origin (worlds never interact, so no env grid is needed) and
+commands a random goal position and heading; the terrain sample of each world lives in batched model
+fields. legged_gym habits: rewards are ``_reward_<name>`` methods enabled by non-zero
+``cfg.rewards.scales.<name>`` and multiplied by the policy dt; observation terms are ``_obs_<name>``
+methods listed with their sizes in ``POLICY_OBS``/``PRIVILEGED_OBS`` (the documented order).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import torch
+from rsl_rl.env import VecEnv
+from tensordict import TensorDict
+
+from legged_ladder.actuators import PDActuator, PDConfig
+from legged_ladder.envs.base_config import LeggedEnvCfg
+from legged_ladder.envs.rewards import TableIRewards
+from legged_ladder.robots import anymal_d
+from legged_ladder.sim import SimConfig, Simulator
+from legged_ladder.terrain.rough import GEOM_FIELDS, RoughTerrain, add_rough_geoms
+from legged_ladder.utils.math import (
+    quat_from_yaw, quat_rotate_inverse, roll_pitch_from_gravity, wrap_to_pi, yaw_from_quat,
+)
+
+TERMINATION_ANGLE_RAD = math.radians(100.0)
+
+
+class LeggedEnv(TableIRewards, VecEnv):
+    """ANYmal D walking to goals on flat ground and rough boxes/slopes (task ``anymal_d_rough``)."""
+
+    # (name, size): concatenated in this order into the "policy" and "privileged" observation groups
+    POLICY_OBS = (
+        ("goal_direction", 3),  # unit vector base -> goal, base frame
+        ("goal_distance", 1),  # |p_goal| (m), clipped to normalization.goal_distance_clip_m
+        ("heading_error", 2),  # sin, cos of (psi_goal - psi_b)
+        ("projected_gravity", 3),  # unit gravity direction, base frame
+        ("base_lin_vel", 3),  # base velocity, base frame (m/s) x normalization.lin_vel
+        ("base_ang_vel", 3),  # base angular velocity, base frame (rad/s) x normalization.ang_vel
+        ("joint_pos", 12),  # q - q_default (rad)
+        ("joint_vel", 12),  # qd (rad/s) x normalization.joint_vel
+        ("actions", 12),  # last actions
+        ("standing_mode", 1),  # 1 within goal_radius_m of the goal
+    )
+    PRIVILEGED_OBS = (
+        ("foot_contact", 4),
+        ("foot_contact_force", 12),  # N / 100, world frame, on the foot
+        ("leg_contact", 8),  # thighs then shanks
+        ("base_contact", 1),
+        ("foot_friction", 4),
+        ("added_base_mass", 1),  # kg
+        ("external_wrench_base", 6),  # N / 10, Nm / 10, world frame
+        ("terrain_flat", 1),
+    )
+
+    def __init__(self, cfg: LeggedEnvCfg):
+        self.cfg = cfg
+        self.num_envs = int(cfg.env.num_envs)
+        if self.num_envs < 1:
+            raise ValueError(f"num_envs must be >= 1, got {self.num_envs}")
+        self.num_actions = 12
+        self._rng = np.random.default_rng(cfg.env.seed)
+        self._build_sim()
+        self.device = self.sim.device
+        self.gen = torch.Generator(device=self.device).manual_seed(int(cfg.env.seed))
+        self.dt = self.sim.dt
+        self.max_episode_length = int(math.ceil(cfg.env.episode_length_s / self.dt))
+        self._init_buffers()
+        self._prepare_rewards()
+        self._randomize_model_params()
+        self.reset_idx(torch.arange(self.num_envs, device=self.device))
+        self._update_state()
+        self._compute_observations()
+
+    # ------------------------------------------------------------------------------------- building
+    def _build_spec(self):
+        """The MjSpec of robot + terrain geoms; subclasses add their own terrain here."""
+        spec = anymal_d.build_spec(self.cfg.asset.foot, ground=True)
+        self._terrain_geoms = add_rough_geoms(spec, self.cfg.terrain, self._rng)
+        return spec
+
+    def _sim_config(self) -> SimConfig:
+        s = self.cfg.sim
+        batched = ("geom_friction", "body_mass") + GEOM_FIELDS
+        return SimConfig(num_envs=self.num_envs, device=s.device, decimation=self.cfg.control.decimation,
+                         nconmax=s.nconmax, njmax=s.njmax, batched_fields=batched, use_graph=s.use_graph)
+
+    def _build_sim(self) -> None:
+        if self.cfg.control.actuator != "pd":
+            raise ValueError(f"unknown control.actuator {self.cfg.control.actuator!r}; available: ['pd']")
+        c = self.cfg.control
+        actuator = PDActuator(PDConfig(c.stiffness_nm_per_rad, c.damping_nms_per_rad, anymal_d.TORQUE_LIMIT_NM))
+        self.mjm = self._build_spec().compile()
+        self.sim = Simulator(self.mjm, self._sim_config(), actuator=actuator)
+        sim = self.sim
+        self.base_id = sim.body_id("base")
+        self.foot_ids = torch.tensor([sim.body_id(b) for b in anymal_d.FOOT_BODIES], device=sim.device)
+        self.foot_geom_ids = [i for i in range(self.mjm.ngeom)
+                              if self.mjm.geom_bodyid[i] in self.foot_ids.tolist()]
+        self.foot_geom_body = torch.tensor([self.foot_ids.tolist().index(self.mjm.geom_bodyid[i])
+                                            for i in self.foot_geom_ids], device=sim.device)
+        self._foot_sensors = [sim.sensor(f"{leg}_foot_contact") for leg in anymal_d.LEGS]
+        self._leg_sensors = ([sim.sensor(f"{leg}_thigh_contact") for leg in anymal_d.LEGS]
+                             + [sim.sensor(f"{leg}_shank_contact") for leg in anymal_d.LEGS])
+        self._base_sensor = sim.sensor("base_contact")
+        self.terrain = RoughTerrain(self.cfg.terrain, sim, self._terrain_geoms,
+                                    torch.Generator(device=sim.device).manual_seed(int(self.cfg.env.seed) + 1))
+
+    def _init_buffers(self) -> None:
+        n, dev = self.num_envs, self.device
+        z = lambda *s: torch.zeros(*s, device=dev)
+        self.default_joint_pos = torch.tensor(anymal_d.default_joint_pos(), dtype=torch.float32, device=dev)
+        self.actions = z(n, 12)
+        self.q_target = self.default_joint_pos.repeat(n, 1)
+        self.last_q_target = self.q_target.clone()
+        self.last_last_q_target = self.q_target.clone()
+        self.last_joint_vel = z(n, 12)
+        self.joint_acc = z(n, 12)
+        self.episode_length_buf = torch.zeros(n, dtype=torch.long, device=dev)
+        self.reset_buf = torch.ones(n, dtype=torch.bool, device=dev)
+        self.time_out_buf = torch.zeros(n, dtype=torch.bool, device=dev)
+        self.goal_pos_w = z(n, 3)
+        self.goal_yaw = z(n)
+        self.goal_reached_ever = torch.zeros(n, dtype=torch.bool, device=dev)
+        self.goal_dist = z(n)
+        self.start_goal_dist = z(n)
+        self.difficulty = torch.full((n,), float(self.cfg.terrain.initial_difficulty), device=dev)
+        self.foot_friction = torch.ones(n, 4, device=dev)
+        self.added_base_mass = z(n)
+        self.external_wrench_base = z(n, 6)
+        self.external_force_feet = z(n, 4, 3)
+        self.bad_world_resets = torch.zeros((), dtype=torch.long, device=dev)
+        self.extras: dict = {"log": {}}
+
+    def _prepare_rewards(self) -> None:
+        scales = dataclasses.asdict(self.cfg.rewards.scales) if dataclasses.is_dataclass(
+            self.cfg.rewards.scales) else dict(self.cfg.rewards.scales)
+        self.reward_scales, self.reward_functions = {}, {}
+        for name, scale in scales.items():
+            if scale == 0:
+                continue
+            fn = getattr(self, f"_reward_{name}", None)
+            if fn is None:
+                known = sorted(a[len("_reward_"):] for a in dir(self) if a.startswith("_reward_"))
+                raise ValueError(f"reward scale {name!r} has no _reward_{name} method; known rewards: {known}")
+            self.reward_scales[name] = float(scale) * self.dt
+            self.reward_functions[name] = fn
+        self.episode_sums = {name: torch.zeros(self.num_envs, device=self.device) for name in self.reward_scales}
+
+    def _randomize_model_params(self) -> None:
+        """Per-world foot friction and added base mass, sampled once at start-up (as legged_gym)."""
+        dr, n = self.cfg.domain_rand, self.num_envs
+        rand = lambda *s: torch.rand(*s, device=self.device, generator=self.gen)
+        friction = self.sim.model_field("geom_friction")
+        if dr.randomize_friction:
+            lo, hi = dr.friction_range
+            mu = lo + (hi - lo) * rand(n, 1).expand(n, 4)
+            self.foot_friction[:] = mu
+            for j, gid in enumerate(self.foot_geom_ids):
+                friction[:, gid, 0] = mu[:, self.foot_geom_body[j]]
+            # MuJoCo takes the larger friction of a geom pair: terrain geoms carry the lowest value so
+            # that the foot's coefficient decides
+            terrain_geoms = [i for i in range(self.mjm.ngeom) if self.mjm.geom_bodyid[i] == 0]
+            friction[:, terrain_geoms, 0] = lo
+        if dr.randomize_base_mass:
+            lo, hi = dr.added_mass_range_kg
+            self.added_base_mass[:] = lo + (hi - lo) * rand(n)
+            self.sim.model_field("body_mass")[:, self.base_id] += self.added_base_mass
+            self.sim.set_const()
+
+    # -------------------------------------------------------------------------------------- VecEnv
+    def get_observations(self) -> TensorDict:
+        return self.obs
+
+    def step(self, actions: torch.Tensor):
+        clip = self.cfg.normalization.clip_actions
+        if actions.shape != (self.num_envs, self.num_actions):
+            raise ValueError(f"actions must have shape ({self.num_envs}, {self.num_actions}), "
+                             f"got {tuple(actions.shape)}")
+        self.actions = actions.to(self.device).clamp(-clip, clip)
+        self.last_last_q_target = self.last_q_target
+        self.last_q_target = self.q_target
+        self.q_target = self.default_joint_pos + self.cfg.control.action_scale * self.actions
+        self.sim.q_target[:] = self.q_target
+        self._apply_external_wrenches()
+        health = self.sim.step()
+        self.episode_length_buf += 1
+        self._update_state()
+        self._push_robots()
+        self._check_termination(health.bad)
+        rewards = self._compute_rewards()
+        self.extras = {"log": {}}
+        env_ids = self.reset_buf.nonzero(as_tuple=False).flatten()
+        if len(env_ids):
+            self.reset_idx(env_ids)
+            self._update_state()
+        self._compute_observations()
+        self.extras["time_outs"] = self.time_out_buf.clone()
+        return self.obs, rewards, self.reset_buf.clone(), self.extras
+
+    # ------------------------------------------------------------------------------- state & resets
+    def _update_state(self) -> None:
+        sim = self.sim
+        self.base_pos = sim.qpos[:, :3]
+        self.base_quat = sim.qpos[:, 3:7]
+        self.base_lin_vel_b = quat_rotate_inverse(self.base_quat, sim.qvel[:, :3])
+        self.base_ang_vel_b = sim.qvel[:, 3:6]  # MuJoCo's free-joint angular velocity is in the body frame
+        gravity = torch.tensor([0.0, 0.0, -1.0], device=self.device).expand(self.num_envs, 3)
+        self.projected_gravity = quat_rotate_inverse(self.base_quat, gravity)
+        self.roll, self.pitch = roll_pitch_from_gravity(self.projected_gravity)
+        self.base_yaw = yaw_from_quat(self.base_quat)
+        self.p_goal_b = quat_rotate_inverse(self.base_quat, self.goal_pos_w - self.base_pos)
+        self.goal_dist = self.p_goal_b.norm(dim=-1)
+        self.goal_dir_b = self.p_goal_b / self.goal_dist.clamp(min=1e-6)[:, None]
+        self.heading_error = wrap_to_pi(self.goal_yaw - self.base_yaw)
+        self.at_goal = self.goal_dist < self.cfg.commands.goal_radius_m
+        self.goal_reached_ever |= self.at_goal
+        self.joint_pos = sim.joint_pos
+        self.joint_vel = sim.joint_vel
+        self.joint_acc = (self.joint_vel - self.last_joint_vel) / self.dt
+        self.last_joint_vel = self.joint_vel.clone()
+        self.joint_torque = sim.joint_torque
+        foot = torch.stack(self._foot_sensors, 1)  # [N, 4, 4]: found, force of the foot on the terrain
+        self.foot_contact = foot[..., 0] > 0
+        self.foot_contact_force = -foot[..., 1:4]
+        self.leg_contact = torch.cat(self._leg_sensors, 1) > 0
+        self.base_contact = self._base_sensor[:, 0] > 0
+        # foot velocity (world frame) from the com-based spatial velocity about the robot's subtree com
+        cvel = sim.cvel[:, self.foot_ids]
+        offset = sim.xpos[:, self.foot_ids] - sim.subtree_com[:, self.base_id, None, :]
+        self.foot_vel = cvel[..., 3:6] + torch.cross(cvel[..., 0:3], offset, dim=-1)
+        self.terrain_flat = self.terrain.flat
+
+    def _check_termination(self, bad_worlds: torch.Tensor) -> None:
+        tipped = (self.roll.abs() > TERMINATION_ANGLE_RAD) | (self.pitch.abs() > TERMINATION_ANGLE_RAD)
+        self.time_out_buf = self.episode_length_buf >= self.max_episode_length
+        self.bad_world_resets += bad_worlds.sum()
+        self.reset_buf = tipped | self.time_out_buf | bad_worlds
+        self.time_out_buf &= ~(tipped | bad_worlds)
+
+    def _sample_goals(self, env_ids: torch.Tensor) -> None:
+        c, m = self.cfg.commands, len(env_ids)
+        rand = lambda *s: torch.rand(*s, device=self.device, generator=self.gen)
+        angle = rand(m) * 2 * math.pi
+        lo, hi = c.goal_distance_m
+        dist = lo + (hi - lo) * rand(m)
+        self.goal_pos_w[env_ids, 0] = dist * torch.cos(angle)
+        self.goal_pos_w[env_ids, 1] = dist * torch.sin(angle)
+        self.goal_pos_w[env_ids, 2] = c.goal_base_height_m
+        self.goal_yaw[env_ids] = (rand(m) * 2 - 1) * math.pi
+
+    def _spawn_states(self, env_ids: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        s, m = self.cfg.init_state, len(env_ids)
+        rand = lambda *sh: torch.rand(*sh, device=self.device, generator=self.gen) * 2 - 1
+        qpos = torch.zeros(m, self.sim.nq, device=self.device)
+        qpos[:, 2] = s.base_height_m
+        yaw = rand(m) * math.pi if s.random_yaw else torch.zeros(m, device=self.device)
+        qpos[:, 3:7] = quat_from_yaw(yaw)
+        qpos[:, 7:] = self.default_joint_pos + s.joint_pos_noise_rad * rand(m, 12)
+        qvel = torch.zeros(m, self.sim.nv, device=self.device)
+        qvel[:, :3] = s.base_lin_vel_noise_m_s * rand(m, 3)
+        qvel[:, 3:6] = s.base_ang_vel_noise_rad_s * rand(m, 3)
+        return qpos, qvel
+
+    def reset_idx(self, env_ids: torch.Tensor) -> None:
+        """Logs the finished episodes of ``env_ids``, then samples new goals, terrain and spawn states."""
+        if len(env_ids) == 0:
+            return
+        self._log_episodes(env_ids)
+        self._update_curriculum(env_ids)
+        self._sample_goals(env_ids)
+        self.terrain.sample(env_ids, self.goal_pos_w[env_ids, :2], self.difficulty[env_ids])
+        qpos, qvel = self._spawn_states(env_ids)
+        self.sim.reset(env_ids, qpos, qvel)
+        self._sample_external_wrenches(env_ids)
+        self.actions[env_ids] = 0.0
+        self.q_target[env_ids] = qpos[:, 7:]
+        self.last_q_target[env_ids] = qpos[:, 7:]
+        self.last_last_q_target[env_ids] = qpos[:, 7:]
+        self.last_joint_vel[env_ids] = qvel[:, 6:]
+        self.episode_length_buf[env_ids] = 0
+        self.goal_reached_ever[env_ids] = False
+        self.start_goal_dist[env_ids] = (self.goal_pos_w[env_ids, :2] - qpos[:, :2]).norm(dim=-1)
+        for total in self.episode_sums.values():
+            total[env_ids] = 0.0
+
+    def _update_curriculum(self, env_ids: torch.Tensor) -> None:
+        """legged_gym-style: harder terrain after reaching the goal, easier after ending far from it."""
+        t = self.cfg.terrain
+        if not t.curriculum or self.episode_length_buf[env_ids].max() == 0:
+            return  # the very first reset has no finished episode
+        up = self.goal_reached_ever[env_ids]
+        down = ~up & (self.goal_dist[env_ids] > 0.5 * self.start_goal_dist[env_ids])
+        step = t.curriculum_step
+        self.difficulty[env_ids] = (self.difficulty[env_ids] + step * up.float() - step * down.float()).clamp(0, 1)
+
+    def _log_episodes(self, env_ids: torch.Tensor) -> None:
+        log = self.extras.setdefault("log", {})
+        for name, total in self.episode_sums.items():
+            log[f"Episode_Reward/{name}"] = total[env_ids].mean() / self.cfg.env.episode_length_s
+        log["Metrics/goal_reached"] = self.goal_reached_ever[env_ids].float().mean()
+        log["Metrics/final_goal_distance_m"] = self.goal_dist[env_ids].mean()
+        log["Terrain/mean_difficulty"] = self.difficulty.mean()
+        log["Terrain/rough_share"] = (~self.terrain.flat).float().mean()
+        log["Sim/bad_world_resets"] = self.bad_world_resets.float()
+
+    # ----------------------------------------------------------------------------- randomization
+    def _sample_external_wrenches(self, env_ids: torch.Tensor) -> None:
+        dr, m = self.cfg.domain_rand, len(env_ids)
+        rand = lambda *s: torch.rand(*s, device=self.device, generator=self.gen) * 2 - 1
+        self.external_wrench_base[env_ids, :3] = dr.external_force_base_n * rand(m, 3)
+        self.external_wrench_base[env_ids, 3:] = dr.external_torque_base_nm * rand(m, 3)
+        self.external_force_feet[env_ids] = dr.external_force_feet_n * rand(m, 4, 3)
+
+    def _apply_external_wrenches(self) -> None:
+        xfrc = self.sim.xfrc_applied
+        xfrc[:, self.base_id] = self.external_wrench_base
+        xfrc[:, self.foot_ids, :3] = self.external_force_feet
+
+    def _push_robots(self) -> None:
+        dr = self.cfg.domain_rand
+        if not dr.push_robots:
+            return
+        interval = max(1, int(round(dr.push_interval_s / self.dt)))
+        push = (self.episode_length_buf % interval) == 0
+        kick = (torch.rand(self.num_envs, 2, device=self.device, generator=self.gen) * 2 - 1) * dr.max_push_vel_m_s
+        self.sim.qvel[:, :2] += kick * push[:, None]
+
+    # ---------------------------------------------------------------------------- rewards & obs
+    def _compute_rewards(self) -> torch.Tensor:
+        total = torch.zeros(self.num_envs, device=self.device)
+        for name, fn in self.reward_functions.items():
+            term = fn() * self.reward_scales[name]
+            total += term
+            self.episode_sums[name] += term
+        if self.cfg.rewards.only_positive_rewards:
+            total.clamp_(min=0.0)
+        return total
+
+    def _obs_goal_direction(self):
+        return self.goal_dir_b
+
+    def _obs_goal_distance(self):
+        return self.goal_dist[:, None].clamp(max=self.cfg.normalization.goal_distance_clip_m)
+
+    def _obs_heading_error(self):
+        return torch.stack([torch.sin(self.heading_error), torch.cos(self.heading_error)], -1)
+
+    def _obs_projected_gravity(self):
+        return self.projected_gravity
+
+    def _obs_base_lin_vel(self):
+        return self.base_lin_vel_b * self.cfg.normalization.lin_vel
+
+    def _obs_base_ang_vel(self):
+        return self.base_ang_vel_b * self.cfg.normalization.ang_vel
+
+    def _obs_joint_pos(self):
+        return (self.joint_pos - self.default_joint_pos) * self.cfg.normalization.joint_pos
+
+    def _obs_joint_vel(self):
+        return self.joint_vel * self.cfg.normalization.joint_vel
+
+    def _obs_actions(self):
+        return self.actions
+
+    def _obs_standing_mode(self):
+        return self.at_goal.float()[:, None]
+
+    def _obs_foot_contact(self):
+        return self.foot_contact.float()
+
+    def _obs_foot_contact_force(self):
+        return self.foot_contact_force.flatten(1) / 100.0
+
+    def _obs_leg_contact(self):
+        return self.leg_contact.float()
+
+    def _obs_base_contact(self):
+        return self.base_contact.float()[:, None]
+
+    def _obs_foot_friction(self):
+        return self.foot_friction
+
+    def _obs_added_base_mass(self):
+        return self.added_base_mass[:, None]
+
+    def _obs_external_wrench_base(self):
+        return self.external_wrench_base / 10.0
+
+    def _obs_terrain_flat(self):
+        return self.terrain_flat.float()[:, None]
+
+    def _noise_scales(self) -> torch.Tensor:
+        """Uniform noise amplitude per policy observation entry (scaled like the observation)."""
+        nz, nm = self.cfg.noise, self.cfg.normalization
+        per_term = {"projected_gravity": nz.gravity, "base_lin_vel": nz.lin_vel * nm.lin_vel,
+                    "base_ang_vel": nz.ang_vel * nm.ang_vel, "joint_pos": nz.joint_pos * nm.joint_pos,
+                    "joint_vel": nz.joint_vel * nm.joint_vel}
+        return torch.cat([torch.full((size,), per_term.get(name, 0.0)) for name, size in self.POLICY_OBS]).to(
+            self.device) * nz.noise_level
+
+    def _group(self, terms) -> torch.Tensor:
+        parts = []
+        for name, size in terms:
+            value = getattr(self, f"_obs_{name}")()
+            if value.shape[-1] != size:
+                raise RuntimeError(f"observation term {name!r} has size {value.shape[-1]}, documented {size}")
+            parts.append(value)
+        return torch.cat(parts, -1)
+
+    def _compute_observations(self) -> None:
+        clip = self.cfg.normalization.clip_observations
+        policy = self._group(self.POLICY_OBS)
+        privileged = self._group(self.PRIVILEGED_OBS)
+        if self.cfg.noise.add_noise:
+            if not hasattr(self, "_noise_vec"):
+                self._noise_vec = self._noise_scales()
+            policy_noisy = policy + (torch.rand_like(policy) * 2 - 1) * self._noise_vec
+        else:
+            policy_noisy = policy
+        self.obs = TensorDict({"policy": policy_noisy.clamp(-clip, clip), "privileged": privileged.clamp(-clip, clip)},
+                              batch_size=[self.num_envs], device=self.device)
+
+    @classmethod
+    def observation_layout(cls) -> dict[str, list[tuple[str, int, int]]]:
+        """{group: [(term, start, size), ...]}: the documented order of every observation group."""
+        layout = {}
+        for group, terms in (("policy", cls.POLICY_OBS), ("privileged", cls.PRIVILEGED_OBS)):
+            start, rows = 0, []
+            for name, size in terms:
+                rows.append((name, start, size))
+                start += size
+            layout[group] = rows
+        return layout
+
+    # ------------------------------------------------------------------------ checkpointed state
+    def state_dict(self) -> dict:
+        """Env state that must survive --resume (the curriculum's difficulty levels)."""
+        return {"difficulty": self.difficulty.cpu()}
+
+    def load_state_dict(self, state: dict) -> None:
+        difficulty = state["difficulty"]
+        if difficulty.shape != self.difficulty.shape:
+            raise ValueError(f"checkpoint curriculum is for {difficulty.shape[0]} envs, this env has "
+                             f"{self.num_envs}")
+        self.difficulty[:] = difficulty.to(self.device)
+

@@ -1,0 +1,84 @@
+"""Train a registered task with rsl-rl.
+
+    python legged_ladder/train.py --task=anymal_d_rough
+    python legged_ladder/train.py --task=anymal_d_rough --num_envs 8 --max_iterations 2 --device cpu
+    python legged_ladder/train.py --task=anymal_d_rough --resume              # latest run, latest model
+    python legged_ladder/train.py --task=anymal_d_rough rewards.scales.joints=-0.002 train.algorithm.learning_rate=3e-4
+
+Runs land in logs/<experiment>/<YYYY-mm-dd_HH-MM-SS>_<run_name>/ (LEGGED_LADDER_LOG_ROOT moves the root)
+with tensorboard events, model_<it>.pt and the resolved configs. Ctrl-C saves a checkpoint first.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+if __package__ in (None, ""):  # run as a file path: make the repository importable
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import numpy as np
+import torch
+
+from legged_ladder.utils import cli
+from legged_ladder.utils.config import apply_overrides, to_dict
+from legged_ladder.utils.registry import get_cfgs, make_env, make_runner, task_names
+
+
+def parse_args(argv=None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(description="Train a legged_ladder task with rsl-rl")
+    cli.add_common_args(p)
+    p.add_argument("--max_iterations", type=int, help="iterations to run (default: the task's)")
+    p.add_argument("--resume", action="store_true", help="continue from a checkpoint (--load_run/--checkpoint)")
+    return p.parse_args(argv)
+
+
+def main(argv=None) -> Path:
+    args = parse_args(argv)
+    if args.list_tasks or not args.task:
+        print("registered tasks:", ", ".join(task_names()))
+        if not args.list_tasks:
+            raise SystemExit("--task is required")
+        return None
+    env_cfg, train_cfg = get_cfgs(args.task)
+    env_over, train_over = cli.split_overrides(args.overrides)
+    apply_overrides(env_cfg, env_over)
+    apply_overrides(train_cfg, train_over)
+    if args.experiment_name:
+        train_cfg.experiment_name = args.experiment_name
+    if args.run_name is not None:
+        train_cfg.run_name = args.run_name
+    if args.max_iterations is not None:
+        train_cfg.max_iterations = args.max_iterations
+    if args.seed is not None:
+        train_cfg.seed = env_cfg.env.seed = args.seed
+    torch.manual_seed(train_cfg.seed)
+    np.random.seed(train_cfg.seed)
+
+    resume_path = cli.find_checkpoint(train_cfg.experiment_name, args.load_run, args.checkpoint) if args.resume else None
+    env = make_env(args.task, env_cfg, num_envs=args.num_envs, device=args.device)
+    log_dir = cli.new_run_dir(train_cfg.experiment_name, train_cfg.run_name)
+    log_dir.mkdir(parents=True, exist_ok=True)
+    (log_dir / "config.json").write_text(json.dumps(
+        {"task": args.task, "env": to_dict(env_cfg), "train": to_dict(train_cfg),
+         "resumed_from": str(resume_path) if resume_path else None}, indent=2))
+    runner = make_runner(env, train_cfg, str(log_dir))
+    runner.add_git_repo_to_log(__file__)
+    if resume_path is not None:
+        runner.load(str(resume_path))
+        runner.current_learning_iteration += 1  # the checkpoint's iteration is done: go on with the next
+        print(f"resumed from {resume_path} at iteration {runner.current_learning_iteration}")
+    print(f"training {args.task} with {env.num_envs} envs on {env.device}; logging to {log_dir}")
+    try:
+        runner.learn(num_learning_iterations=train_cfg.max_iterations, init_at_random_ep_len=resume_path is None)
+    except KeyboardInterrupt:
+        path = log_dir / f"model_{runner.current_learning_iteration}.pt"
+        runner.save(str(path))
+        print(f"\ninterrupted: saved {path}")
+    return log_dir
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,1 @@
+"""Task registry, configuration helpers and rotation math."""

@@ -1,0 +1,67 @@
+"""Command-line arguments shared by train.py and play.py, and locating runs and checkpoints."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+from datetime import datetime
+from pathlib import Path
+
+REPO_ROOT = Path(__file__).resolve().parents[2]
+
+
+def log_root() -> Path:
+    """Where runs land: $LEGGED_LADDER_LOG_ROOT, else <repo>/logs."""
+    return Path(os.environ.get("LEGGED_LADDER_LOG_ROOT", REPO_ROOT / "logs"))
+
+
+def add_common_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--task", help="registered task name (see --list_tasks)")
+    p.add_argument("--list_tasks", action="store_true", help="print the registered tasks and exit")
+    p.add_argument("--num_envs", type=int, help="number of parallel worlds (default: the task's)")
+    p.add_argument("--seed", type=int)
+    p.add_argument("--device", help="cpu, cuda or cuda:N (default: CUDA when present)")
+    p.add_argument("--experiment_name", help="logs/<experiment_name>/... (default: the task's)")
+    p.add_argument("--run_name", default=None, help="suffix of the run folder")
+    p.add_argument("--load_run", default=None, help="run folder name under the experiment (default: latest)")
+    p.add_argument("--checkpoint", type=int, default=None, help="iteration of model_<it>.pt (default: latest)")
+    p.add_argument("--headless", action="store_true",
+                   help="accepted for legged_gym compatibility; training never opens a viewer")
+    p.add_argument("overrides", nargs="*", metavar="section.key=value",
+                   help="config overrides: env ones as 'rewards.scales.joints=-0.002', train ones as "
+                        "'train.algorithm.learning_rate=3e-4'")
+
+
+def split_overrides(overrides: list[str]) -> tuple[list[str], list[str]]:
+    env, train = [], []
+    for item in overrides:
+        (train if item.startswith("train.") else env).append(item[len("train."):] if item.startswith("train.") else item)
+    return env, train
+
+
+def new_run_dir(experiment: str, run_name: str | None) -> Path:
+    stamp = datetime.now().strftime("%Y-%m-%d_%H-%M-%S")
+    return log_root() / experiment / (f"{stamp}_{run_name}" if run_name else stamp)
+
+
+def find_checkpoint(experiment: str, load_run: str | None = None, checkpoint: int | None = None) -> Path:
+    """The checkpoint ``model_<checkpoint>.pt`` (default: highest) of run ``load_run`` (default: latest)."""
+    exp_dir = log_root() / experiment
+    runs = sorted(p for p in exp_dir.iterdir() if p.is_dir()) if exp_dir.is_dir() else []
+    runs = [r for r in runs if list(r.glob("model_*.pt"))]
+    if not runs:
+        raise FileNotFoundError(f"no run with checkpoints under {exp_dir}; train first "
+                                f"(python legged_ladder/train.py --task ...) or set LEGGED_LADDER_LOG_ROOT")
+    if load_run in (None, "-1"):
+        run = runs[-1]
+    else:
+        run = exp_dir / load_run
+        if run not in runs:
+            raise FileNotFoundError(f"run {load_run!r} not found under {exp_dir}; runs with checkpoints: "
+                                    f"{[r.name for r in runs]}")
+    its = sorted(int(m.group(1)) for f in run.glob("model_*.pt") if (m := re.fullmatch(r"model_(\d+)\.pt", f.name)))
+    it = its[-1] if checkpoint in (None, -1) else checkpoint
+    if it not in its:
+        raise FileNotFoundError(f"checkpoint model_{checkpoint}.pt not found in {run}; available iterations: {its}")
+    return run / f"model_{it}.pt"

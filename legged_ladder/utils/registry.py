@@ -1,0 +1,67 @@
+"""LeggedGym-style task registry: a task name maps to an env class, an env config and a train config."""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass
+from typing import Any, Callable
+
+
+@dataclass(frozen=True)
+class Task:
+    name: str
+    env_class: Callable[..., Any]
+    env_cfg: Any  # an env config dataclass instance (copied for each use)
+    train_cfg: Any  # a TrainCfg dataclass instance
+
+
+_TASKS: dict[str, Task] = {}
+
+
+def register(name: str, env_class, env_cfg, train_cfg) -> None:
+    if name in _TASKS:
+        raise ValueError(f"task {name!r} is already registered")
+    _TASKS[name] = Task(name, env_class, env_cfg, train_cfg)
+
+
+def task_names() -> list[str]:
+    _load_builtin_tasks()
+    return sorted(_TASKS)
+
+
+def get_task(name: str) -> Task:
+    _load_builtin_tasks()
+    if name not in _TASKS:
+        raise KeyError(f"unknown task {name!r}; registered tasks: {', '.join(sorted(_TASKS))}")
+    return _TASKS[name]
+
+
+def get_cfgs(name: str):
+    """Fresh copies of the task's (env_cfg, train_cfg), safe to modify."""
+    task = get_task(name)
+    return copy.deepcopy(task.env_cfg), copy.deepcopy(task.train_cfg)
+
+
+def make_env(name: str, env_cfg=None, **overrides):
+    """Builds the task's env from ``env_cfg`` (default: the registered one); ``num_envs``/``device`` override."""
+    task = get_task(name)
+    env_cfg = copy.deepcopy(task.env_cfg) if env_cfg is None else env_cfg
+    for key in ("num_envs", "device", "seed"):
+        if overrides.get(key) is not None:
+            setattr(env_cfg.env if key != "device" else env_cfg.sim, key, overrides.pop(key))
+    if overrides:
+        raise TypeError(f"make_env got unexpected arguments {sorted(overrides)}")
+    return task.env_class(env_cfg)
+
+
+def make_runner(env, train_cfg, log_dir: str | None):
+    """An rsl-rl OnPolicyRunner (that also checkpoints the env's curriculum state) for ``env``."""
+    from rsl_rl_ext.runners import EnvStateOnPolicyRunner
+    from legged_ladder.utils.config import to_dict
+
+    return EnvStateOnPolicyRunner(env, train_cfg.to_rsl_rl() if hasattr(train_cfg, "to_rsl_rl") else to_dict(train_cfg),
+                                  log_dir=log_dir, device=str(env.device))
+
+
+def _load_builtin_tasks() -> None:
+    import legged_ladder.envs  # noqa: F401  (registers the built-in tasks)
