@@ -23,5 +23,5 @@ setup(
         "tensorboard",
         "numpy",
     ],
-    extras_require={"dev": ["pytest"]},
+    extras_require={"dev": ["pytest", "imageio", "imageio-ffmpeg"], "video": ["imageio", "imageio-ffmpeg"]},
 )

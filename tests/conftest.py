@@ -27,3 +27,17 @@ def stand(sim4):
     sim4.reset(torch.arange(4), qpos)
     sim4.q_target[:] = qpos[7:]
     return qpos
+
+
+@pytest.fixture(scope="session")
+def rough_env():
+    """An 8-world anymal_d_rough env on CPU, shared by the env tests (they reset what they change)."""
+    from legged_ladder.utils.registry import make_env
+
+    return make_env("anymal_d_rough", num_envs=8, device="cpu")
+
+
+@pytest.fixture
+def log_root(tmp_path, monkeypatch):
+    monkeypatch.setenv("LEGGED_LADDER_LOG_ROOT", str(tmp_path / "logs"))
+    return tmp_path / "logs"

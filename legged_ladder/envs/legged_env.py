@@ -441,12 +441,13 @@ class LeggedEnv(TableIRewards, VecEnv):
     # ------------------------------------------------------------------------ checkpointed state
     def state_dict(self) -> dict:
         """Env state that must survive --resume (the curriculum's difficulty levels)."""
-        return {"difficulty": self.difficulty.cpu()}
+        return {"difficulty": self.difficulty.detach().cpu().clone()}
 
     def load_state_dict(self, state: dict) -> None:
-        difficulty = state["difficulty"]
+        difficulty = state["difficulty"].to(self.device)
         if difficulty.shape != self.difficulty.shape:
-            raise ValueError(f"checkpoint curriculum is for {difficulty.shape[0]} envs, this env has "
-                             f"{self.num_envs}")
-        self.difficulty[:] = difficulty.to(self.device)
+            # another env count (e.g. play.py with 16 envs): draw levels from the checkpoint's distribution
+            pick = torch.randint(len(difficulty), (self.num_envs,), device=self.device, generator=self.gen)
+            difficulty = difficulty[pick]
+        self.difficulty[:] = difficulty
 

@@ -72,6 +72,8 @@ def add_flat_ground(spec: mujoco.MjSpec, friction: float = 1.0) -> None:
         name="ground", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05],
         contype=TERRAIN_CONTYPE, conaffinity=TERRAIN_CONAFFINITY, friction=[friction, 0.005, 0.0001],
         rgba=[0.5, 0.55, 0.6, 1])
+    spec.worldbody.add_light(name="sun", pos=[0, 0, 6], dir=[0.3, 0.3, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL,
+                             diffuse=[0.8, 0.8, 0.8])
 
 
 def build_spec(foot: str = "ball", ground: bool = True) -> mujoco.MjSpec:

@@ -47,8 +47,9 @@ def make_env(name: str, env_cfg=None, **overrides):
     task = get_task(name)
     env_cfg = copy.deepcopy(task.env_cfg) if env_cfg is None else env_cfg
     for key in ("num_envs", "device", "seed"):
-        if overrides.get(key) is not None:
-            setattr(env_cfg.env if key != "device" else env_cfg.sim, key, overrides.pop(key))
+        value = overrides.pop(key, None)
+        if value is not None:
+            setattr(env_cfg.sim if key == "device" else env_cfg.env, key, value)
     if overrides:
         raise TypeError(f"make_env got unexpected arguments {sorted(overrides)}")
     return task.env_class(env_cfg)

@@ -1,0 +1,100 @@
+"""Roll out a trained policy: printed episode metrics, optional video and policy export.
+
+    python legged_ladder/play.py --task=anymal_d_rough                       # latest run, latest model
+    python legged_ladder/play.py --task=anymal_d_rough --load_run 2026-12-12_20-09-35 --checkpoint 50
+    python legged_ladder/play.py --task=anymal_d_rough --max_steps 500 --video rollout.mp4
+    python legged_ladder/play.py --task=anymal_d_rough --export             # JIT + ONNX next to the run
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+# MuJoCo picks its OpenGL backend when it is first imported: headless EGL unless the user chose one
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+if __package__ in (None, ""):  # run as a file path: make the repository importable
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import torch
+
+from legged_ladder.utils import cli
+from legged_ladder.utils.config import apply_overrides
+from legged_ladder.utils.registry import get_cfgs, make_env, make_runner, task_names
+
+
+def parse_args(argv=None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(description="Roll out a trained legged_ladder policy")
+    cli.add_common_args(p)
+    p.add_argument("--max_steps", type=int, default=1000, help="policy steps to roll out")
+    p.add_argument("--video", metavar="PATH.mp4", help="render world 0 offscreen into this video")
+    p.add_argument("--export", action="store_true", help="write policy.pt (JIT) and policy.onnx")
+    a = p.parse_args(argv)
+    if a.num_envs is None:
+        a.num_envs = 16
+    return a
+
+
+def main(argv=None) -> dict:
+    args = parse_args(argv)
+    if args.list_tasks or not args.task:
+        print("registered tasks:", ", ".join(task_names()))
+        if not args.list_tasks:
+            raise SystemExit("--task is required")
+        return {}
+    env_cfg, train_cfg = get_cfgs(args.task)
+    env_over, train_over = cli.split_overrides(args.overrides)
+    apply_overrides(env_cfg, env_over)
+    apply_overrides(train_cfg, train_over)
+    experiment = args.experiment_name or train_cfg.experiment_name
+    path = cli.find_checkpoint(experiment, args.load_run, args.checkpoint)
+    env_cfg.domain_rand.push_robots = False
+    env = make_env(args.task, env_cfg, num_envs=args.num_envs, device=args.device, seed=args.seed)
+    runner = make_runner(env, train_cfg, log_dir=None)
+    runner.load(str(path), map_location=str(env.device))
+    policy = runner.get_inference_policy(device=str(env.device))
+    print(f"loaded {path}")
+    if args.export:
+        out = path.parent / "exported"
+        runner.export_policy_to_jit(str(out), "policy.pt")
+        runner.export_policy_to_onnx(str(out), "policy.onnx")
+        print(f"exported {out / 'policy.pt'} and {out / 'policy.onnx'}")
+
+    recorder = None
+    if args.video:
+        from legged_ladder.utils.video import VideoRecorder
+        recorder = VideoRecorder(env, args.video)
+    obs = env.get_observations()
+    ep_return = torch.zeros(env.num_envs, device=env.device)
+    returns, lengths, reached = [], [], []
+    with torch.inference_mode():
+        for _ in range(args.max_steps):
+            # episode facts before the step's auto-reset clears them
+            steps_before, reached_before = env.episode_length_buf.clone(), env.goal_reached_ever.clone()
+            obs, rew, dones, _ = env.step(policy(obs))
+            ep_return += rew
+            if recorder is not None:
+                recorder.capture()
+            done_ids = dones.nonzero().flatten()
+            if len(done_ids):
+                returns += ep_return[done_ids].tolist()
+                lengths += (steps_before[done_ids] + 1).tolist()
+                reached += (reached_before[done_ids] | env.at_goal[done_ids]).tolist()
+                ep_return[done_ids] = 0
+    if recorder is not None:
+        recorder.close()
+        print(f"wrote {args.video}")
+    metrics = {"episodes": len(returns), "steps": args.max_steps * env.num_envs}
+    if returns:
+        metrics.update(mean_return=sum(returns) / len(returns), mean_length_s=sum(lengths) / len(lengths) * env.dt,
+                       goal_reached_rate=sum(reached) / len(reached))
+    metrics["goal_reached_now"] = float(env.goal_reached_ever.float().mean())
+    print("rollout:", ", ".join(f"{k}={v:.3f}" if isinstance(v, float) else f"{k}={v}" for k, v in metrics.items()))
+    return metrics
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,90 @@
+import dataclasses
+
+import pytest
+import torch
+from tensordict import TensorDict
+
+from legged_ladder.envs import LeggedEnv, LeggedEnvCfg
+from legged_ladder.utils.config import apply_overrides
+from legged_ladder.utils.registry import get_cfgs, get_task, make_env, register
+
+
+def test_observation_groups_match_the_documented_layout(rough_env):
+    obs = rough_env.get_observations()
+    assert isinstance(obs, TensorDict)
+    layout = LeggedEnv.observation_layout()
+    for group, rows in layout.items():
+        name, start, size = rows[-1]
+        assert obs[group].shape == (8, start + size)
+        assert obs[group].dtype == torch.float32
+    assert [r[0] for r in layout["policy"][:3]] == ["goal_direction", "goal_distance", "heading_error"]
+
+
+def test_step_contract_and_auto_reset(rough_env):
+    env = rough_env
+    obs, rew, dones, extras = env.step(torch.zeros(8, 12))
+    assert rew.shape == (8,) and rew.dtype == torch.float32
+    assert dones.shape == (8,) and dones.dtype == torch.bool
+    assert extras["time_outs"].shape == (8,)
+    assert set(obs.keys()) == {"policy", "privileged"}
+    # push worlds 2 and 5 to the last step of their episode: they time out and restart at length 0
+    env.episode_length_buf[[2, 5]] = env.max_episode_length - 1
+    before = env.episode_length_buf.clone()
+    _, _, dones, extras = env.step(torch.zeros(8, 12))
+    assert dones[[2, 5]].all() and extras["time_outs"][[2, 5]].all()
+    assert (env.episode_length_buf[[2, 5]] == 0).all()
+    others = [i for i in range(8) if i not in (2, 5) and not dones[i]]
+    assert (env.episode_length_buf[others] == before[others] + 1).all()
+    assert "Episode_Reward/position_tracking" in extras["log"]
+    assert "Metrics/goal_reached" in extras["log"]
+
+
+def test_tipping_over_terminates_without_time_out(rough_env):
+    env = rough_env
+    qpos = env.sim.qpos[3].clone()
+    qpos[3:7] = torch.tensor([0.0, 1.0, 0.0, 0.0])  # upside down (180 deg roll)
+    qpos[2] = 1.0
+    env.sim.reset(torch.tensor([3]), qpos)
+    _, _, dones, extras = env.step(torch.zeros(8, 12))
+    assert dones[3] and not extras["time_outs"][3]
+
+
+def test_wrong_action_shape_is_a_clear_error(rough_env):
+    with pytest.raises(ValueError, match=r"actions must have shape \(8, 12\), got \(8, 3\)"):
+        rough_env.step(torch.zeros(8, 3))
+
+
+def test_misspelled_reward_scale_fails_at_start_up():
+    env_cfg, _ = get_cfgs("anymal_d_rough")
+    with pytest.raises(KeyError, match="position_trackin"):
+        apply_overrides(env_cfg, ["rewards.scales.position_trackin=2.0"])
+    env_cfg.rewards.scales = dict(dataclasses.asdict(env_cfg.rewards.scales), position_trackin=2.0)
+    env_cfg.env.num_envs, env_cfg.sim.device = 2, "cpu"
+    with pytest.raises(ValueError, match="reward scale 'position_trackin' has no _reward_position_trackin"):
+        LeggedEnv(env_cfg)
+
+
+def test_registry_errors():
+    with pytest.raises(KeyError, match="unknown task 'ladder_teacherr'.*anymal_d_rough"):
+        get_task("ladder_teacherr")
+    with pytest.raises(ValueError, match="already registered"):
+        register("anymal_d_rough", LeggedEnv, LeggedEnvCfg(), None)
+    with pytest.raises(TypeError, match="unexpected arguments"):
+        make_env("anymal_d_rough", num_env=3)
+
+
+def test_curriculum_moves_and_round_trips(rough_env):
+    env = rough_env
+    state = env.state_dict()
+    env.difficulty[:] = 0.5
+    env.goal_reached_ever[:] = False
+    env.goal_reached_ever[0] = True
+    env.episode_length_buf[:] = 10
+    env.goal_dist[:] = env.start_goal_dist * 0.9  # far from the goal: demoted
+    env._update_curriculum(torch.tensor([0, 1]))
+    assert env.difficulty[0] == pytest.approx(0.6) and env.difficulty[1] == pytest.approx(0.4)
+    saved = env.state_dict()
+    env.load_state_dict(state)
+    assert not torch.equal(env.difficulty, saved["difficulty"])
+    env.load_state_dict(saved)
+    assert torch.equal(env.difficulty, saved["difficulty"])

@@ -1,0 +1,57 @@
+"""train.py / play.py end to end on CPU with 8 envs, and the gymnasium adapter."""
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+import legged_ladder
+from legged_ladder import play, train
+
+
+def _train(*extra):
+    return train.main(["--task=anymal_d_rough", "--num_envs", "8", "--max_iterations", "2", "--device", "cpu",
+                       "--headless", *extra, "train.num_steps_per_env=8", "train.save_interval=1"])
+
+
+def test_train_writes_checkpoints_events_and_config_then_resumes(log_root):
+    run = _train("--run_name", "first")
+    assert run.parent == log_root / "anymal_d_rough" and run.name.endswith("_first")
+    assert sorted(p.name for p in run.glob("model_*.pt")) == ["model_0.pt", "model_1.pt"]
+    assert list(run.glob("events.out.tfevents.*"))
+    cfg = json.loads((run / "config.json").read_text())
+    assert cfg["task"] == "anymal_d_rough" and cfg["train"]["num_steps_per_env"] == 8
+    ckpt = torch.load(run / "model_1.pt", weights_only=False)
+    assert ckpt["iter"] == 1 and "env_state" in ckpt["infos"]
+
+    resumed = _train("--resume", "--load_run", run.name, "--run_name", "second")
+    assert sorted(p.name for p in resumed.glob("model_*.pt")) == ["model_2.pt", "model_3.pt"]
+    assert json.loads((resumed / "config.json").read_text())["resumed_from"].endswith("model_1.pt")
+
+
+def test_play_loads_the_latest_checkpoint_and_exports(log_root):
+    run = _train()
+    metrics = play.main(["--task=anymal_d_rough", "--num_envs", "4", "--max_steps", "20", "--device", "cpu",
+                         "--export"])
+    assert metrics["steps"] == 80
+    assert (run / "exported" / "policy.pt").is_file() and (run / "exported" / "policy.onnx").is_file()
+    policy = torch.jit.load(str(run / "exported" / "policy.pt"))
+    assert policy(torch.zeros(1, 52)).shape == (1, 12)
+
+
+def test_missing_checkpoint_is_a_clear_error(log_root):
+    with pytest.raises(FileNotFoundError, match="no run with checkpoints"):
+        play.main(["--task=anymal_d_rough", "--device", "cpu"])
+
+
+def test_gymnasium_adapter_steps_with_matching_spaces():
+    env = legged_ladder.make("anymal_d_rough", num_envs=3, device="cpu")
+    obs, info = env.reset(seed=3)
+    assert env.single_observation_space.shape == (52,) and env.single_action_space.shape == (12,)
+    assert obs.shape == env.observation_space.shape and obs.dtype == np.float32
+    obs, rew, terminated, truncated, info = env.step(env.action_space.sample() * 0.1)
+    assert env.observation_space.contains(obs) or np.isfinite(obs).all()
+    assert rew.shape == (3,) and terminated.dtype == bool and truncated.shape == (3,)
+    with pytest.raises(ValueError, match="actions must have shape"):
+        env.step(np.zeros((3, 5)))
