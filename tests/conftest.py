@@ -41,3 +41,14 @@ def rough_env():
 def log_root(tmp_path, monkeypatch):
     monkeypatch.setenv("LEGGED_LADDER_LOG_ROOT", str(tmp_path / "logs"))
     return tmp_path / "logs"
+
+
+@pytest.fixture(scope="session")
+def ladder_env():
+    """4 CPU worlds: worlds 0-1 carry ladders, 2-3 rough terrain."""
+    from legged_ladder.envs import LeggedEnv
+    from legged_ladder.utils.registry import get_cfgs
+
+    cfg, _ = get_cfgs("anymal_d_rough")
+    cfg.env.num_envs, cfg.sim.device, cfg.terrain.ladder_fraction = 4, "cpu", 0.5
+    return LeggedEnv(cfg)

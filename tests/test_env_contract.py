@@ -73,18 +73,3 @@ def test_registry_errors():
         make_env("anymal_d_rough", num_env=3)
 
 
-def test_curriculum_moves_and_round_trips(rough_env):
-    env = rough_env
-    state = env.state_dict()
-    env.difficulty[:] = 0.5
-    env.goal_reached_ever[:] = False
-    env.goal_reached_ever[0] = True
-    env.episode_length_buf[:] = 10
-    env.goal_dist[:] = env.start_goal_dist * 0.9  # far from the goal: demoted
-    env._update_curriculum(torch.tensor([0, 1]))
-    assert env.difficulty[0] == pytest.approx(0.6) and env.difficulty[1] == pytest.approx(0.4)
-    saved = env.state_dict()
-    env.load_state_dict(state)
-    assert not torch.equal(env.difficulty, saved["difficulty"])
-    env.load_state_dict(saved)
-    assert torch.equal(env.difficulty, saved["difficulty"])

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from legged_ladder.terrain.generator import TerrainSection
 from legged_ladder.utils.config import to_dict
 
 
@@ -17,23 +18,6 @@ class EnvSection:
     episode_length_s: float = 10.0
     seed: int = 1
     send_timeouts: bool = True  # extras["time_outs"] for value bootstrapping
-
-
-@dataclass
-class TerrainSection:
-    kind: str = "rough"  # "flat" | "rough" (boxes and slopes)
-    rough_fraction: float = 0.75  # share of worlds with boxes/slopes, the rest flat
-    num_boxes: int = 12  # static box geoms per world (some tilted into slopes)
-    num_slopes: int = 4  # of those boxes, how many are tilted ramps
-    area_half_size_m: float = 4.0  # boxes are scattered in [-a, a]^2 around the spawn
-    clear_radius_m: float = 0.7  # no box within this distance of the spawn point or the goal
-    box_height_m: tuple[float, float] = (0.03, 0.12)
-    box_size_m: tuple[float, float] = (0.3, 1.0)  # edge length range
-    slope_deg: tuple[float, float] = (5.0, 20.0)
-    friction: float = 1.0
-    curriculum: bool = True  # difficulty in [0, 1] per world: + step on reaching the goal, - step on failing
-    initial_difficulty: float = 0.3
-    curriculum_step: float = 0.1
 
 
 @dataclass

@@ -22,7 +22,7 @@ from legged_ladder.envs.base_config import LeggedEnvCfg
 from legged_ladder.envs.rewards import TableIRewards
 from legged_ladder.robots import anymal_d
 from legged_ladder.sim import SimConfig, Simulator
-from legged_ladder.terrain.rough import GEOM_FIELDS, RoughTerrain, add_rough_geoms
+from legged_ladder.terrain.generator import GEOM_FIELDS, TerrainGenerator
 from legged_ladder.utils.math import (
     quat_from_yaw, quat_rotate_inverse, roll_pitch_from_gravity, wrap_to_pi, yaw_from_quat,
 )
@@ -63,7 +63,6 @@ class LeggedEnv(TableIRewards, VecEnv):
         if self.num_envs < 1:
             raise ValueError(f"num_envs must be >= 1, got {self.num_envs}")
         self.num_actions = 12
-        self._rng = np.random.default_rng(cfg.env.seed)
         self._build_sim()
         self.device = self.sim.device
         self.gen = torch.Generator(device=self.device).manual_seed(int(cfg.env.seed))
@@ -80,7 +79,7 @@ class LeggedEnv(TableIRewards, VecEnv):
     def _build_spec(self):
         """The MjSpec of robot + terrain geoms; subclasses add their own terrain here."""
         spec = anymal_d.build_spec(self.cfg.asset.foot, ground=True)
-        self._terrain_geoms = add_rough_geoms(spec, self.cfg.terrain, self._rng)
+        self.terrain.add_geoms(spec)
         return spec
 
     def _sim_config(self) -> SimConfig:
@@ -94,6 +93,7 @@ class LeggedEnv(TableIRewards, VecEnv):
             raise ValueError(f"unknown control.actuator {self.cfg.control.actuator!r}; available: ['pd']")
         c = self.cfg.control
         actuator = PDActuator(PDConfig(c.stiffness_nm_per_rad, c.damping_nms_per_rad, anymal_d.TORQUE_LIMIT_NM))
+        self.terrain = TerrainGenerator(self.cfg.terrain, self.num_envs, int(self.cfg.env.seed))
         self.mjm = self._build_spec().compile()
         self.sim = Simulator(self.mjm, self._sim_config(), actuator=actuator)
         sim = self.sim
@@ -107,8 +107,7 @@ class LeggedEnv(TableIRewards, VecEnv):
         self._leg_sensors = ([sim.sensor(f"{leg}_thigh_contact") for leg in anymal_d.LEGS]
                              + [sim.sensor(f"{leg}_shank_contact") for leg in anymal_d.LEGS])
         self._base_sensor = sim.sensor("base_contact")
-        self.terrain = RoughTerrain(self.cfg.terrain, sim, self._terrain_geoms,
-                                    torch.Generator(device=sim.device).manual_seed(int(self.cfg.env.seed) + 1))
+        self.terrain.bind(sim, torch.Generator(device=sim.device).manual_seed(int(self.cfg.env.seed) + 1))
 
     def _init_buffers(self) -> None:
         n, dev = self.num_envs, self.device
@@ -128,7 +127,6 @@ class LeggedEnv(TableIRewards, VecEnv):
         self.goal_reached_ever = torch.zeros(n, dtype=torch.bool, device=dev)
         self.goal_dist = z(n)
         self.start_goal_dist = z(n)
-        self.difficulty = torch.full((n,), float(self.cfg.terrain.initial_difficulty), device=dev)
         self.foot_friction = torch.ones(n, 4, device=dev)
         self.added_base_mass = z(n)
         self.external_wrench_base = z(n, 6)
@@ -242,23 +240,13 @@ class LeggedEnv(TableIRewards, VecEnv):
         self.reset_buf = tipped | self.time_out_buf | bad_worlds
         self.time_out_buf &= ~(tipped | bad_worlds)
 
-    def _sample_goals(self, env_ids: torch.Tensor) -> None:
-        c, m = self.cfg.commands, len(env_ids)
-        rand = lambda *s: torch.rand(*s, device=self.device, generator=self.gen)
-        angle = rand(m) * 2 * math.pi
-        lo, hi = c.goal_distance_m
-        dist = lo + (hi - lo) * rand(m)
-        self.goal_pos_w[env_ids, 0] = dist * torch.cos(angle)
-        self.goal_pos_w[env_ids, 1] = dist * torch.sin(angle)
-        self.goal_pos_w[env_ids, 2] = c.goal_base_height_m
-        self.goal_yaw[env_ids] = (rand(m) * 2 - 1) * math.pi
-
-    def _spawn_states(self, env_ids: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    def _spawn_states(self, env_ids: torch.Tensor, yaw: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         s, m = self.cfg.init_state, len(env_ids)
         rand = lambda *sh: torch.rand(*sh, device=self.device, generator=self.gen) * 2 - 1
         qpos = torch.zeros(m, self.sim.nq, device=self.device)
         qpos[:, 2] = s.base_height_m
-        yaw = rand(m) * math.pi if s.random_yaw else torch.zeros(m, device=self.device)
+        if not s.random_yaw:
+            yaw = torch.zeros(m, device=self.device)
         qpos[:, 3:7] = quat_from_yaw(yaw)
         qpos[:, 7:] = self.default_joint_pos + s.joint_pos_noise_rad * rand(m, 12)
         qvel = torch.zeros(m, self.sim.nv, device=self.device)
@@ -271,10 +259,13 @@ class LeggedEnv(TableIRewards, VecEnv):
         if len(env_ids) == 0:
             return
         self._log_episodes(env_ids)
-        self._update_curriculum(env_ids)
-        self._sample_goals(env_ids)
-        self.terrain.sample(env_ids, self.goal_pos_w[env_ids, :2], self.difficulty[env_ids])
-        qpos, qvel = self._spawn_states(env_ids)
+        if self.episode_length_buf[env_ids].max() > 0:  # the very first reset ends no episode
+            self.terrain.end_episodes(env_ids, self.goal_reached_ever[env_ids], self.goal_dist[env_ids],
+                                      self.start_goal_dist[env_ids])
+        c = self.cfg.commands
+        spawn_yaw, self.goal_pos_w[env_ids], self.goal_yaw[env_ids] = self.terrain.reset(
+            env_ids, c.goal_distance_m, c.goal_base_height_m)
+        qpos, qvel = self._spawn_states(env_ids, spawn_yaw)
         self.sim.reset(env_ids, qpos, qvel)
         self._sample_external_wrenches(env_ids)
         self.actions[env_ids] = 0.0
@@ -288,24 +279,13 @@ class LeggedEnv(TableIRewards, VecEnv):
         for total in self.episode_sums.values():
             total[env_ids] = 0.0
 
-    def _update_curriculum(self, env_ids: torch.Tensor) -> None:
-        """legged_gym-style: harder terrain after reaching the goal, easier after ending far from it."""
-        t = self.cfg.terrain
-        if not t.curriculum or self.episode_length_buf[env_ids].max() == 0:
-            return  # the very first reset has no finished episode
-        up = self.goal_reached_ever[env_ids]
-        down = ~up & (self.goal_dist[env_ids] > 0.5 * self.start_goal_dist[env_ids])
-        step = t.curriculum_step
-        self.difficulty[env_ids] = (self.difficulty[env_ids] + step * up.float() - step * down.float()).clamp(0, 1)
-
     def _log_episodes(self, env_ids: torch.Tensor) -> None:
         log = self.extras.setdefault("log", {})
         for name, total in self.episode_sums.items():
             log[f"Episode_Reward/{name}"] = total[env_ids].mean() / self.cfg.env.episode_length_s
         log["Metrics/goal_reached"] = self.goal_reached_ever[env_ids].float().mean()
         log["Metrics/final_goal_distance_m"] = self.goal_dist[env_ids].mean()
-        log["Terrain/mean_difficulty"] = self.difficulty.mean()
-        log["Terrain/rough_share"] = (~self.terrain.flat).float().mean()
+        log.update(self.terrain.stats())
         log["Sim/bad_world_resets"] = self.bad_world_resets.float()
 
     # ----------------------------------------------------------------------------- randomization
@@ -440,14 +420,9 @@ class LeggedEnv(TableIRewards, VecEnv):
 
     # ------------------------------------------------------------------------ checkpointed state
     def state_dict(self) -> dict:
-        """Env state that must survive --resume (the curriculum's difficulty levels)."""
-        return {"difficulty": self.difficulty.detach().cpu().clone()}
+        """Env state that must survive --resume: the terrain curriculum."""
+        return {"terrain": self.terrain.state_dict()}
 
     def load_state_dict(self, state: dict) -> None:
-        difficulty = state["difficulty"].to(self.device)
-        if difficulty.shape != self.difficulty.shape:
-            # another env count (e.g. play.py with 16 envs): draw levels from the checkpoint's distribution
-            pick = torch.randint(len(difficulty), (self.num_envs,), device=self.device, generator=self.gen)
-            difficulty = difficulty[pick]
-        self.difficulty[:] = difficulty
+        self.terrain.load_state_dict(state["terrain"])
 

@@ -66,10 +66,13 @@ def register_foot(foot: FootSpec) -> None:
     FOOTS[foot.name] = foot
 
 
+TERRAIN_GROUP = 2  # geom group of all terrain geoms: the height scan's rays see this group only
+
+
 def add_flat_ground(spec: mujoco.MjSpec, friction: float = 1.0) -> None:
     """An infinite ground plane at z = 0 that the robot collides with."""
     spec.worldbody.add_geom(
-        name="ground", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05],
+        name="ground", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05], group=TERRAIN_GROUP,
         contype=TERRAIN_CONTYPE, conaffinity=TERRAIN_CONAFFINITY, friction=[friction, 0.005, 0.0001],
         rgba=[0.5, 0.55, 0.6, 1])
     spec.worldbody.add_light(name="sun", pos=[0, 0, 6], dir=[0.3, 0.3, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL,

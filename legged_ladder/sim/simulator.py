@@ -19,6 +19,7 @@ import torch
 import warp as wp
 
 from legged_ladder.actuators import ActuatorModel, PDActuator
+from legged_ladder.utils.math import quat_to_mat
 
 wp.config.log_level = logging.WARNING  # warp logs a line per kernel module otherwise
 wp.init()
@@ -164,6 +165,7 @@ class Simulator:
         self.cvel = t(d.cvel)  # [N, nbody, 6] (angular, linear) at subtree_com of the body's root, world frame
         self.subtree_com = t(d.subtree_com)  # [N, nbody, 3]
         self.site_xpos = t(d.site_xpos)
+        self.geom_xpos, self.geom_xmat = t(d.geom_xpos), t(d.geom_xmat)  # [N, ngeom, 3], [N, ngeom, 3, 3]
         self.xfrc_applied = t(d.xfrc_applied)  # [N, nbody, 6] (force, torque) in the world frame
         self.sensordata = t(d.sensordata)  # [N, nsensordata]
         self.overflow = t(d.overflow)  # [N] OverflowType bits
@@ -207,6 +209,16 @@ class Simulator:
             raise ValueError(f"model field {name!r} is not per-world; add it to SimConfig.batched_fields "
                              f"(now {list(self.batched_fields)})")
         return wp.to_torch(getattr(self.model, name))
+
+    def sync_static_geoms(self, env_ids: torch.Tensor, geom_ids: torch.Tensor) -> None:
+        """Copies edited ``geom_pos``/``geom_quat`` of world-attached geoms into the world poses.
+
+        MuJoCo-Warp computes the pose of static (world-body) geoms once, in make_data, and never from
+        geom_pos again: a per-world terrain that moves them must call this for the geoms it moved.
+        """
+        rows, cols = env_ids[:, None], geom_ids[None, :]
+        self.geom_xpos[rows, cols] = self.model_field("geom_pos")[rows, cols]
+        self.geom_xmat[rows, cols] = quat_to_mat(self.model_field("geom_quat")[rows, cols])
 
     def set_const(self, groups: int = int(mjw.SetConstGroup.ALL)) -> None:
         """Propagates edited model fields to their derived constants (mass -> invweight, size -> aabb)."""
@@ -267,8 +279,9 @@ class Simulator:
         """Resets the worlds ``env_ids`` (indices or a [num_envs] bool mask) to the given states.
 
         ``qpos`` is [k, nq] (or [nq], broadcast), ``qvel`` [k, nv] (default zero). Everything else of those
-        worlds (contacts, warm start, applied forces, overflow flags, time) is cleared; other worlds keep
+        worlds (contacts, warm start, ctrl, qfrc_applied, overflow flags, time) is cleared; other worlds keep
         their state. Derived quantities (body poses, sensors) are recomputed for all worlds.
+        (mujoco_warp's reset_data keeps ``xfrc_applied`` and static geom poses: the caller owns those.)
         """
         env_ids = torch.as_tensor(env_ids, device=self.device)
         if env_ids.dtype == torch.bool:

@@ -15,11 +15,11 @@ import numpy as np
 import torch
 
 from legged_ladder.robots.anymal_d import TERRAIN_CONAFFINITY, TERRAIN_CONTYPE
+from legged_ladder.terrain.ladder import TERRAIN_GROUP
 
 BOX_HALF_HEIGHT_M = 0.25
 SLOPE_HALF_LENGTH_M = 0.6  # a ramp rises over 0.6 m to at most 0.6 sin(20 deg) = 0.2 m, then drops
 PARKED_Z_M = -20.0
-GEOM_FIELDS = ("geom_pos", "geom_quat")
 
 
 def add_rough_geoms(spec: mujoco.MjSpec, cfg, rng: np.random.Generator) -> list[str]:
@@ -33,7 +33,7 @@ def add_rough_geoms(spec: mujoco.MjSpec, cfg, rng: np.random.Generator) -> list[
             size = [0.5 * rng.uniform(*cfg.box_size_m), 0.5 * rng.uniform(*cfg.box_size_m), BOX_HALF_HEIGHT_M]
         name = f"terrain_{'slope' if slope else 'box'}_{i}"
         spec.worldbody.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_BOX, size=size,
-                                pos=[0, 0, PARKED_Z_M], contype=TERRAIN_CONTYPE,
+                                pos=[0, 0, PARKED_Z_M], contype=TERRAIN_CONTYPE, group=TERRAIN_GROUP,
                                 conaffinity=TERRAIN_CONAFFINITY, friction=[cfg.friction, 0.005, 0.0001],
                                 rgba=[0.45, 0.4, 0.35, 1] if not slope else [0.4, 0.45, 0.35, 1])
         names.append(name)
@@ -57,13 +57,21 @@ class RoughTerrain:
     def _rand(self, *shape) -> torch.Tensor:
         return torch.rand(*shape, device=self.sim.device, generator=self.gen)
 
-    def sample(self, env_ids: torch.Tensor, goals_xy: torch.Tensor, difficulty: torch.Tensor) -> None:
-        """New terrain for ``env_ids``: rough with probability ``rough_fraction``, scaled by ``difficulty``
-        in [0, 1] (box height and slope angle); nothing within ``clear_radius_m`` of the spawn or goal."""
+    def park(self, env_ids: torch.Tensor) -> None:
+        """Moves the boxes of ``env_ids`` out of reach (those worlds carry another terrain type)."""
+        ids = env_ids[:, None].expand(-1, len(self.geom_ids))
+        self.geom_pos[ids, self.geom_ids[None].expand_as(ids), 2] = PARKED_Z_M
+        self.flat[env_ids] = False
+
+    def sample(self, env_ids: torch.Tensor, goals_xy: torch.Tensor, difficulty: torch.Tensor,
+               flat_fraction: float = 0.0) -> None:
+        """New terrain for ``env_ids``: flat with probability ``flat_fraction``, else boxes and slopes
+        scaled by ``difficulty`` in [0, 1] (box height and slope angle); nothing within
+        ``clear_radius_m`` of the spawn or the goal."""
         cfg, k, m = self.cfg, len(self.geom_ids), len(env_ids)
         if m == 0:
             return
-        rough = self._rand(m) < (cfg.rough_fraction if cfg.kind == "rough" else 0.0)
+        rough = self._rand(m) >= flat_fraction
         self.flat[env_ids] = ~rough
         tries = 8
         xy = (self._rand(m, k, tries, 2) * 2 - 1) * cfg.area_half_size_m

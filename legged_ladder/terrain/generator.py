@@ -1,0 +1,139 @@
+"""Per-world terrain of the legged envs: rough boxes/slopes or a ladder with its platform, by curriculum.
+
+Each world's sample lives in batched geom fields (its own boxes, ladder and platform), re-sampled when
+the world resets; goals and spawn poses follow the sample (ladder worlds: goal on the platform top).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+import torch
+
+from legged_ladder.terrain.curriculum import TerrainCurriculum
+from legged_ladder.terrain.ladder import LadderRanges, LadderTerrain, add_ladder_geoms, sample_ladders
+from legged_ladder.terrain.rough import RoughTerrain, add_rough_geoms
+from legged_ladder.utils.math import quat_rotate_inverse, wrap_to_pi
+
+# batched model fields the terrain writes (set_const's derived bounds come with geom_size)
+GEOM_FIELDS = ("geom_pos", "geom_quat", "geom_size")
+
+
+@dataclass
+class TerrainSection:
+    """Terrain config: the mix of types, the curriculum, rough-terrain and ladder ranges."""
+
+    ladder_fraction: float = 0.0  # share of worlds with a ladder (the rest rough); fixed per world
+    flat_fraction: float = 0.25  # share of rough-type resets that come out flat (no boxes)
+    curriculum: bool = True
+    num_levels: int = 10
+    initial_max_level: int = 3  # envs start at random levels 0..this
+    failure_distance_fraction: float = 0.5  # demote when the episode ends farther than this x start distance
+    # rough: boxes and slopes
+    num_boxes: int = 12
+    num_slopes: int = 4
+    area_half_size_m: float = 4.0
+    clear_radius_m: float = 0.7
+    box_height_m: tuple[float, float] = (0.03, 0.15)  # top height; the upper bound scales with the level
+    box_size_m: tuple[float, float] = (0.3, 1.0)
+    slope_deg: tuple[float, float] = (5.0, 25.0)
+    friction: float = 1.0
+    # ladders
+    ladder: LadderRanges = field(default_factory=LadderRanges)
+    ladder_spawn_yaw_deg: float = 45.0  # ladder worlds: spawn facing the ladder +- this
+
+
+class TerrainGenerator:
+    def __init__(self, cfg: TerrainSection, num_envs: int, seed: int):
+        self.cfg, self.num_envs = cfg, num_envs
+        self._rng = np.random.default_rng(seed)
+        self.has_ladders = cfg.ladder_fraction > 0
+
+    def add_geoms(self, spec: mujoco.MjSpec) -> None:
+        self._rough_names = add_rough_geoms(spec, self.cfg, self._rng)
+        self._ladder_names = add_ladder_geoms(spec, self.cfg.ladder.max_rungs, self.cfg.friction) \
+            if self.has_ladders else None
+
+    def bind(self, sim, gen: torch.Generator) -> None:
+        self.sim, self.gen, dev = sim, gen, sim.device
+        self.rough = RoughTerrain(self.cfg, sim, self._rough_names, gen)
+        self.ladder = LadderTerrain(sim, self._ladder_names, self.cfg.ladder.max_rungs) if self.has_ladders else None
+        self.curriculum = TerrainCurriculum(self.num_envs, self.cfg.num_levels, self.cfg.ladder_fraction,
+                                            self.cfg.initial_max_level, self.cfg.curriculum, dev, gen)
+        self.flat = self.rough.flat  # delta_f: flat ground (rough-type worlds without boxes)
+        self.geom_ids = self.rough.geom_ids if self.ladder is None else torch.cat([self.rough.geom_ids,
+                                                                                   self.ladder.all_ids])
+
+    @property
+    def is_ladder(self) -> torch.Tensor:
+        return self.curriculum.is_ladder
+
+    def _rand(self, *shape) -> torch.Tensor:
+        return torch.rand(*shape, device=self.sim.device, generator=self.gen)
+
+    def reset(self, env_ids: torch.Tensor, goal_distance_m: tuple[float, float], goal_base_height_m: float):
+        """New terrain for ``env_ids``; returns (spawn_yaw [m], goal_pos_w [m, 3], goal_yaw [m])."""
+        m, cfg = len(env_ids), self.cfg
+        progress = self.curriculum.progress(env_ids)
+        ladder = self.is_ladder[env_ids]
+        # rough-type goals: a random point at a random distance; random spawn heading
+        angle = self._rand(m) * 2 * math.pi
+        lo, hi = goal_distance_m
+        dist = lo + (hi - lo) * self._rand(m)
+        goal = torch.stack([dist * torch.cos(angle), dist * torch.sin(angle),
+                            torch.full_like(dist, goal_base_height_m)], -1)
+        goal_yaw = (self._rand(m) * 2 - 1) * math.pi
+        spawn_yaw = (self._rand(m) * 2 - 1) * math.pi
+        rough_ids = env_ids[~ladder]
+        if len(rough_ids):
+            self.rough.sample(rough_ids, goal[~ladder, :2], progress[~ladder],
+                              flat_fraction=cfg.flat_fraction)
+        if self.has_ladders:
+            lad_ids = env_ids[ladder]
+            self.ladder.park(env_ids[~ladder])
+            if len(lad_ids):
+                self.rough.park(lad_ids)
+                batch = sample_ladders(cfg.ladder, progress[ladder], self.gen)
+                self.ladder.place(lad_ids, batch)
+                plat = batch.platform_top_center()
+                plat[:, 2] += goal_base_height_m
+                goal[ladder] = plat
+                goal_yaw[ladder] = 0.0  # facing on, away from the ladder
+                spread = math.radians(cfg.ladder_spawn_yaw_deg)
+                spawn_yaw[ladder] = (self._rand(len(lad_ids)) * 2 - 1) * spread
+            self.sim.set_const()  # rung sizes changed: bounding boxes
+        self.sim.sync_static_geoms(env_ids, self.geom_ids)
+        return spawn_yaw, goal, goal_yaw
+
+    def end_episodes(self, env_ids: torch.Tensor, reached: torch.Tensor, final_dist: torch.Tensor,
+                     start_dist: torch.Tensor) -> None:
+        failed = final_dist > self.cfg.failure_distance_fraction * start_dist
+        self.curriculum.update(env_ids, reached, failed)
+
+    # ---------------------------------------------------------------------------- observations
+    def ladder_state(self) -> torch.Tensor:
+        """s_l [N, 6]: present, L_theta (rad), L_width, L_radius, L_space, number of rungs."""
+        if self.ladder is None:
+            return torch.zeros(self.num_envs, 6, device=self.sim.device)
+        return self.ladder.state_vector()
+
+    def ladder_pose_b(self, base_pos: torch.Tensor, base_quat: torch.Tensor, base_yaw: torch.Tensor) -> torch.Tensor:
+        """p_l [N, 4]: bottom rung position in the base frame and the ladder's yaw relative to the base."""
+        if self.ladder is None:
+            return torch.zeros(self.num_envs, 4, device=self.sim.device)
+        pos_w, yaw_w = self.ladder.bottom_rung_w()
+        on = self.ladder.present.float()[:, None]
+        pos_b = quat_rotate_inverse(base_quat, pos_w - base_pos)
+        return torch.cat([pos_b, wrap_to_pi(yaw_w - base_yaw)[:, None]], -1) * on
+
+    def stats(self) -> dict[str, torch.Tensor]:
+        return self.curriculum.stats()
+
+    def state_dict(self) -> dict:
+        return {"curriculum": self.curriculum.state_dict()}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.curriculum.load_state_dict(state["curriculum"], self.gen)

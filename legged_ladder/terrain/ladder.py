@@ -1,0 +1,288 @@
+"""Ladders leaning on an end platform, parameterized as in the paper: length ``L_len``, inclination
+``L_theta`` (from the ground), width ``L_width``, inter-rung spacing ``L_space`` and rung radius
+``L_radius``; one sample per world in batched geom fields.
+
+Geometry (world frame of a world): the ladder's foot is on the ground at x = ``foot_x``, it rises in +x
+at ``L_theta``; rung k (k = 1..n, n = ceil(L_len / L_space) - 1) sits k * L_space along the ladder from
+its foot; two rails run the ladder's length at y = +-(L_width/2 + rail half width). The end platform (the
+"wooden boxes" the robot dismounts onto) has its top at the ladder's top height and its near edge a gap
+of ``platform_gap`` beyond the ladder's top, in [min_clearance(L_theta), 0.15 m].
+
+Rungs: MuJoCo has no elliptic cylinder, so a training rung is a "stadium" of primitives: two cylinders
+of radius b (the minor semi-axis, 2.5 cm) at +-(a - b) plus a box between them, which has the requested
+semi-axes a (horizontal) and b (vertical) and flat top/bottom faces; with a = b it is one cylinder
+(evaluation rungs). Primitive pairs keep the foot-rung collision on MuJoCo's fast primitive paths
+rather than GJK on a mesh, and per-world sizes only need set_const(FIXED) (bounding boxes).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+import torch
+
+from legged_ladder.robots.anymal_d import TERRAIN_CONAFFINITY, TERRAIN_CONTYPE, TERRAIN_GROUP
+PARKED_Z_M = -20.0
+RAIL_HALF_WIDTH_M, RAIL_HALF_DEPTH_M = 0.015, 0.03
+RAIL_HALF_LENGTH_M = 1.6  # rails are fixed 3.2 m boxes: a shorter ladder's rails run on below ground
+PLATFORM_HALF_SIZE_M = (0.75, 1.0, 1.6)  # 1.5 m deep, 2 m wide; its top is set to the ladder's top
+MAX_PLATFORM_GAP_M = 0.15  # paper: ladders are randomly offset from the platform by up to 15 cm
+_CYL_QUAT_Y = (math.sqrt(0.5), -math.sqrt(0.5), 0.0, 0.0)  # turns a cylinder's z axis onto world y
+
+
+@dataclass(frozen=True)
+class LadderParams:
+    """One ladder. Lengths in m, angle in degrees from the ground; ``rung_major_m`` is the horizontal
+    semi-axis of the rung (= L_radius for cylinders), ``rung_minor_m`` the vertical one."""
+
+    length_m: float = 1.8
+    theta_deg: float = 90.0
+    width_m: float = 1.0
+    spacing_m: float = 0.30
+    rung_major_m: float = 0.025
+    rung_minor_m: float = 0.025
+    platform_gap_m: float = 0.10
+    foot_x_m: float = 1.2
+
+    def __post_init__(self):
+        errors = []
+        if not 0.0 < self.theta_deg <= 90.0:
+            errors.append(f"theta_deg={self.theta_deg} must be in (0, 90]")
+        for name in ("length_m", "width_m", "spacing_m", "rung_major_m", "rung_minor_m"):
+            if getattr(self, name) <= 0:
+                errors.append(f"{name}={getattr(self, name)} must be positive")
+        if self.rung_major_m < self.rung_minor_m:
+            errors.append(f"rung_major_m={self.rung_major_m} must be >= rung_minor_m={self.rung_minor_m}")
+        if self.spacing_m <= 2 * self.rung_minor_m:
+            errors.append(f"spacing_m={self.spacing_m} must exceed the rung diameter {2 * self.rung_minor_m}")
+        if self.length_m <= self.spacing_m:
+            errors.append(f"length_m={self.length_m} must exceed spacing_m={self.spacing_m} (no rung fits)")
+        if not 0.0 <= self.platform_gap_m <= MAX_PLATFORM_GAP_M:
+            errors.append(f"platform_gap_m={self.platform_gap_m} must be in [0, {MAX_PLATFORM_GAP_M}]")
+        if errors:
+            raise ValueError("invalid ladder: " + "; ".join(errors))
+
+    @property
+    def num_rungs(self) -> int:
+        return num_rungs(self.length_m, self.spacing_m)
+
+    @property
+    def direction(self) -> np.ndarray:
+        t = math.radians(self.theta_deg)
+        return np.array([math.cos(t), 0.0, math.sin(t)])
+
+    def rung_centers(self) -> np.ndarray:
+        """[n, 3] world positions of the rung axes, bottom rung first."""
+        k = np.arange(1, self.num_rungs + 1)[:, None]
+        return np.array([self.foot_x_m, 0.0, 0.0]) + k * self.spacing_m * self.direction
+
+    @property
+    def top(self) -> np.ndarray:
+        return np.array([self.foot_x_m, 0.0, 0.0]) + self.length_m * self.direction
+
+
+def num_rungs(length_m, spacing_m):
+    """Rungs at k * spacing for k = 1.. while strictly below the ladder's top: ceil(L_len / L_space) - 1
+    (the paper's 1.8 m ladder at 30 cm spacing has five)."""
+    if isinstance(length_m, torch.Tensor):
+        return torch.ceil(length_m / spacing_m - 1e-6).long() - 1
+    return int(math.ceil(length_m / spacing_m - 1e-6)) - 1
+
+
+def min_platform_clearance_m(theta_deg, clearance_at_90_m: float = 0.08, from_deg: float = 45.0):
+    """Least gap between the ladder's top and the platform: 0 up to ``from_deg``, growing linearly to
+    ``clearance_at_90_m`` at a vertical ladder, where the feet need room to hook behind the top rung."""
+    frac = (theta_deg - from_deg) / (90.0 - from_deg)
+    if isinstance(frac, torch.Tensor):
+        return clearance_at_90_m * frac.clamp(0.0, 1.0)
+    return clearance_at_90_m * min(max(frac, 0.0), 1.0)
+
+
+@dataclass
+class LadderRanges:
+    """Training ladders by curriculum progress p in [0, 1] (0 easiest): angle and length are drawn from
+    [easy, lerp(easy, hard, p)], the rung's major semi-axis is lerp(easy, hard, p) (a cylinder at p = 1)."""
+
+    theta_deg: tuple[float, float] = (60.0, 90.0)
+    length_m: tuple[float, float] = (1.0, 3.0)
+    rung_major_m: tuple[float, float] = (0.06, 0.025)
+    rung_minor_m: float = 0.025
+    width_m: tuple[float, float] = (0.8, 1.3)
+    spacing_m: tuple[float, float] = (0.25, 0.35)
+    foot_x_m: tuple[float, float] = (1.0, 1.6)  # distance of the ladder's foot ahead of the spawn point
+    clearance_at_90_m: float = 0.08
+    max_rungs: int = 12  # rung slots in the model (3 m / 0.25 m -> 11)
+
+
+def add_ladder_geoms(spec: mujoco.MjSpec, max_rungs: int, friction: float = 1.0) -> dict[str, list[str]]:
+    """Adds the parked ladder geoms (rung stadium parts, rails, platform); returns their names by role."""
+    kw = dict(contype=TERRAIN_CONTYPE, conaffinity=TERRAIN_CONAFFINITY, group=TERRAIN_GROUP,
+              friction=[friction, 0.005, 0.0001], pos=[0, 0, PARKED_Z_M])
+    wood, steel = [0.6, 0.45, 0.3, 1], [0.7, 0.7, 0.75, 1]
+    names = {"rung_cyl_a": [], "rung_cyl_b": [], "rung_box": [], "rail": [], "platform": []}
+    for i in range(max_rungs):
+        for part in ("a", "b"):
+            name = f"ladder_rung{i}_cyl_{part}"
+            spec.worldbody.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[0.025, 0.5, 0],
+                                    quat=list(_CYL_QUAT_Y), rgba=steel, **kw)
+            names[f"rung_cyl_{part}"].append(name)
+        name = f"ladder_rung{i}_box"
+        spec.worldbody.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.01, 0.5, 0.025], rgba=steel, **kw)
+        names["rung_box"].append(name)
+    for side in ("left", "right"):
+        name = f"ladder_rail_{side}"
+        spec.worldbody.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_BOX,
+                                size=[RAIL_HALF_LENGTH_M, RAIL_HALF_WIDTH_M, RAIL_HALF_DEPTH_M], rgba=steel, **kw)
+        names["rail"].append(name)
+    spec.worldbody.add_geom(name="ladder_platform", type=mujoco.mjtGeom.mjGEOM_BOX, size=list(PLATFORM_HALF_SIZE_M),
+                            rgba=wood, **kw)
+    names["platform"].append("ladder_platform")
+    return names
+
+
+@dataclass
+class LadderBatch:
+    """Ladder parameters of a batch of worlds (torch tensors [m]); angles in degrees."""
+
+    length_m: torch.Tensor
+    theta_deg: torch.Tensor
+    width_m: torch.Tensor
+    spacing_m: torch.Tensor
+    rung_major_m: torch.Tensor
+    rung_minor_m: torch.Tensor
+    platform_gap_m: torch.Tensor
+    foot_x_m: torch.Tensor
+
+    @property
+    def direction(self) -> torch.Tensor:
+        t = torch.deg2rad(self.theta_deg)
+        return torch.stack([torch.cos(t), torch.zeros_like(t), torch.sin(t)], -1)
+
+    @property
+    def num_rungs(self) -> torch.Tensor:
+        return num_rungs(self.length_m, self.spacing_m)
+
+    def foot(self) -> torch.Tensor:
+        return torch.stack([self.foot_x_m, torch.zeros_like(self.foot_x_m), torch.zeros_like(self.foot_x_m)], -1)
+
+    def top(self) -> torch.Tensor:
+        return self.foot() + self.length_m[:, None] * self.direction
+
+    def rung_centers(self, max_rungs: int) -> torch.Tensor:
+        """[m, max_rungs, 3]; slots beyond a ladder's rung count hold positions past its top."""
+        k = torch.arange(1, max_rungs + 1, device=self.length_m.device, dtype=torch.float32)
+        return self.foot()[:, None] + (k[None, :, None] * self.spacing_m[:, None, None]) * self.direction[:, None]
+
+    def platform_top_center(self) -> torch.Tensor:
+        """Middle of the platform's top face."""
+        top = self.top()
+        x = top[:, 0] + self.platform_gap_m + PLATFORM_HALF_SIZE_M[0]
+        return torch.stack([x, torch.zeros_like(x), top[:, 2]], -1)
+
+
+def sample_ladders(ranges: LadderRanges, progress: torch.Tensor, gen: torch.Generator) -> LadderBatch:
+    """Training ladders for curriculum progress ``progress`` [m] in [0, 1]."""
+    dev, m = progress.device, progress.shape[0]
+    u = lambda: torch.rand(m, device=dev, generator=gen)
+    lerp = lambda lo_hi, p: lo_hi[0] + (lo_hi[1] - lo_hi[0]) * p
+    p = progress.clamp(0, 1)
+    theta = lerp(ranges.theta_deg, p * u())
+    length = lerp(ranges.length_m, p * u())
+    spacing = lerp(ranges.spacing_m, u())
+    gap_lo = min_platform_clearance_m(theta, ranges.clearance_at_90_m)
+    return LadderBatch(
+        length_m=torch.maximum(length, spacing * 1.01 + 1e-3), theta_deg=theta, width_m=lerp(ranges.width_m, u()),
+        spacing_m=spacing, rung_major_m=lerp(ranges.rung_major_m, p),
+        rung_minor_m=torch.full((m,), ranges.rung_minor_m, device=dev),
+        platform_gap_m=gap_lo + (MAX_PLATFORM_GAP_M - gap_lo) * u(), foot_x_m=lerp(ranges.foot_x_m, u()))
+
+
+def stack_params(params: list[LadderParams], device) -> LadderBatch:
+    """A LadderBatch from explicit (validated) LadderParams, e.g. for evaluation grids and tests."""
+    t = lambda name: torch.tensor([getattr(p, name) for p in params], dtype=torch.float32, device=device)
+    return LadderBatch(**{name: t(name) for name in LadderBatch.__dataclass_fields__})
+
+
+class LadderTerrain:
+    """Writes ladder samples of chosen worlds into the batched geom fields (and parks them)."""
+
+    def __init__(self, sim, names: dict[str, list[str]], max_rungs: int):
+        self.sim, self.max_rungs = sim, max_rungs
+        dev = sim.device
+        ids = lambda role: torch.tensor([sim.geom_id(n) for n in names[role]], device=dev, dtype=torch.long)
+        self.cyl_a, self.cyl_b, self.box = ids("rung_cyl_a"), ids("rung_cyl_b"), ids("rung_box")
+        self.rails, self.platform = ids("rail"), ids("platform")
+        self.all_ids = torch.cat([self.cyl_a, self.cyl_b, self.box, self.rails, self.platform])
+        self.geom_pos, self.geom_quat = sim.model_field("geom_pos"), sim.model_field("geom_quat")
+        self.geom_size = sim.model_field("geom_size")
+        n = sim.num_envs
+        z = lambda: torch.zeros(n, device=dev)
+        self.present = torch.zeros(n, dtype=torch.bool, device=dev)
+        self.params = LadderBatch(z(), z(), z(), z(), z(), z(), z(), z())
+
+    def park(self, env_ids: torch.Tensor) -> None:
+        self.present[env_ids] = False
+        ids = env_ids[:, None].expand(-1, len(self.all_ids))
+        self.geom_pos[ids, self.all_ids[None].expand_as(ids), 2] = PARKED_Z_M
+
+    def place(self, env_ids: torch.Tensor, lad: LadderBatch) -> None:
+        """Puts ladder ``lad`` (a batch of len(env_ids)) into worlds ``env_ids``. Call sim.set_const()
+        (FIXED group) afterwards: rung sizes changed."""
+        m, r = len(env_ids), self.max_rungs
+        if m == 0:
+            return
+        self.present[env_ids] = True
+        for name in LadderBatch.__dataclass_fields__:
+            getattr(self.params, name)[env_ids] = getattr(lad, name)
+        centers = lad.rung_centers(r)  # [m, r, 3]
+        used = torch.arange(r, device=env_ids.device)[None] < lad.num_rungs[:, None]
+        a, b, half_w = lad.rung_major_m[:, None], lad.rung_minor_m[:, None], 0.5 * lad.width_m[:, None]
+        offset = (a - b).expand(m, r)
+        ex = torch.zeros(m, r, 3, device=env_ids.device)
+        ex[..., 0] = offset
+        rows = env_ids[:, None].expand(m, r)
+        park = lambda pos, keep: torch.where(keep[..., None], pos, pos.new_tensor([0.0, 0.0, PARKED_Z_M]))
+        for ids, sign in ((self.cyl_a, 1.0), (self.cyl_b, -1.0)):
+            cols = ids[None].expand(m, r)
+            self.geom_pos[rows, cols] = park(centers + sign * ex, used)
+            self.geom_size[rows, cols, 0] = b.expand(m, r)
+            self.geom_size[rows, cols, 1] = half_w.expand(m, r)
+        cols = self.box[None].expand(m, r)
+        self.geom_pos[rows, cols] = park(centers, used & (offset > 1e-4))
+        self.geom_size[rows, cols, 0] = offset.clamp(min=1e-4)
+        self.geom_size[rows, cols, 1] = half_w.expand(m, r)
+        self.geom_size[rows, cols, 2] = b.expand(m, r)
+        # rails: fixed-length boxes along the ladder with their top end at the ladder's top
+        d, top = lad.direction, lad.top()
+        rail_center = top - RAIL_HALF_LENGTH_M * d
+        quat = _quat_pitch(-torch.deg2rad(lad.theta_deg))
+        for k, side in enumerate((1.0, -1.0)):
+            pos = rail_center.clone()
+            pos[:, 1] = side * (half_w[:, 0] + RAIL_HALF_WIDTH_M)
+            self.geom_pos[env_ids, self.rails[k]] = pos
+            self.geom_quat[env_ids, self.rails[k]] = quat
+        plat = lad.platform_top_center()
+        plat[:, 2] -= PLATFORM_HALF_SIZE_M[2]
+        self.geom_pos[env_ids, self.platform[0]] = plat
+
+    def state_vector(self) -> torch.Tensor:
+        """The paper's ladder state s_l: [present, L_theta (rad), L_width, L_radius, L_space, n_rungs]
+        (zeros without a ladder); L_radius is the rung's horizontal semi-axis (its radius for cylinders)."""
+        p, on = self.params, self.present.float()
+        return torch.stack([on, torch.deg2rad(p.theta_deg) * on, p.width_m * on, p.rung_major_m * on,
+                            p.spacing_m * on, p.num_rungs.clamp(min=0).float() * on], -1)
+
+    def bottom_rung_w(self) -> tuple[torch.Tensor, torch.Tensor]:
+        """World position of the bottom rung's centre and the ladder's yaw (it climbs along +x: yaw 0)."""
+        p = self.params
+        pos = p.foot() + p.spacing_m[:, None] * p.direction
+        return pos, torch.zeros_like(p.length_m)
+
+
+def _quat_pitch(pitch: torch.Tensor) -> torch.Tensor:
+    """(w, x, y, z) of a rotation by ``pitch`` about y."""
+    z = torch.zeros_like(pitch)
+    return torch.stack([torch.cos(0.5 * pitch), z, torch.sin(0.5 * pitch), z], -1)

@@ -1,0 +1,158 @@
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from legged_ladder.terrain.curriculum import TerrainCurriculum
+from legged_ladder.terrain.height_scan import HeightScanner
+from legged_ladder.terrain.ladder import (
+    MAX_PLATFORM_GAP_M, PLATFORM_HALF_SIZE_M, LadderParams, LadderRanges, min_platform_clearance_m,
+    sample_ladders, stack_params,
+)
+from legged_ladder.utils.math import quat_from_yaw
+
+
+@pytest.mark.parametrize("length, theta, spacing", [(1.8, 90.0, 0.30), (3.0, 70.0, 0.275), (1.0, 60.0, 0.325)])
+def test_rung_centres_lie_on_the_ladder_line(length, theta, spacing):
+    p = LadderParams(length_m=length, theta_deg=theta, spacing_m=spacing)
+    c = p.rung_centers()
+    d = np.array([math.cos(math.radians(theta)), 0, math.sin(math.radians(theta))])
+    np.testing.assert_allclose(c[0], [p.foot_x_m, 0, 0] + spacing * d, atol=1e-3)
+    np.testing.assert_allclose(np.diff(c, axis=0), np.tile(spacing * d, (len(c) - 1, 1)), atol=1e-3)
+    assert np.all(np.linalg.norm(c - [p.foot_x_m, 0, 0], axis=1) < length)
+
+
+def test_number_of_rungs_follows_length_over_spacing():
+    assert LadderParams(length_m=1.8, spacing_m=0.30).num_rungs == 5  # the paper's real ladder
+    assert LadderParams(length_m=2.0, spacing_m=0.30).num_rungs == 6
+    assert LadderParams(length_m=3.0, spacing_m=0.275).num_rungs == 10
+
+
+def test_invalid_ladders_get_clear_errors():
+    with pytest.raises(ValueError, match="rung_minor_m=-0.01 must be positive"):
+        LadderParams(rung_minor_m=-0.01, rung_major_m=0.02)
+    with pytest.raises(ValueError, match=r"theta_deg=95 must be in \(0, 90\]"):
+        LadderParams(theta_deg=95)
+    with pytest.raises(ValueError, match="spacing_m=0.04 must exceed the rung diameter 0.05"):
+        LadderParams(spacing_m=0.04)
+    with pytest.raises(ValueError, match="platform_gap_m=0.2"):
+        LadderParams(platform_gap_m=0.2)
+
+
+def test_platform_offset_range_and_clearance_rule():
+    gen = torch.Generator().manual_seed(0)
+    lad = sample_ladders(LadderRanges(), torch.rand(2000, generator=gen), gen)
+    gap, clear = lad.platform_gap_m, min_platform_clearance_m(lad.theta_deg)
+    assert (gap >= 0).all() and (gap <= MAX_PLATFORM_GAP_M + 1e-6).all()
+    assert (gap >= clear - 1e-6).all()
+    assert min_platform_clearance_m(90.0) > min_platform_clearance_m(70.0) > min_platform_clearance_m(45.0) == 0
+    # the platform's near edge is `gap` beyond the ladder's top, its top face at the top's height
+    plat = lad.platform_top_center()
+    torch.testing.assert_close(plat[:, 0] - PLATFORM_HALF_SIZE_M[0] - lad.top()[:, 0], gap)
+    torch.testing.assert_close(plat[:, 2], lad.top()[:, 2])
+
+
+def test_elliptic_rungs_shrink_to_cylinders_at_the_hardest_level():
+    gen = torch.Generator().manual_seed(0)
+    easy = sample_ladders(LadderRanges(), torch.zeros(5), gen)
+    hard = sample_ladders(LadderRanges(), torch.ones(5), gen)
+    assert torch.allclose(easy.rung_major_m, torch.full((5,), 0.06))
+    assert torch.allclose(hard.rung_major_m, hard.rung_minor_m) and torch.allclose(hard.rung_minor_m, torch.full((5,), 0.025))
+
+
+def _place(env, params):
+    ids = torch.tensor([0])
+    env.terrain.ladder.place(ids, stack_params([params], env.device))
+    env.sim.set_const()
+    env.sim.sync_static_geoms(ids, env.terrain.geom_ids)
+
+
+def test_placed_rungs_have_requested_semi_axes_and_positions(ladder_env):
+    env, lad = ladder_env, ladder_env.terrain.ladder
+    p = LadderParams(length_m=1.8, theta_deg=80.0, width_m=1.1, spacing_m=0.3, rung_major_m=0.05)
+    _place(env, p)
+    xpos, size = env.sim.geom_xpos[0], env.sim.model_field("geom_size")[0]
+    a_pos, b_pos = xpos[lad.cyl_a[:5]], xpos[lad.cyl_b[:5]]
+    np.testing.assert_allclose(((a_pos + b_pos) / 2).numpy(), p.rung_centers(), atol=1e-3)
+    # horizontal semi-axis: cylinder offset + radius; vertical: the radius; the box spans between
+    half_extent_x = (a_pos[:, 0] - b_pos[:, 0]) / 2 + size[lad.cyl_a[:5], 0]
+    torch.testing.assert_close(half_extent_x, torch.full((5,), 0.05))
+    torch.testing.assert_close(size[lad.cyl_a[:5], 0], torch.full((5,), 0.025))
+    torch.testing.assert_close(size[lad.box[:5], 2], torch.full((5,), 0.025))
+    torch.testing.assert_close(size[lad.cyl_a[:5], 1], torch.full((5,), 0.55))  # half the ladder width
+    assert (xpos[lad.cyl_a[5:], 2] < -10).all()  # unused rung slots are parked
+    state = lad.state_vector()[0]
+    torch.testing.assert_close(state, torch.tensor([1.0, math.radians(80), 1.1, 0.05, 0.3, 5.0]))
+
+
+def test_cylinder_rung_has_no_box(ladder_env):
+    env, lad = ladder_env, ladder_env.terrain.ladder
+    _place(env, LadderParams(rung_major_m=0.025, rung_minor_m=0.025))
+    xpos = env.sim.geom_xpos[0]
+    torch.testing.assert_close(xpos[lad.cyl_a[0]], xpos[lad.cyl_b[0]])
+    assert xpos[lad.box[0], 2] < -10
+
+
+def test_height_scan_reads_a_known_box(ladder_env):
+    env = ladder_env
+    rough = env.terrain.rough
+    ids = torch.tensor([2])
+    gid = rough.geom_ids[0]
+    rough.park(ids)
+    env.sim.model_field("geom_pos")[2, gid] = torch.tensor([0.3, 0.0, 0.12 - 0.25])  # top face at 0.12 m
+    env.sim.model_field("geom_quat")[2, gid] = torch.tensor([1.0, 0, 0, 0])
+    env.sim.sync_static_geoms(ids, rough.geom_ids)
+    scanner = HeightScanner(env.sim)
+    assert scanner.num_rays == 21 * 11
+    base = torch.zeros(4, 3)
+    h = scanner.scan(base, torch.zeros(4))[2]
+    hx, hy = rough.half_sizes[0, 0].item(), rough.half_sizes[0, 1].item()
+    px, py = scanner.points_b[:, 0], scanner.points_b[:, 1]
+    inside = ((px - 0.3).abs() < hx - 0.02) & (py.abs() < hy - 0.02)
+    outside = ((px - 0.3).abs() > hx + 0.02) | (py.abs() > hy + 0.02)
+    assert inside.any() and outside.any()
+    assert (h[inside] - 0.12).abs().max() < 0.01
+    assert h[outside].abs().max() < 0.01
+
+
+def test_ladder_pose_in_the_base_frame(ladder_env):
+    env = ladder_env
+    p = LadderParams(length_m=2.0, theta_deg=75.0, spacing_m=0.3, foot_x_m=1.4)
+    _place(env, p)
+    base_pos = torch.tensor([[0.2, -0.5, 0.6]] * 4)
+    yaw = torch.full((4,), math.pi / 2)  # facing +y: the ladder (along +x) is to the robot's right
+    pose = env.terrain.ladder_pose_b(base_pos, quat_from_yaw(yaw), yaw)[0]
+    rung = p.rung_centers()[0] - base_pos[0].numpy()
+    np.testing.assert_allclose(pose[:3].numpy(), [rung[1], -rung[0], rung[2]], atol=1e-5)
+    assert pose[3].item() == pytest.approx(-math.pi / 2)
+    assert env.terrain.ladder_pose_b(base_pos, quat_from_yaw(yaw), yaw)[2].abs().sum() == 0  # no ladder
+
+
+def test_curriculum_promotes_demotes_and_round_trips():
+    gen = torch.Generator().manual_seed(0)
+    cur = TerrainCurriculum(6, num_levels=5, ladder_fraction=0.5, initial_max_level=0, enabled=True,
+                            device="cpu", gen=gen)
+    assert cur.is_ladder.tolist() == [True] * 3 + [False] * 3 and (cur.level == 0).all()
+    ids = torch.arange(6)
+    cur.update(ids, reached=torch.tensor([1, 1, 0, 1, 0, 0]).bool(), failed_badly=torch.zeros(6, dtype=torch.bool))
+    cur.update(ids, reached=torch.tensor([1, 0, 0, 1, 0, 0]).bool(), failed_badly=torch.tensor([0, 1, 1, 0, 0, 1]).bool())
+    assert cur.level.tolist() == [2, 0, 0, 2, 0, 0]
+    for _ in range(10):
+        cur.update(ids, torch.ones(6, dtype=torch.bool), torch.zeros(6, dtype=torch.bool))
+    assert (cur.level == 4).all()  # bounded by num_levels - 1
+    saved = cur.state_dict()
+    other = TerrainCurriculum(6, 5, 0.5, 0, True, "cpu", gen)
+    other.load_state_dict(saved, gen)
+    assert torch.equal(other.level, cur.level)
+    stats = cur.stats()
+    assert stats["Terrain/ladder_share"] == pytest.approx(0.5) and stats["Terrain/mean_level_ladder"] == 4
+
+
+def test_env_checkpoint_carries_the_curriculum(ladder_env):
+    env = ladder_env
+    env.terrain.curriculum.level[:] = torch.tensor([3, 1, 4, 2])
+    state = env.state_dict()
+    env.terrain.curriculum.level[:] = 0
+    env.load_state_dict(state)
+    assert env.terrain.curriculum.level.tolist() == [3, 1, 4, 2]
