@@ -20,6 +20,7 @@ setup(
         "manifold3d",  # trimesh's boolean backend (hook geometry)
         "coacd",
         "gymnasium",
+        "matplotlib",  # terrain preview, hook screening plots
         "tensorboard",
         "numpy",
     ],

@@ -156,3 +156,11 @@ def test_env_checkpoint_carries_the_curriculum(ladder_env):
     env.terrain.curriculum.level[:] = 0
     env.load_state_dict(state)
     assert env.terrain.curriculum.level.tolist() == [3, 1, 4, 2]
+
+
+def test_preview_draws_a_png(tmp_path):
+    from legged_ladder.terrain import preview
+
+    out = tmp_path / "terrain.png"
+    preview.main(["--out", str(out)])
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 20_000

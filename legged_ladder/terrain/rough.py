@@ -22,22 +22,59 @@ SLOPE_HALF_LENGTH_M = 0.6  # a ramp rises over 0.6 m to at most 0.6 sin(20 deg) 
 PARKED_Z_M = -20.0
 
 
+def rough_half_sizes(cfg, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """Fixed half sizes [K, 3] of the terrain boxes and which of them are slopes (the last num_slopes)."""
+    sizes, slope = [], []
+    for i in range(cfg.num_boxes):
+        is_slope = i >= cfg.num_boxes - cfg.num_slopes
+        a, b = 0.5 * rng.uniform(*cfg.box_size_m), 0.5 * rng.uniform(*cfg.box_size_m)
+        sizes.append([SLOPE_HALF_LENGTH_M, b + 0.25, BOX_HALF_HEIGHT_M] if is_slope else [a, b, BOX_HALF_HEIGHT_M])
+        slope.append(is_slope)
+    return np.array(sizes), np.array(slope)
+
+
 def add_rough_geoms(spec: mujoco.MjSpec, cfg, rng: np.random.Generator) -> list[str]:
     """Adds the static boxes to the spec (parked); returns their geom names. Sizes are fixed per geom."""
     names = []
-    for i in range(cfg.num_boxes):
-        slope = i >= cfg.num_boxes - cfg.num_slopes
-        if slope:
-            size = [SLOPE_HALF_LENGTH_M, 0.5 * rng.uniform(*cfg.box_size_m) + 0.25, BOX_HALF_HEIGHT_M]
-        else:
-            size = [0.5 * rng.uniform(*cfg.box_size_m), 0.5 * rng.uniform(*cfg.box_size_m), BOX_HALF_HEIGHT_M]
+    sizes, slopes = rough_half_sizes(cfg, rng)
+    for i, (size, slope) in enumerate(zip(sizes, slopes)):
         name = f"terrain_{'slope' if slope else 'box'}_{i}"
-        spec.worldbody.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_BOX, size=size,
+        spec.worldbody.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_BOX, size=size.tolist(),
                                 pos=[0, 0, PARKED_Z_M], contype=TERRAIN_CONTYPE, group=TERRAIN_GROUP,
                                 conaffinity=TERRAIN_CONAFFINITY, friction=[cfg.friction, 0.005, 0.0001],
                                 rgba=[0.45, 0.4, 0.35, 1] if not slope else [0.4, 0.45, 0.35, 1])
         names.append(name)
     return names
+
+
+def sample_rough_layout(cfg, half_sizes: torch.Tensor, is_slope: torch.Tensor, goals_xy: torch.Tensor,
+                        difficulty: torch.Tensor, flat_fraction: float, gen: torch.Generator) -> dict:
+    """Box/slope poses for m worlds: flat with probability ``flat_fraction``, else boxes scattered in
+    [-a, a]^2 clear of the spawn point and the goal, top heights and slope angles scaled by ``difficulty``
+    in [0, 1]. Returns geom ``pos`` [m, K, 3], ``quat`` [m, K, 4] and the ``rough`` flag [m]."""
+    dev, m, k = goals_xy.device, goals_xy.shape[0], half_sizes.shape[0]
+    rand = lambda *sh: torch.rand(*sh, device=dev, generator=gen)
+    rough = rand(m) >= flat_fraction
+    tries = 8
+    xy = (rand(m, k, tries, 2) * 2 - 1) * cfg.area_half_size_m
+    clear = cfg.clear_radius_m + half_sizes[:, :2].norm(dim=-1)[None, :, None]  # + footprint radius
+    ok = (xy.norm(dim=-1) > clear) & ((xy - goals_xy[:, None, None, :]).norm(dim=-1) > clear)
+    first = torch.where(ok.any(-1), ok.float().argmax(-1), torch.full_like(ok[..., 0], -1, dtype=torch.long))
+    pick = xy.gather(2, first.clamp(min=0)[..., None, None].expand(m, k, 1, 2)).squeeze(2)
+    placed = (first >= 0) & rough[:, None]
+    diff = difficulty[:, None].clamp(0, 1)
+    h_lo, h_hi = cfg.box_height_m
+    top = h_lo + (h_hi - h_lo) * diff * rand(m, k)
+    yaw = rand(m, k) * 2 * math.pi
+    s_lo, s_hi = cfg.slope_deg
+    tilt = torch.where(is_slope[None], torch.deg2rad(s_lo + (s_hi - s_lo) * diff * rand(m, k)),
+                       torch.zeros(m, k, device=dev))
+    # a slope's top face (half height hz) passes through the ground at its centre and rises to +x
+    hz = half_sizes[None, :, 2]
+    z = torch.where(is_slope[None], -hz / torch.cos(tilt), top - hz)
+    z = torch.where(placed, z, torch.full_like(z, PARKED_Z_M))
+    return {"pos": torch.stack([pick[..., 0], pick[..., 1], z], dim=-1), "quat": _quat_yaw_pitch(yaw, -tilt),
+            "rough": rough, "tilt": tilt, "yaw": yaw, "placed": placed}
 
 
 class RoughTerrain:
@@ -54,9 +91,6 @@ class RoughTerrain:
         n = sim.num_envs
         self.flat = torch.ones(n, dtype=torch.bool, device=sim.device)  # delta_f of the paper
 
-    def _rand(self, *shape) -> torch.Tensor:
-        return torch.rand(*shape, device=self.sim.device, generator=self.gen)
-
     def park(self, env_ids: torch.Tensor) -> None:
         """Moves the boxes of ``env_ids`` out of reach (those worlds carry another terrain type)."""
         ids = env_ids[:, None].expand(-1, len(self.geom_ids))
@@ -68,35 +102,15 @@ class RoughTerrain:
         """New terrain for ``env_ids``: flat with probability ``flat_fraction``, else boxes and slopes
         scaled by ``difficulty`` in [0, 1] (box height and slope angle); nothing within
         ``clear_radius_m`` of the spawn or the goal."""
-        cfg, k, m = self.cfg, len(self.geom_ids), len(env_ids)
+        m, k = len(env_ids), len(self.geom_ids)
         if m == 0:
             return
-        rough = self._rand(m) >= flat_fraction
-        self.flat[env_ids] = ~rough
-        tries = 8
-        xy = (self._rand(m, k, tries, 2) * 2 - 1) * cfg.area_half_size_m
-        reach = self.half_sizes[:, :2].norm(dim=-1)[None, :, None]  # a box's footprint radius
-        clear = cfg.clear_radius_m + reach
-        ok = (xy.norm(dim=-1) > clear) & ((xy - goals_xy[:, None, None, :]).norm(dim=-1) > clear)
-        first = torch.where(ok.any(-1), ok.float().argmax(-1), torch.full_like(ok[..., 0], -1, dtype=torch.long))
-        pick = xy.gather(2, first.clamp(min=0)[..., None, None].expand(m, k, 1, 2)).squeeze(2)
-        placed = (first >= 0) & rough[:, None]
-        diff = difficulty[:, None].clamp(0, 1)
-        h_lo, h_hi = cfg.box_height_m
-        top = h_lo + (h_hi - h_lo) * diff * self._rand(m, k)
-        yaw = self._rand(m, k) * 2 * math.pi
-        s_lo, s_hi = cfg.slope_deg
-        tilt = torch.where(self.is_slope[None], torch.deg2rad(s_lo + (s_hi - s_lo) * diff * self._rand(m, k)),
-                           torch.zeros(m, k, device=self.sim.device))
-        # a slope's top face (half height hz) rises from the ground at its low end: centre depth follows
-        hz = self.half_sizes[None, :, 2]
-        z = torch.where(self.is_slope[None], -hz / torch.cos(tilt), top - hz)
-        z = torch.where(placed, z, torch.full_like(z, PARKED_Z_M))
-        quat = _quat_yaw_pitch(yaw, -tilt)
-        ids = env_ids[:, None].expand(m, k)
-        gids = self.geom_ids[None].expand(m, k)
-        self.geom_pos[ids, gids] = torch.stack([pick[..., 0], pick[..., 1], z], dim=-1)
-        self.geom_quat[ids, gids] = quat
+        layout = sample_rough_layout(self.cfg, self.half_sizes, self.is_slope, goals_xy, difficulty,
+                                     flat_fraction, self.gen)
+        self.flat[env_ids] = ~layout["rough"]
+        ids, gids = env_ids[:, None].expand(m, k), self.geom_ids[None].expand(m, k)
+        self.geom_pos[ids, gids] = layout["pos"]
+        self.geom_quat[ids, gids] = layout["quat"]
 
 
 def _quat_yaw_pitch(yaw: torch.Tensor, pitch: torch.Tensor) -> torch.Tensor:
