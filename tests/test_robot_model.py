@@ -8,6 +8,7 @@ from legged_ladder.robots.anymal_d import BALL_FOOT_RADIUS_M, FOOT_BODIES
 
 def test_total_mass(ball_model):
     assert abs(ball_model.body_mass.sum() - 51.8) / 51.8 < 0.01
+    assert ball_model.body("LF_FOOT").mass[0] == 0  # the shank's mass includes the ball foot
 
 
 def test_zero_configuration_foot_centres(ball_model):

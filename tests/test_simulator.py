@@ -22,7 +22,7 @@ def test_stands_under_pd_for_two_seconds(sim4, stand):
     assert torch.stack(base_contact).sum() == 0
     # all four feet carry the weight (contact force on the foot is minus the sensor's force)
     fz = torch.stack([-sim4.sensor(f"{leg}_foot_contact")[:, 3] for leg in ("LF", "RF", "LH", "RH")], 1)
-    np.testing.assert_allclose(fz.sum(1).numpy(), 51.748 * 9.81, rtol=0.05)
+    np.testing.assert_allclose(fz.sum(1).numpy(), sim4.mjm.body_mass.sum() * 9.81, rtol=0.05)
 
 
 def test_masked_reset_touches_only_selected_worlds(sim4, stand):

@@ -44,7 +44,7 @@ def _add_ball_foot(spec: mujoco.MjSpec) -> None:
     for leg in LEGS:
         spec.body(f"{leg}_FOOT").add_geom(
             name=f"{leg}_foot", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[BALL_FOOT_RADIUS_M, 0, 0],
-            rgba=[0.15, 0.15, 0.15, 1])
+            density=0, rgba=[0.15, 0.15, 0.15, 1])  # massless: the shank's 0.796 kg includes the foot
 
 
 @dataclass(frozen=True)
@@ -81,6 +81,8 @@ def add_flat_ground(spec: mujoco.MjSpec, friction: float = 1.0) -> None:
 
 def build_spec(foot: str = "ball", ground: bool = True) -> mujoco.MjSpec:
     """The ANYmal D spec with the given foot; ``ground`` adds a flat ground plane."""
+    import legged_ladder.robots.hook  # noqa: F401  (registers the hook variants)
+
     if foot not in FOOTS:
         raise ValueError(f"unknown foot {foot!r}; choose one of {sorted(FOOTS)}")
     spec = mujoco.MjSpec.from_file(str(ANYMAL_D_XML))

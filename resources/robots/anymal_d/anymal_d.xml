@@ -44,7 +44,11 @@
 
   <default>
     <joint armature="0.01" damping="0" frictionloss="0"/>
-    <geom contype="1" conaffinity="0" condim="3" friction="1.0 0.005 0.0001"/>
+    <!-- solref 0.005 s (= 2 timesteps, MuJoCo's stiffest stable choice) instead of 0.02 s: with the
+         default, a foot sinks 1.3 cm into the ground and the stance creeps (0.576 -> 0.538 m base height
+         from 0.5 s to 3 s under kp = 80); with 0.005 the foot rests on the surface and the stance holds
+         (0.586 -> 0.572 m). Terrain geoms added by the builders inherit this main default. -->
+    <geom contype="1" conaffinity="0" condim="3" friction="1.0 0.005 0.0001" solref="0.005 1"/>
     <motor ctrlrange="-80 80" forcerange="-80 80" gear="1"/>
     <default class="visual">
       <geom contype="0" conaffinity="0" group="1" density="0"/>

@@ -1,0 +1,78 @@
+import numpy as np
+import pytest
+import torch
+import trimesh
+
+from legged_ladder.robots import build_model
+from legged_ladder.robots import hook as H
+from legged_ladder.sim import SimConfig, Simulator
+from legged_ladder.sim.bench import standing_qpos
+
+
+@pytest.mark.parametrize("name", sorted(H.HOOK_VARIANTS))
+def test_hook_mesh_is_watertight_with_the_requested_opening(name):
+    p = H.HOOK_VARIANTS[name]
+    mesh = H.hook_mesh(p)
+    assert mesh.is_watertight and mesh.volume > 0
+    assert abs(H.opening_radius(mesh, p) - p.opening_radius_m) < 1e-3
+    assert len(H.HOOK_VARIANTS) >= 4 and H.HOOK_VARIANTS["hook"].opening_radius_m == pytest.approx(0.0275)
+
+
+def test_invalid_hook_parameters():
+    with pytest.raises(ValueError, match="opening_radius_m=-0.01 must be positive"):
+        H.HookParams(opening_radius_m=-0.01)
+
+
+def test_decomposition_is_convex_and_fills_the_mesh_and_is_cached(tmp_path, monkeypatch):
+    p = H.HookParams(thickness_m=0.013)  # a design with no cached hulls
+    paths = H.convex_hulls(p, cache_dir=tmp_path)
+    hulls = [trimesh.load(path, force="mesh") for path in paths]
+    assert 1 < len(hulls) <= 8
+    assert all(h.is_convex and len(h.vertices) <= 32 for h in hulls)
+    union = trimesh.boolean.union(hulls, engine="manifold")
+    assert abs(union.volume / H.hook_mesh(p).volume - 1) < 0.10
+
+    import coacd
+
+    def no_coacd(*args, **kwargs):
+        raise AssertionError("CoACD ran although the hulls are cached")
+
+    monkeypatch.setattr(coacd, "run_coacd", no_coacd)
+    assert H.convex_hulls(p, cache_dir=tmp_path) == paths
+
+
+def test_shipped_variants_need_no_coacd(monkeypatch):
+    import coacd
+
+    monkeypatch.setattr(coacd, "run_coacd", lambda *a, **k: (_ for _ in ()).throw(AssertionError("not cached")))
+    for p in H.HOOK_VARIANTS.values():
+        assert H.convex_hulls(p)
+
+
+def test_hook_robot_mass_from_mesh_volume():
+    ball, hook = build_model("ball"), build_model("hook")
+    expected = 4 * H.hook_mesh(H.HOOK_VARIANTS["hook"]).volume * H.HOOK_DENSITY_KG_M3
+    assert hook.body_mass.sum() - ball.body_mass.sum() == pytest.approx(expected, rel=1e-3)
+
+
+def test_hook_robot_stands_like_the_ball_robot(ball_model):
+    heights = {}
+    for foot, model in (("ball", ball_model), ("hook", build_model("hook"))):
+        sim = Simulator(model, SimConfig(num_envs=2, device="cpu"))
+        qpos = standing_qpos(sim.nq)
+        sim.reset(torch.arange(2), qpos)
+        sim.q_target[:] = qpos[7:]
+        for _ in range(75):  # 1.5 s
+            assert not sim.step().bad.any()
+        assert sim.sensor("base_contact").sum() == 0
+        heights[foot] = sim.qpos[:, 2].mean().item()
+    assert heights["hook"] > 0.45 and abs(heights["hook"] - heights["ball"]) < 0.05
+
+
+def test_screening_hook_holds_tension_the_ball_cannot():
+    from legged_ladder.robots.hook_screen import screen, summary
+
+    kw = dict(radii=(0.025,), thetas=(80.0,), tests=("tension",), max_force_n=400.0)
+    hook, ball = screen("hook", **kw), screen("ball", **kw)
+    assert summary(hook, 0.025, "tension") >= 300.0  # the claw catches the rung
+    assert summary(ball, 0.025, "tension") < 60.0  # the ball only has its 20 N seat to lose
