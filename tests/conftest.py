@@ -52,3 +52,11 @@ def ladder_env():
     cfg, _ = get_cfgs("anymal_d_rough")
     cfg.env.num_envs, cfg.sim.device, cfg.terrain.ladder_fraction = 4, "cpu", 0.5
     return LeggedEnv(cfg)
+
+
+@pytest.fixture(scope="session")
+def teacher_env():
+    """The ladder_teacher task (hook feet) with 4 CPU worlds: 0-1 ladders, 2-3 rough."""
+    from legged_ladder.utils.registry import make_env
+
+    return make_env("ladder_teacher", num_envs=4, device="cpu")

@@ -24,7 +24,7 @@ from legged_ladder.robots import anymal_d
 from legged_ladder.sim import SimConfig, Simulator
 from legged_ladder.terrain.generator import GEOM_FIELDS, TerrainGenerator
 from legged_ladder.utils.math import (
-    quat_from_yaw, quat_rotate_inverse, roll_pitch_from_gravity, wrap_to_pi, yaw_from_quat,
+    inclination_from_gravity, quat_from_yaw, quat_rotate_inverse, wrap_to_pi, yaw_from_quat,
 )
 
 TERMINATION_ANGLE_RAD = math.radians(100.0)
@@ -209,7 +209,7 @@ class LeggedEnv(TableIRewards, VecEnv):
         self.base_ang_vel_b = sim.qvel[:, 3:6]  # MuJoCo's free-joint angular velocity is in the body frame
         gravity = torch.tensor([0.0, 0.0, -1.0], device=self.device).expand(self.num_envs, 3)
         self.projected_gravity = quat_rotate_inverse(self.base_quat, gravity)
-        self.roll, self.pitch = roll_pitch_from_gravity(self.projected_gravity)
+        self.inclination = inclination_from_gravity(self.projected_gravity)
         self.base_yaw = yaw_from_quat(self.base_quat)
         self.p_goal_b = quat_rotate_inverse(self.base_quat, self.goal_pos_w - self.base_pos)
         self.goal_dist = self.p_goal_b.norm(dim=-1)
@@ -234,7 +234,7 @@ class LeggedEnv(TableIRewards, VecEnv):
         self.terrain_flat = self.terrain.flat
 
     def _check_termination(self, bad_worlds: torch.Tensor) -> None:
-        tipped = (self.roll.abs() > TERMINATION_ANGLE_RAD) | (self.pitch.abs() > TERMINATION_ANGLE_RAD)
+        tipped = self.inclination > TERMINATION_ANGLE_RAD  # beyond 100 deg of pitch or roll
         self.time_out_buf = self.episode_length_buf >= self.max_episode_length
         self.bad_world_resets += bad_worlds.sum()
         self.reset_buf = tipped | self.time_out_buf | bad_worlds

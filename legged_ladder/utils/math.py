@@ -38,14 +38,13 @@ def wrap_to_pi(angle: torch.Tensor) -> torch.Tensor:
     return torch.remainder(angle + math.pi, 2.0 * math.pi) - math.pi
 
 
-def roll_pitch_from_gravity(gravity_b: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-    """Roll and pitch (rad, full (-pi, pi] range) from the unit gravity direction in the base frame.
+def inclination_from_gravity(gravity_b: torch.Tensor) -> torch.Tensor:
+    """Angle (rad, [0, pi]) between the base z axis and the world's up: 90 deg on a vertical ladder.
 
-    Unlike Euler angles (pitch limited to +-90 deg), this reads 100 degrees of pitch as 100 degrees, so a
-    robot on a vertical ladder (90 deg) is told apart from one falling over backwards.
+    For a pure pitch or a pure roll it is that angle, so "beyond 100 degrees in pitch or roll" is
+    "inclination beyond 100 degrees"; unlike Euler angles it needs no branch at 90 degrees of pitch.
     """
-    gx, gy, gz = gravity_b.unbind(-1)
-    return torch.atan2(-gy, -gz), torch.atan2(gx, -gz)
+    return torch.acos((-gravity_b[..., 2]).clamp(-1.0, 1.0))
 
 
 def quat_to_mat(q: torch.Tensor) -> torch.Tensor:

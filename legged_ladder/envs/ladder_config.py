@@ -1,0 +1,47 @@
+"""Configs of the paper's ladder teacher tasks (``ladder_teacher`` with the hook, ``ladder_teacher_ball``)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from legged_ladder.envs.base_config import (
+    AssetSection, DomainRandSection, LeggedEnvCfg, TrainCfg,
+)
+from legged_ladder.terrain.generator import TerrainSection
+
+
+@dataclass
+class ConstraintsSection:
+    """Joint limits whose violations are the IPO constraint costs (extras["costs"], one column each).
+
+    ANYmal D's HFE/KFE are +-3 pi in the URDF; the soft position ranges below are our assumption of what
+    keeps the legs clear of the torso and of their hard stops (HAA: the URDF's range).
+    """
+
+    joint_pos_lower_rad: tuple[float, float, float] = (-0.72, -1.6, -2.6)  # HAA, HFE, KFE (left legs;
+    joint_pos_upper_rad: tuple[float, float, float] = (0.49, 1.6, 2.6)  # right legs mirror HAA)
+    joint_vel_limit_rad_s: float = 8.5  # ANYdrive
+    joint_torque_limit_nm: float = 80.0  # commanded PD torque beyond the drive's peak
+
+
+@dataclass
+class LadderDomainRand(DomainRandSection):
+    resume_previous_state_prob: float = 0.5  # paper: 50% of resets start from a state of the last episode
+    resume_lin_vel_noise_m_s: float = 0.2
+    resume_joint_vel_noise_rad_s: float = 1.0
+
+
+@dataclass
+class LadderEnvCfg(LeggedEnvCfg):
+    terrain: TerrainSection = field(default_factory=lambda: TerrainSection(ladder_fraction=0.5))
+    asset: AssetSection = field(default_factory=lambda: AssetSection(foot="hook"))
+    domain_rand: LadderDomainRand = field(default_factory=LadderDomainRand)
+    constraints: ConstraintsSection = field(default_factory=ConstraintsSection)
+    imu_history: int = 8  # IMU samples at 400 Hz (one per physics substep)
+
+
+def teacher_train_cfg(experiment: str) -> TrainCfg:
+    cfg = TrainCfg(experiment_name=experiment, max_iterations=15000)  # paper: 15,000 teacher epochs
+    groups = ["policy", "imu", "height_scan", "privileged"]
+    cfg.obs_groups = {"actor": list(groups), "critic": list(groups)}
+    return cfg

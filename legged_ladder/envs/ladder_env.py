@@ -1,0 +1,258 @@
+"""The paper's ladder teacher env: goal reaching on rough terrain and ladders with privileged observations.
+
+Observation groups (the documented order is ``LadderEnv.POLICY_OBS`` etc.; sizes checked at run time):
+  policy      o_p: goal direction and distance, heading error, gravity, joint positions, joint velocity
+              and joint position tracking error at 0, -0.02, -0.04 s, standing-mode flag
+  imu         o_i^H: the last 8 IMU samples at 400 Hz (linear acceleration, angular velocity), oldest first
+  height_scan o_e: 2 x 1 m at 10 cm around the robot, terrain height relative to the base
+  privileged  s_p: contacts, foot forces, friction, external wrenches, added mass, foot air time, foot
+              positions, ladder state s_l and ladder pose p_l
+Per-step IPO constraint costs (joint position, velocity, torque limit violations) are returned in
+``extras["costs"]`` ([num_envs, 3], column names in ``COST_NAMES``).
+"""
+
+from __future__ import annotations
+
+import torch
+import warp as wp
+
+from legged_ladder.envs.ladder_config import LadderEnvCfg
+from legged_ladder.envs.legged_env import LeggedEnv
+from legged_ladder.robots import anymal_d
+from legged_ladder.terrain.height_scan import HeightScanner
+from legged_ladder.utils.math import quat_rotate_inverse
+
+COST_NAMES = ("joint_position", "joint_velocity", "joint_torque")
+
+
+@wp.kernel
+def _record_imu_kernel(sensordata: wp.array2d[float], acc_adr: int, gyro_adr: int, slot: int,
+                       history: wp.array3d[float]):
+    w = wp.tid()
+    for i in range(3):
+        history[w, slot, i] = sensordata[w, acc_adr + i]
+        history[w, slot, 3 + i] = sensordata[w, gyro_adr + i]
+
+
+class LadderEnv(LeggedEnv):
+    POLICY_OBS = (
+        ("goal_direction", 3),
+        ("goal_distance", 1),
+        ("heading_error", 2),
+        ("projected_gravity", 3),
+        ("joint_pos", 12),
+        ("joint_vel_history", 36),  # qd at 0, -0.02, -0.04 s (x normalization.joint_vel)
+        ("tracking_error_history", 36),  # q* - q at 0, -0.02, -0.04 s
+        ("standing_mode", 1),
+    )
+    IMU_OBS = (("imu_history", 48),)  # 8 x (acc m/s^2 / 10, gyro rad/s x normalization.ang_vel)
+    HEIGHT_OBS = (("height_scan", 231),)  # terrain z - base z (m), clipped to [-3, 3]
+    PRIVILEGED_OBS = (
+        ("body_contact", 13),  # base, 4 thighs, 4 shanks, 4 feet
+        ("foot_contact_force", 12),
+        ("foot_friction", 4),
+        ("external_wrench_base", 6),
+        ("external_force_feet", 12),  # N / 10
+        ("added_base_mass", 1),
+        ("foot_air_time", 4),  # s
+        ("foot_pos_base", 12),  # m, base frame
+        ("ladder_state", 6),  # present, L_theta, L_width, L_radius, L_space, rungs / 10
+        ("ladder_pose", 4),  # bottom rung position (base frame), relative yaw
+    )
+    GROUPS = (("policy", "POLICY_OBS"), ("imu", "IMU_OBS"), ("height_scan", "HEIGHT_OBS"),
+              ("privileged", "PRIVILEGED_OBS"))
+
+    def __init__(self, cfg: LadderEnvCfg):
+        super().__init__(cfg)
+
+    # ------------------------------------------------------------------------------- building
+    def _build_sim(self) -> None:
+        super()._build_sim()
+        n, dev = self.num_envs, self.sim.wp_device
+        if self.cfg.imu_history != self.sim.decimation:
+            raise ValueError(f"imu_history ({self.cfg.imu_history}) must equal control.decimation "
+                             f"({self.sim.decimation}): one IMU sample per 400 Hz substep")
+        self._wp_imu = wp.zeros((n, self.cfg.imu_history, 6), dtype=float, device=dev)
+        self.imu_history = wp.to_torch(self._wp_imu)
+        mjm = self.mjm
+        acc, gyro = (int(mjm.sensor_adr[mjm.sensor(name).id]) for name in ("imu_acc", "imu_gyro"))
+
+        def record_imu(sim, substep: int) -> None:
+            wp.launch(_record_imu_kernel, dim=sim.num_envs, inputs=[sim.data.sensordata, acc, gyro, substep],
+                      outputs=[self._wp_imu], device=sim.wp_device)
+
+        self.sim.substep_hooks.append(record_imu)
+        self.height_scanner = HeightScanner(self.sim)
+        c = self.cfg.constraints
+        lo, hi = torch.tensor(c.joint_pos_lower_rad), torch.tensor(c.joint_pos_upper_rad)
+        lower, upper = [], []
+        for leg in anymal_d.LEGS:
+            l, h = lo.clone(), hi.clone()
+            if leg[0] == "R":  # right legs mirror the HAA range
+                l[0], h[0] = -hi[0], -lo[0]
+            lower.append(l)
+            upper.append(h)
+        self.soft_pos_lower = torch.cat(lower).to(self.sim.device)
+        self.soft_pos_upper = torch.cat(upper).to(self.sim.device)
+
+    def _init_buffers(self) -> None:
+        super()._init_buffers()
+        n, dev = self.num_envs, self.device
+        self.joint_vel_hist = torch.zeros(n, 3, 12, device=dev)  # [:, 0] now, [:, 1] -0.02 s, [:, 2] -0.04 s
+        self.tracking_err_hist = torch.zeros(n, 3, 12, device=dev)
+        self.foot_air_time = torch.zeros(n, 4, device=dev)
+        self.snapshot_qpos = torch.zeros(n, self.sim.nq, device=dev)
+        self.snapshot_qvel = torch.zeros(n, self.sim.nv, device=dev)
+        self.snapshot_valid = torch.zeros(n, dtype=torch.bool, device=dev)
+        self.snapshot_step = torch.randint(1, self.max_episode_length, (n,), device=dev, generator=self.gen)
+        self.costs = torch.zeros(n, len(COST_NAMES), device=dev)
+
+    # --------------------------------------------------------------------------------- state
+    def _update_state(self) -> None:
+        super()._update_state()
+        self.joint_vel_hist = torch.cat([self.joint_vel[:, None], self.joint_vel_hist[:, :2]], 1)
+        err = (self.q_target - self.joint_pos)[:, None]
+        self.tracking_err_hist = torch.cat([err, self.tracking_err_hist[:, :2]], 1)
+        self.foot_air_time = torch.where(self.foot_contact, torch.zeros_like(self.foot_air_time),
+                                         self.foot_air_time + self.dt)
+        foot_pos = self.sim.xpos[:, self.foot_ids] - self.base_pos[:, None]
+        self.foot_pos_b = quat_rotate_inverse(self.base_quat[:, None].expand(-1, 4, -1), foot_pos)
+        self.costs = self.constraint_costs()
+        # snapshot one state per episode (at a random step) for the paper's "start from the previous episode"
+        take = (self.episode_length_buf == self.snapshot_step) & ~self.base_contact
+        if take.any():
+            self.snapshot_qpos[take] = self.sim.qpos[take]
+            self.snapshot_qvel[take] = self.sim.qvel[take]
+            self.snapshot_valid |= take
+
+    def constraint_costs(self) -> torch.Tensor:
+        """[N, 3] per-step violations: joint position outside its soft range (rad), joint speed above the
+        drive limit (rad/s), commanded PD torque above the peak torque (Nm); summed over joints, 0 inside."""
+        c, ctrl = self.cfg.constraints, self.cfg.control
+        q, qd = self.joint_pos, self.joint_vel
+        pos = ((self.soft_pos_lower - q).clamp(min=0) + (q - self.soft_pos_upper).clamp(min=0)).sum(-1)
+        vel = (qd.abs() - c.joint_vel_limit_rad_s).clamp(min=0).sum(-1)
+        tau_cmd = ctrl.stiffness_nm_per_rad * (self.q_target - q) - ctrl.damping_nms_per_rad * qd
+        tau = (tau_cmd.abs() - c.joint_torque_limit_nm).clamp(min=0).sum(-1)
+        return torch.stack([pos, vel, tau], -1)
+
+    def step(self, actions: torch.Tensor):
+        obs, rew, dones, extras = super().step(actions)
+        extras["costs"] = self._step_costs
+        extras["cost_names"] = COST_NAMES
+        return obs, rew, dones, extras
+
+    def _compute_rewards(self) -> torch.Tensor:
+        self._step_costs = self.costs.clone()  # the step's costs, before auto-reset recomputes the state
+        return super()._compute_rewards()
+
+    # -------------------------------------------------------------------------------- resets
+    def reset_idx(self, env_ids: torch.Tensor) -> None:
+        if len(env_ids) == 0:
+            return
+        dr = self.cfg.domain_rand
+        first = self.episode_length_buf[env_ids].max() == 0
+        resume = torch.zeros(len(env_ids), dtype=torch.bool, device=self.device)
+        if not first and dr.resume_previous_state_prob > 0:
+            resume = (torch.rand(len(env_ids), device=self.device, generator=self.gen) < dr.resume_previous_state_prob)
+            resume &= self.snapshot_valid[env_ids]
+        fresh, cont = env_ids[~resume], env_ids[resume]
+        if len(fresh):
+            super().reset_idx(fresh)
+        if len(cont):
+            self._resume_previous_state(cont)
+        self.snapshot_valid[env_ids] = False
+        self.snapshot_step[env_ids] = torch.randint(1, self.max_episode_length, (len(env_ids),), device=self.device,
+                                                    generator=self.gen)
+        self.joint_vel_hist[env_ids] = 0.0
+        self.tracking_err_hist[env_ids] = 0.0
+        self.foot_air_time[env_ids] = 0.0
+        self.imu_history[env_ids] = 0.0
+
+    def _resume_previous_state(self, env_ids: torch.Tensor) -> None:
+        """Same terrain and goal; the robot restarts from its snapshot with randomized base and joint
+        velocities. The curriculum still scores the episode that ended."""
+        dr, m = self.cfg.domain_rand, len(env_ids)
+        self._log_episodes(env_ids)
+        self.terrain.end_episodes(env_ids, self.goal_reached_ever[env_ids], self.goal_dist[env_ids],
+                                  self.start_goal_dist[env_ids])
+        rand = lambda *s: torch.rand(*s, device=self.device, generator=self.gen) * 2 - 1
+        qpos, qvel = self.snapshot_qpos[env_ids].clone(), self.snapshot_qvel[env_ids].clone()
+        qvel[:, :3] += dr.resume_lin_vel_noise_m_s * rand(m, 3)
+        qvel[:, 6:] += dr.resume_joint_vel_noise_rad_s * rand(m, 12)
+        self.sim.reset(env_ids, qpos, qvel)
+        self._sample_external_wrenches(env_ids)
+        self.actions[env_ids] = 0.0
+        for buf in (self.q_target, self.last_q_target, self.last_last_q_target):
+            buf[env_ids] = qpos[:, 7:]
+        self.last_joint_vel[env_ids] = qvel[:, 6:]
+        self.episode_length_buf[env_ids] = 0
+        self.goal_reached_ever[env_ids] = False
+        self.start_goal_dist[env_ids] = (self.goal_pos_w[env_ids, :2] - qpos[:, :2]).norm(dim=-1)
+        for total in self.episode_sums.values():
+            total[env_ids] = 0.0
+
+    # ---------------------------------------------------------------------------- observations
+    def _obs_joint_vel_history(self):
+        return self.joint_vel_hist.flatten(1) * self.cfg.normalization.joint_vel
+
+    def _obs_tracking_error_history(self):
+        return self.tracking_err_hist.flatten(1)
+
+    def _obs_imu_history(self):
+        h = self.imu_history
+        return torch.cat([h[..., :3] / 10.0, h[..., 3:] * self.cfg.normalization.ang_vel], -1).flatten(1)
+
+    def _obs_height_scan(self):
+        z = self.height_scanner.scan(self.base_pos, self.base_yaw)
+        return (z - self.base_pos[:, 2:3]).clamp(-3.0, 3.0)
+
+    def _obs_body_contact(self):
+        return torch.cat([self.base_contact[:, None], self.leg_contact, self.foot_contact], -1).float()
+
+    def _obs_external_force_feet(self):
+        return self.external_force_feet.flatten(1) / 10.0
+
+    def _obs_foot_air_time(self):
+        return self.foot_air_time
+
+    def _obs_foot_pos_base(self):
+        return self.foot_pos_b.flatten(1)
+
+    def _obs_ladder_state(self):
+        s = self.terrain.ladder_state().clone()
+        s[:, 5] /= 10.0
+        return s
+
+    def _obs_ladder_pose(self):
+        return self.terrain.ladder_pose_b(self.base_pos, self.base_quat, self.base_yaw)
+
+    def _noise_scales(self) -> torch.Tensor:
+        nz, nm = self.cfg.noise, self.cfg.normalization
+        per_term = {"projected_gravity": nz.gravity, "joint_pos": nz.joint_pos * nm.joint_pos,
+                    "joint_vel_history": nz.joint_vel * nm.joint_vel}
+        return torch.cat([torch.full((size,), per_term.get(name, 0.0)) for name, size in self.POLICY_OBS]).to(
+            self.device) * nz.noise_level
+
+    def _compute_observations(self) -> None:
+        from tensordict import TensorDict
+
+        clip = self.cfg.normalization.clip_observations
+        groups = {g: self._group(getattr(self, attr)) for g, attr in self.GROUPS}
+        if self.cfg.noise.add_noise:
+            if not hasattr(self, "_noise_vec"):
+                self._noise_vec = self._noise_scales()
+            groups["policy"] = groups["policy"] + (torch.rand_like(groups["policy"]) * 2 - 1) * self._noise_vec
+        self.obs = TensorDict({k: v.clamp(-clip, clip) for k, v in groups.items()}, batch_size=[self.num_envs],
+                              device=self.device)
+
+    @classmethod
+    def observation_layout(cls) -> dict[str, list[tuple[str, int, int]]]:
+        layout = {}
+        for group, attr in cls.GROUPS:
+            start, rows = 0, []
+            for name, size in getattr(cls, attr):
+                rows.append((name, start, size))
+                start += size
+            layout[group] = rows
+        return layout

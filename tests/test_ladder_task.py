@@ -1,0 +1,200 @@
+"""The ladder_teacher task: Table I rewards against hand-computed values, observations, IMU history,
+constraint costs, termination, randomization and a 2-iteration training run of both tasks."""
+
+import math
+
+import pytest
+import torch
+
+from legged_ladder import train
+from legged_ladder.envs import LadderEnv
+from legged_ladder.envs.base_config import RewardScales
+from legged_ladder.utils.math import quat_rotate_inverse, wrap_to_pi
+
+
+def test_table_one_coefficients_are_the_default_scales():
+    s = RewardScales()
+    assert (s.position_tracking, s.heading_tracking, s.base_motion, s.joints, s.action_rate,
+            s.action_smoothness, s.foot_slippage, s.flat_orientation, s.stand_still, s.stand_still_contact,
+            s.collision, s.base_collision) == (3, 0.5, 0.2, -0.001, -0.01, -0.01, -0.25, -1, -0.5, -0.5, -0.1, -1)
+
+
+@pytest.fixture
+def state(teacher_env):
+    """A constructed state on env 0 (the reward methods read these buffers); restored afterwards."""
+    env = teacher_env
+    names = ["base_lin_vel_b", "goal_dir_b", "at_goal", "heading_error", "goal_dist", "base_ang_vel_b",
+             "joint_torque", "joint_vel", "joint_acc", "q_target", "last_q_target", "last_last_q_target",
+             "foot_contact", "foot_vel", "foot_friction", "projected_gravity", "terrain_flat", "leg_contact",
+             "base_contact"]
+    saved = {n: getattr(env, n) for n in names}
+    for n in names:
+        setattr(env, n, torch.zeros_like(saved[n]))
+    env.q_target = env.last_q_target = env.last_last_q_target = env.default_joint_pos.repeat(4, 1)
+    yield env
+    for n, v in saved.items():
+        setattr(env, n, v)
+
+
+def test_position_tracking(state):
+    env = state
+    env.goal_dir_b = torch.tensor([[1.0, 0, 0]] * 4)
+    env.base_lin_vel_b = torch.tensor([[1.0, 0, 0], [0, 1.2, 0], [0.5, 0, 0], [2.0, 0, 0]])
+    env.at_goal = torch.tensor([False, False, False, True])
+    # 1.0 toward the goal, 0.3 over speed; 1.2 sideways, 0.5 over; 0.5 under the limit; at the goal: 1.5
+    torch.testing.assert_close(env._reward_position_tracking(), torch.tensor([1.0 - 0.09, -0.25, 0.5, 1.5]))
+
+
+def test_heading_tracking_across_the_wrap(state):
+    env = state
+    err = wrap_to_pi(torch.tensor([3.1 - (-3.1), 0.0, 1.0, 0.0]))
+    assert err[0].item() == pytest.approx(6.2 - 2 * math.pi, abs=1e-5)
+    env.heading_error, env.goal_dist = err, torch.tensor([0.1, 0.0, 0.0, 1.0])
+    expected = torch.exp(-10 * err ** 2) * torch.exp(-4 * env.goal_dist ** 2)
+    torch.testing.assert_close(env._reward_heading_tracking(), expected)
+    assert env._reward_heading_tracking()[0] > 0.89  # nearly aligned across +-pi, not 2 pi apart
+
+
+def test_base_motion_and_joints(state):
+    env = state
+    env.base_lin_vel_b = torch.tensor([[0, 0, 1.0]] * 4)
+    env.base_ang_vel_b = torch.tensor([[1.0, 0, 5.0]] * 4)  # yaw rate is not penalized
+    torch.testing.assert_close(env._reward_base_motion()[0], torch.tensor(math.exp(-1) + math.exp(-0.5)))
+    env.joint_torque[0, 0], env.joint_vel[0, 1], env.joint_acc[0, 2] = 10.0, 2.0, -5.0
+    assert env._reward_joints()[0].item() == pytest.approx(0.01 * 100 + 4 + 0.2 * 5)
+
+
+def test_action_rate_and_smoothness(state):
+    env = state
+    q0 = env.default_joint_pos
+    env.last_last_q_target = q0.repeat(4, 1)
+    env.last_q_target = (q0 + 0.1).repeat(4, 1)
+    env.q_target = (q0 + 0.3).repeat(4, 1)
+    assert env._reward_action_rate()[0].item() == pytest.approx(12 * 0.2 ** 2)
+    assert env._reward_action_smoothness()[0].item() == pytest.approx(12 * (0.3 - 0.2) ** 2)
+
+
+def test_foot_slippage_discounts_low_friction(state):
+    env = state
+    env.foot_contact = torch.tensor([[True, True, False, False]] * 4)
+    env.foot_vel = torch.tensor([[[0.3, 0.4, 0.0]] * 4] * 4)  # 0.5 m/s each
+    env.foot_friction = torch.tensor([[0.3, 1.0, 0.3, 1.0]] * 4)
+    assert env._reward_foot_slippage()[0].item() == pytest.approx(0.5 * 0.2 + 0.5)
+
+
+def test_orientation_stand_still_and_collisions(state):
+    env = state
+    env.projected_gravity = torch.tensor([[0.1, 0.2, -0.97]] * 4)
+    env.terrain_flat = torch.tensor([True, True, False, True])
+    env.at_goal = torch.tensor([True, False, True, True])
+    torch.testing.assert_close(env._reward_flat_orientation(), torch.tensor([0.05 * 9, 0.05, 0.0, 0.05 * 9]))
+    env.q_target = env.default_joint_pos.repeat(4, 1)
+    env.q_target[:, :2] += 0.1
+    torch.testing.assert_close(env._reward_stand_still(), torch.tensor([0.2, 0.0, 0.0, 0.2]))
+    env.foot_contact = torch.tensor([[True, False, True, False]] * 4)
+    torch.testing.assert_close(env._reward_stand_still_contact(), torch.tensor([2.0, 0.0, 2.0, 2.0]))
+    env.leg_contact = torch.zeros(4, 8, dtype=torch.bool)
+    env.leg_contact[0, :3] = True
+    env.base_contact = torch.tensor([True, False, False, False])
+    torch.testing.assert_close(env._reward_collision(), torch.tensor([3.0, 0, 0, 0]))
+    torch.testing.assert_close(env._reward_base_collision(), torch.tensor([1.0, 0, 0, 0]))
+
+
+def test_observation_groups_sizes_and_documented_order(teacher_env):
+    obs = teacher_env.get_observations()
+    layout = LadderEnv.observation_layout()
+    sizes = {g: sum(r[2] for r in rows) for g, rows in layout.items()}
+    assert sizes == {"policy": 94, "imu": 48, "height_scan": 231, "privileged": 74}
+    assert {g: obs[g].shape[-1] for g in sizes} == sizes
+    assert [r[0] for r in layout["policy"]] == ["goal_direction", "goal_distance", "heading_error",
+                                                  "projected_gravity", "joint_pos", "joint_vel_history",
+                                                  "tracking_error_history", "standing_mode"]
+    assert [r[0] for r in layout["privileged"]][-2:] == ["ladder_state", "ladder_pose"]
+
+
+def test_imu_history_holds_eight_400hz_samples(teacher_env):
+    env = teacher_env
+    env.reset_idx(torch.arange(4))
+    env.step(0.3 * torch.randn(4, 12))
+    h = env.imu_history  # [N, 8, 6]: acc, gyro per substep, oldest first
+    assert h.shape == (4, 8, 6)
+    for w in range(4):
+        assert len({round(v, 6) for v in h[w, :, 3].tolist()}) == 8  # 8 distinct gyro samples
+    assert (h[:, :, 2].mean(1) > 3.0).all()  # accelerometer carries gravity (+z) while upright
+
+
+def test_constraint_costs_zero_inside_and_growing_outside(teacher_env):
+    env = teacher_env
+    saved = env.joint_pos, env.joint_vel, env.q_target
+    try:
+        env.joint_pos = env.default_joint_pos.repeat(4, 1)
+        env.joint_vel = torch.zeros(4, 12)
+        env.q_target = env.joint_pos.clone()
+        assert (env.constraint_costs() == 0).all()
+        env.joint_pos = env.joint_pos.clone()
+        env.joint_pos[1, 1] = env.soft_pos_upper[1] + 0.1
+        env.joint_pos[2, 1] = env.soft_pos_upper[1] + 0.3
+        env.q_target = env.joint_pos.clone()
+        env.joint_vel[3, 4] = -9.5
+        costs = env.constraint_costs()
+        torch.testing.assert_close(costs[1:3, 0], torch.tensor([0.1, 0.3]))
+        assert costs[3, 1].item() == pytest.approx(1.0)
+        assert costs[3, 2].item() == pytest.approx(max(0.0, 2.0 * 9.5 - 80.0))
+        env.q_target = env.joint_pos + 1.2  # 96 Nm commanded on every joint
+        env.joint_vel = torch.zeros(4, 12)
+        assert env.constraint_costs()[0, 2].item() == pytest.approx(12 * (96.0 - 80.0), rel=1e-5)
+    finally:
+        env.joint_pos, env.joint_vel, env.q_target = saved
+
+
+@pytest.mark.parametrize("axis, deg, terminated", [(1, 92.0, False), (1, 108.0, True), (2, 95.0, False),
+                                                   (2, 105.0, True), (2, -105.0, True)])
+def test_termination_beyond_100_degrees(teacher_env, axis, deg, terminated):
+    env = teacher_env  # axis 1: roll, 2: pitch (a vertical ladder is 90 deg of pitch: no termination)
+    qpos = env.sim.qpos[1].clone()
+    half = math.radians(deg) / 2
+    qpos[:3] = torch.tensor([0.0, 0.0, 2.0])  # in the air: nothing touches during the step
+    qpos[3:7] = torch.tensor([math.cos(half), 0.0, 0.0, 0.0])
+    qpos[3 + axis] = math.sin(half)
+    qpos[7:] = env.default_joint_pos  # legs at their targets: no reaction spin during the step
+    env.sim.reset(torch.tensor([1]), qpos)
+    env.q_target[1] = env.default_joint_pos
+    env.episode_length_buf[1] = 3
+    _, _, dones, extras = env.step(torch.zeros(4, 12))
+    assert bool(dones[1]) == terminated and not extras["time_outs"][1]
+
+
+def test_randomization_stays_in_its_ranges(teacher_env):
+    env, dr = teacher_env, teacher_env.cfg.domain_rand
+    lo, hi = dr.friction_range
+    assert ((env.foot_friction >= lo) & (env.foot_friction <= hi)).all()
+    lo, hi = dr.added_mass_range_kg
+    assert ((env.added_base_mass >= lo) & (env.added_base_mass <= hi)).all()
+    assert (env.external_wrench_base[:, :3].abs() <= dr.external_force_base_n).all()
+    assert (env.external_wrench_base[:, 3:].abs() <= dr.external_torque_base_nm).all()
+    assert (env.external_force_feet.abs() <= dr.external_force_feet_n).all()
+
+
+def test_resets_can_resume_the_previous_episode(teacher_env):
+    env = teacher_env
+    env.snapshot_qpos[0] = env.sim.qpos[0]
+    env.snapshot_qpos[0, 0] += 0.3  # a recognizable snapshot
+    env.snapshot_valid[0] = True
+    env.episode_length_buf[0] = 5
+    goal = env.goal_pos_w[0].clone()
+    prob = env.cfg.domain_rand.resume_previous_state_prob
+    env.cfg.domain_rand.resume_previous_state_prob = 1.0
+    try:
+        env.reset_idx(torch.tensor([0]))
+    finally:
+        env.cfg.domain_rand.resume_previous_state_prob = prob
+    torch.testing.assert_close(env.sim.qpos[0], env.snapshot_qpos[0])
+    torch.testing.assert_close(env.goal_pos_w[0], goal)  # same terrain and goal
+    assert env.episode_length_buf[0] == 0 and not env.snapshot_valid[0]
+
+
+@pytest.mark.parametrize("task", ["ladder_teacher", "ladder_teacher_ball"])
+def test_both_tasks_train_two_iterations(task, log_root):
+    run = train.main([f"--task={task}", "--num_envs", "8", "--max_iterations", "2", "--device", "cpu",
+                      "train.num_steps_per_env=8"])
+    assert (run / "model_1.pt").is_file()
