@@ -24,5 +24,5 @@ setup(
         "tensorboard",
         "numpy",
     ],
-    extras_require={"dev": ["pytest", "imageio", "imageio-ffmpeg"], "video": ["imageio", "imageio-ffmpeg"]},
+    extras_require={"dev": ["pytest", "imageio", "imageio-ffmpeg", "onnxruntime"], "video": ["imageio", "imageio-ffmpeg"]},
 )

@@ -32,6 +32,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     cli.add_common_args(p)
     p.add_argument("--max_iterations", type=int, help="iterations to run (default: the task's)")
     p.add_argument("--resume", action="store_true", help="continue from a checkpoint (--load_run/--checkpoint)")
+    p.add_argument("--algorithm", choices=["default", "ppo"], default="default",
+                   help="ppo: plain PPO with the constraint costs as a reward penalty (teacher tasks use IPO)")
     return p.parse_args(argv)
 
 
@@ -43,6 +45,9 @@ def main(argv=None) -> Path:
             raise SystemExit("--task is required")
         return None
     env_cfg, train_cfg = get_cfgs(args.task)
+    if args.algorithm == "ppo" and hasattr(env_cfg, "constraints"):
+        from legged_ladder.envs.ladder_config import use_ppo_baseline
+        use_ppo_baseline(env_cfg, train_cfg)
     env_over, train_over = cli.split_overrides(args.overrides)
     apply_overrides(env_cfg, env_over)
     apply_overrides(train_cfg, train_over)

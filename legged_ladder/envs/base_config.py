@@ -167,6 +167,28 @@ class AlgorithmCfg:
 
 
 @dataclass
+class IPOAlgorithmCfg(AlgorithmCfg):
+    """rsl_rl_ext's IPO: PPO + log barriers on the env's constraint costs (extras["costs"])."""
+
+    class_name: str = "rsl_rl_ext.algorithms:IPO"
+    cost_names: tuple[str, ...] = ("joint_position", "joint_velocity", "joint_torque")
+    cost_targets: tuple[float, ...] = (0.01, 0.05, 0.5)  # per-step violation sums: rad, rad/s, Nm
+    barrier_t: float = 5.0
+    slack_abs: float = 0.05
+    slack_rel: float = 0.2
+
+
+@dataclass
+class TeacherModelCfg(PolicyModelCfg):
+    """The paper's teacher: an MLP with its own MLP encoder for the IMU history."""
+
+    class_name: str = "rsl_rl_ext.models:TeacherMLPModel"
+    encoder_group: str = "imu"
+    encoder_hidden_dims: tuple[int, ...] = (64,)
+    encoder_output_dim: int = 32
+
+
+@dataclass
 class TrainCfg:
     experiment_name: str = "anymal_d_rough"
     run_name: str = ""

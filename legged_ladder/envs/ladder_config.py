@@ -5,7 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from legged_ladder.envs.base_config import (
-    AssetSection, DomainRandSection, LeggedEnvCfg, TrainCfg,
+    AlgorithmCfg, AssetSection, DomainRandSection, IPOAlgorithmCfg, LeggedEnvCfg, RewardScales, RewardsSection,
+    TeacherModelCfg, TrainCfg,
 )
 from legged_ladder.terrain.generator import TerrainSection
 
@@ -32,7 +33,13 @@ class LadderDomainRand(DomainRandSection):
 
 
 @dataclass
+class LadderRewardScales(RewardScales):
+    joint_limits: float = 0.0  # PPO baseline only: penalty on the summed constraint costs (IPO: 0)
+
+
+@dataclass
 class LadderEnvCfg(LeggedEnvCfg):
+    rewards: RewardsSection = field(default_factory=lambda: RewardsSection(scales=LadderRewardScales()))
     terrain: TerrainSection = field(default_factory=lambda: TerrainSection(ladder_fraction=0.5))
     asset: AssetSection = field(default_factory=lambda: AssetSection(foot="hook"))
     domain_rand: LadderDomainRand = field(default_factory=LadderDomainRand)
@@ -40,8 +47,20 @@ class LadderEnvCfg(LeggedEnvCfg):
     imu_history: int = 8  # IMU samples at 400 Hz (one per physics substep)
 
 
+PPO_PENALTY_SCALE = -1.0  # joint_limits reward scale of the PPO + reward-penalty baseline
+
+
 def teacher_train_cfg(experiment: str) -> TrainCfg:
-    cfg = TrainCfg(experiment_name=experiment, max_iterations=15000)  # paper: 15,000 teacher epochs
+    """IPO with the IMU-encoder teacher network (paper: 15,000 epochs of 48 steps)."""
+    cfg = TrainCfg(experiment_name=experiment, max_iterations=15000, actor=TeacherModelCfg(),
+                   critic=TeacherModelCfg(), algorithm=IPOAlgorithmCfg())
     groups = ["policy", "imu", "height_scan", "privileged"]
     cfg.obs_groups = {"actor": list(groups), "critic": list(groups)}
     return cfg
+
+
+def use_ppo_baseline(env_cfg: "LadderEnvCfg", train_cfg: TrainCfg) -> None:
+    """Switches a teacher config to plain PPO with the constraint costs as a reward penalty."""
+    base = {f: getattr(train_cfg.algorithm, f) for f in AlgorithmCfg.__dataclass_fields__ if f != "class_name"}
+    train_cfg.algorithm = AlgorithmCfg(**base)
+    env_cfg.rewards.scales.joint_limits = PPO_PENALTY_SCALE

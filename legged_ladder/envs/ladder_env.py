@@ -136,6 +136,10 @@ class LadderEnv(LeggedEnv):
         tau = (tau_cmd.abs() - c.joint_torque_limit_nm).clamp(min=0).sum(-1)
         return torch.stack([pos, vel, tau], -1)
 
+    def _reward_joint_limits(self) -> torch.Tensor:
+        """The constraint costs as a reward penalty (PPO baseline; IPO handles them as constraints)."""
+        return self.costs.sum(-1)
+
     def step(self, actions: torch.Tensor):
         obs, rew, dones, extras = super().step(actions)
         extras["costs"] = self._step_costs

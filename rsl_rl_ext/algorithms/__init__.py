@@ -1,0 +1,3 @@
+"""Algorithms for rsl-rl's ``algorithm.class_name`` mechanism."""
+
+from rsl_rl_ext.algorithms.ipo import IPO  # noqa: F401

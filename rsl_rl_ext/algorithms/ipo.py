@@ -1,0 +1,218 @@
+"""Interior-point Policy Optimization (Liu et al. 2020) with adaptive constraint thresholds (after Kim et
+al. 2023, "Not Only Rewards But Also Constraints"), as a subclass of rsl-rl's PPO.
+
+Constraints k = 1..K are per-step costs c_k >= 0 returned by the env in ``extras["costs"]`` ([N, K]).
+J_Ck is their mean per-step value under the current policy (the batch average). The objective adds to
+PPO's clipped surrogate a log barrier for each constraint,
+
+    L = L_clip + sum_k -log(d_k - J^_Ck) / t,   J^_Ck = J_Ck + E[ratio * A_Ck],
+
+where A_Ck are GAE advantages of the costs (from a K-head cost critic) and the ratio-weighted cost
+surrogate J^_Ck carries the policy gradient of the constraint (a barrier on the batch's measured J_Ck
+alone would be a constant). Past d_k - eps the barrier continues linearly (slope 1 / (t eps)), so a
+policy that is, or steps, outside the feasible set is pushed back with a bounded gradient instead of a
+log of a negative number.
+
+Adaptive thresholds: a constraint starts at d_k = max(target_k, J_Ck + slack_k) (feasible by
+construction, so an infeasible start needs no special case) and after every rollout tightens,
+d_k <- max(target_k, min(d_k, J_Ck + slack_k)) with slack_k = max(slack_abs, slack_rel * J_Ck): it never
+loosens, follows the policy's progress down and stops at the target.
+"""
+
+from __future__ import annotations
+
+import copy
+
+import torch
+import torch.nn as nn
+from rsl_rl.algorithms import PPO
+from tensordict import TensorDict
+
+
+class IPO(PPO):
+    def __init__(self, actor, critic, storage, cost_names: list[str] | tuple[str, ...] = ("cost",),
+                 cost_targets: list[float] | tuple[float, ...] = (0.0,), barrier_t: float = 5.0,
+                 barrier_eps: float = 0.02, slack_abs: float = 0.05, slack_rel: float = 0.2,
+                 cost_gamma: float | None = None, cost_lam: float | None = None, cost_value_coef: float = 1.0,
+                 **kwargs) -> None:
+        super().__init__(actor, critic, storage, **kwargs)
+        if len(cost_names) != len(cost_targets):
+            raise ValueError(f"cost_names {list(cost_names)} and cost_targets {list(cost_targets)} differ in length")
+        self.cost_names = tuple(cost_names)
+        self.num_costs = len(cost_names)
+        self.barrier_t, self.barrier_eps = float(barrier_t), float(barrier_eps)
+        self.slack_abs, self.slack_rel = float(slack_abs), float(slack_rel)
+        self.cost_gamma = self.gamma if cost_gamma is None else cost_gamma
+        self.cost_lam = self.lam if cost_lam is None else cost_lam
+        self.cost_value_coef = cost_value_coef
+        # K-head cost critic: the reward critic's architecture with K outputs
+        self.cost_critic = copy.deepcopy(self._raw_critic)
+        last = self.cost_critic.mlp[-1]
+        self.cost_critic.mlp[-1] = nn.Linear(last.in_features, self.num_costs)
+        self.cost_critic.to(self.device)
+        self.optimizer.add_param_group({"params": self.cost_critic.parameters(), "lr": self.learning_rate})
+        dev, k = self.device, self.num_costs
+        self.cost_targets = torch.tensor(cost_targets, dtype=torch.float32, device=dev)
+        self.thresholds = torch.full((k,), float("nan"), device=dev)  # set from the first rollout
+        self.cost_rate = torch.zeros(k, device=dev)  # J_Ck of the last rollout
+        t, n = storage.num_transitions_per_env, storage.num_envs
+        self.cost_buf = torch.zeros(t, n, k, device=dev)
+        self.cost_value_buf = torch.zeros(t, n, k, device=dev)
+        self.cost_return_buf = torch.zeros(t, n, k, device=dev)
+        self.cost_adv_buf = torch.zeros(t, n, k, device=dev)
+        self._step = 0
+
+    # ------------------------------------------------------------------------------------ rollout
+    def act(self, obs: TensorDict) -> torch.Tensor:
+        actions = super().act(obs)
+        self._cost_values = self.cost_critic(obs).detach()
+        return actions
+
+    def process_env_step(self, obs, rewards, dones, extras) -> None:
+        if "costs" not in extras:
+            raise KeyError("IPO needs per-step constraint costs in extras['costs'] ([num_envs, K])")
+        costs = extras["costs"].to(self.device).float()
+        if costs.shape[-1] != self.num_costs:
+            raise ValueError(f"extras['costs'] has {costs.shape[-1]} columns, IPO is configured for "
+                             f"{self.num_costs}: {list(self.cost_names)}")
+        if "time_outs" in extras:  # bootstrap costs on time-outs, as PPO does for rewards
+            costs = costs + self.cost_gamma * self._cost_values * extras["time_outs"].to(self.device)[:, None].float()
+        step = self.storage.step
+        self.cost_buf[step] = costs
+        self.cost_value_buf[step] = self._cost_values
+        super().process_env_step(obs, rewards, dones, extras)
+
+    def compute_returns(self, obs: TensorDict) -> None:
+        super().compute_returns(obs)
+        st = self.storage
+        last = self.cost_critic(obs).detach()
+        adv = torch.zeros_like(last)
+        for step in reversed(range(st.num_transitions_per_env)):
+            next_values = last if step == st.num_transitions_per_env - 1 else self.cost_value_buf[step + 1]
+            not_done = 1.0 - st.dones[step].float()  # [N, 1]
+            delta = self.cost_buf[step] + not_done * self.cost_gamma * next_values - self.cost_value_buf[step]
+            adv = delta + not_done * self.cost_gamma * self.cost_lam * adv
+            self.cost_return_buf[step] = adv + self.cost_value_buf[step]
+        self.cost_adv_buf = self.cost_return_buf - self.cost_value_buf
+        # J_Ck: mean per-step cost of this rollout; thresholds start above it and only tighten
+        self.cost_rate = self.cost_buf.mean(dim=(0, 1))
+        slack = torch.maximum(torch.full_like(self.cost_rate, self.slack_abs), self.slack_rel * self.cost_rate)
+        proposal = torch.maximum(self.cost_targets, self.cost_rate + slack)
+        self.thresholds = torch.where(torch.isnan(self.thresholds), proposal,
+                                      torch.maximum(self.cost_targets, torch.minimum(self.thresholds, proposal)))
+
+    # ------------------------------------------------------------------------------------ update
+    def barrier(self, j_hat: torch.Tensor) -> torch.Tensor:
+        """-log(d - J^)/t per constraint, continued linearly past d - eps (finite gradient everywhere)."""
+        gap = self.thresholds - j_hat
+        eps = self.barrier_eps * torch.clamp(self.thresholds, min=1e-3)
+        inside = -torch.log(torch.clamp(gap, min=1e-12))
+        outside = -torch.log(eps) + (eps - gap) / eps
+        return torch.where(gap > eps, inside, outside) / self.barrier_t
+
+    def update(self) -> dict[str, float]:
+        """PPO's update (epochs x mini-batches, adaptive KL learning rate, clipped value loss) with the
+        constraint barriers and the cost critic's loss added to every mini-batch's loss."""
+        st = self.storage
+        costs_adv = self.cost_adv_buf.flatten(0, 1)
+        costs_adv = costs_adv - costs_adv.mean(0, keepdim=True)  # centred; scale kept (J^ is in cost units)
+        return self._update(st.observations.flatten(0, 1), st.actions_log_prob.flatten(0, 1).squeeze(-1),
+                            st.actions.flatten(0, 1), costs_adv, self.cost_return_buf.flatten(0, 1),
+                            (st.num_envs * st.num_transitions_per_env) // self.num_mini_batches)
+
+    def _update(self, obs_flat, old_logp, actions, costs_adv, costs_ret, mini) -> dict[str, float]:
+        """One pass of PPO's update (epochs x mini-batches) with the constraint barrier and cost critic."""
+        st = self.storage
+        values_flat, returns_flat = st.values.flatten(0, 1), st.returns.flatten(0, 1)
+        adv_flat = st.advantages.flatten(0, 1)
+        old_params = tuple(p.flatten(0, 1) for p in st.distribution_params)
+        totals = {"value": 0.0, "surrogate": 0.0, "entropy": 0.0, "cost_value": 0.0}
+        barrier_sum = torch.zeros(self.num_costs, device=self.device)
+        n_updates = 0
+        for _ in range(self.num_learning_epochs):
+            perm = torch.randperm(mini * self.num_mini_batches, device=self.device)
+            for i in range(self.num_mini_batches):
+                idx = perm[i * mini:(i + 1) * mini]
+                ob = obs_flat[idx]
+                self.actor(ob, stochastic_output=True)
+                logp = self.actor.get_output_log_prob(actions[idx])
+                entropy = self.actor.output_entropy
+                params = self.actor.output_distribution_params
+                if self.desired_kl is not None and self.schedule == "adaptive":
+                    with torch.inference_mode():
+                        kl = self.actor.get_kl_divergence(tuple(p[idx] for p in old_params), params).mean()
+                        if kl > self.desired_kl * 2.0:
+                            self.learning_rate = max(1e-5, self.learning_rate / 1.5)
+                        elif 0.0 < kl < self.desired_kl / 2.0:
+                            self.learning_rate = min(1e-2, self.learning_rate * 1.5)
+                        for group in self.optimizer.param_groups:
+                            group["lr"] = self.learning_rate
+                ratio = torch.exp(logp - old_logp[idx])
+                adv = adv_flat[idx].squeeze(-1)
+                surrogate = torch.max(-adv * ratio, -adv * ratio.clamp(1 - self.clip_param, 1 + self.clip_param)).mean()
+                values = self.critic(ob)
+                if self.use_clipped_value_loss:
+                    v_clip = values_flat[idx] + (values - values_flat[idx]).clamp(-self.clip_param, self.clip_param)
+                    value_loss = torch.max((values - returns_flat[idx]).pow(2), (v_clip - returns_flat[idx]).pow(2)).mean()
+                else:
+                    value_loss = (returns_flat[idx] - values).pow(2).mean()
+                # constraint surrogate: J^_k = J_k + E[ratio * A_Ck] (ratio clipped like the reward side)
+                # (performance difference lemma: the change of the per-step cost rate is E[A_C] under the
+                # new policy, estimated by importance weights)
+                j_hat = self.cost_rate + (ratio.clamp(0.0, 1 + self.clip_param)[:, None] * costs_adv[idx]).mean(0)
+                barrier = self.barrier(j_hat)
+                cost_value_loss = (self.cost_critic(ob) - costs_ret[idx]).pow(2).mean()
+                loss = (surrogate + self.value_loss_coef * value_loss - self.entropy_coef * entropy.mean()
+                        + barrier.sum() + self.cost_value_coef * cost_value_loss)
+                self.optimizer.zero_grad()
+                loss.backward()
+                if self.is_multi_gpu:
+                    self.reduce_parameters()
+                for module in (self.actor, self.critic, self.cost_critic):
+                    nn.utils.clip_grad_norm_(module.parameters(), self.max_grad_norm)
+                self.optimizer.step()
+                totals["value"] += value_loss.item()
+                totals["surrogate"] += surrogate.item()
+                totals["entropy"] += entropy.mean().item()
+                totals["cost_value"] += cost_value_loss.item()
+                barrier_sum += barrier.detach()
+                n_updates += 1
+        obs = self.storage.observations.flatten(0, 1)
+        self.actor.update_normalization(obs)
+        self.critic.update_normalization(obs)
+        self.cost_critic.update_normalization(obs)
+        self.storage.clear()
+        out = {k: v / n_updates for k, v in totals.items()}
+        for k, name in enumerate(self.cost_names):
+            out[f"cost_{name}"] = float(self.cost_rate[k])
+            out[f"threshold_{name}"] = float(self.thresholds[k])
+            out[f"barrier_{name}"] = float(barrier_sum[k] / n_updates)
+        return out
+
+    # -------------------------------------------------------------------------- save / load / modes
+    def train_mode(self) -> None:
+        super().train_mode()
+        self.cost_critic.train()
+
+    def eval_mode(self) -> None:
+        super().eval_mode()
+        self.cost_critic.eval()
+
+    def save(self) -> dict:
+        saved = super().save()
+        saved["cost_critic_state_dict"] = self.cost_critic.state_dict()
+        saved["ipo_state"] = {"thresholds": self.thresholds.cpu(), "cost_rate": self.cost_rate.cpu(),
+                              "cost_names": list(self.cost_names)}
+        return saved
+
+    def load(self, loaded_dict: dict, load_cfg: dict | None, strict: bool) -> bool:
+        if "cost_critic_state_dict" in loaded_dict and (load_cfg is None or load_cfg.get("critic")):
+            self.cost_critic.load_state_dict(loaded_dict["cost_critic_state_dict"], strict=strict)
+        if "ipo_state" in loaded_dict:
+            state = loaded_dict["ipo_state"]
+            if list(state["cost_names"]) != list(self.cost_names):
+                raise ValueError(f"checkpoint constraints {state['cost_names']} differ from {list(self.cost_names)}")
+            self.thresholds = state["thresholds"].to(self.device)
+            self.cost_rate = state["cost_rate"].to(self.device)
+        # the optimizer's param groups include the cost critic: PPO.load restores them all
+        return super().load(loaded_dict, load_cfg, strict)

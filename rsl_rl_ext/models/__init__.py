@@ -1,0 +1,3 @@
+"""Network models for rsl-rl's ``class_name`` mechanism."""
+
+from rsl_rl_ext.models.teacher import TeacherMLPModel  # noqa: F401
