@@ -40,7 +40,8 @@ class InitStateSection:
 
 @dataclass
 class ControlSection:
-    actuator: str = "pd"  # "pd" (the learned actuator net comes with its issue)
+    actuator: str = "pd"  # "pd" or "net" (the actuator network, Hwangbo et al. 2019)
+    actuator_net_path: str | None = None  # None: resources/actuator_nets/anymal_d_sea.pt
     stiffness_nm_per_rad: float = 80.0
     damping_nms_per_rad: float = 2.0
     action_scale: float = 0.5  # q* = q_default + action_scale * action (rad)

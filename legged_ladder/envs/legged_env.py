@@ -89,10 +89,14 @@ class LeggedEnv(TableIRewards, VecEnv):
                          nconmax=s.nconmax, njmax=s.njmax, batched_fields=batched, use_graph=s.use_graph)
 
     def _build_sim(self) -> None:
-        if self.cfg.control.actuator != "pd":
-            raise ValueError(f"unknown control.actuator {self.cfg.control.actuator!r}; available: ['pd']")
         c = self.cfg.control
-        actuator = PDActuator(PDConfig(c.stiffness_nm_per_rad, c.damping_nms_per_rad, anymal_d.TORQUE_LIMIT_NM))
+        if c.actuator == "pd":
+            actuator = PDActuator(PDConfig(c.stiffness_nm_per_rad, c.damping_nms_per_rad, anymal_d.TORQUE_LIMIT_NM))
+        elif c.actuator == "net":
+            from legged_ladder.actuators.net import DEFAULT_NET, NetActuator
+            actuator = NetActuator(c.actuator_net_path or DEFAULT_NET, anymal_d.TORQUE_LIMIT_NM)
+        else:
+            raise ValueError(f"unknown control.actuator {c.actuator!r}; available: ['pd', 'net']")
         self.terrain = TerrainGenerator(self.cfg.terrain, self.num_envs, int(self.cfg.env.seed))
         self.mjm = self._build_spec().compile()
         self.sim = Simulator(self.mjm, self._sim_config(), actuator=actuator)
