@@ -22,8 +22,7 @@ if __package__ in (None, ""):  # run as a file path: make the repository importa
 import torch
 
 from legged_ladder.utils import cli
-from legged_ladder.utils.config import apply_overrides
-from legged_ladder.utils.registry import get_cfgs, make_env, make_runner, task_names
+from legged_ladder.utils.registry import make_env, make_runner
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -40,15 +39,10 @@ def parse_args(argv=None) -> argparse.Namespace:
 
 def main(argv=None) -> dict:
     args = parse_args(argv)
-    if args.list_tasks or not args.task:
-        print("registered tasks:", ", ".join(task_names()))
-        if not args.list_tasks:
-            raise SystemExit("--task is required")
+    cfgs = cli.task_cfgs(args)
+    if cfgs is None:
         return {}
-    env_cfg, train_cfg = get_cfgs(args.task)
-    env_over, train_over = cli.split_overrides(args.overrides)
-    apply_overrides(env_cfg, env_over)
-    apply_overrides(train_cfg, train_over)
+    env_cfg, train_cfg = cfgs
     experiment = args.experiment_name or train_cfg.experiment_name
     path = cli.find_checkpoint(experiment, args.load_run, args.checkpoint)
     env_cfg.domain_rand.push_robots = False

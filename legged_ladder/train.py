@@ -23,8 +23,8 @@ import numpy as np
 import torch
 
 from legged_ladder.utils import cli
-from legged_ladder.utils.config import apply_overrides, to_dict
-from legged_ladder.utils.registry import get_cfgs, make_env, make_runner, task_names
+from legged_ladder.utils.config import to_dict
+from legged_ladder.utils.registry import make_env, make_runner
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -32,25 +32,15 @@ def parse_args(argv=None) -> argparse.Namespace:
     cli.add_common_args(p)
     p.add_argument("--max_iterations", type=int, help="iterations to run (default: the task's)")
     p.add_argument("--resume", action="store_true", help="continue from a checkpoint (--load_run/--checkpoint)")
-    p.add_argument("--algorithm", choices=["default", "ppo"], default="default",
-                   help="ppo: plain PPO with the constraint costs as a reward penalty (teacher tasks use IPO)")
     return p.parse_args(argv)
 
 
 def main(argv=None) -> Path:
     args = parse_args(argv)
-    if args.list_tasks or not args.task:
-        print("registered tasks:", ", ".join(task_names()))
-        if not args.list_tasks:
-            raise SystemExit("--task is required")
+    cfgs = cli.task_cfgs(args)
+    if cfgs is None:
         return None
-    env_cfg, train_cfg = get_cfgs(args.task)
-    if args.algorithm == "ppo" and hasattr(env_cfg, "constraints"):
-        from legged_ladder.envs.ladder_config import use_ppo_baseline
-        use_ppo_baseline(env_cfg, train_cfg)
-    env_over, train_over = cli.split_overrides(args.overrides)
-    apply_overrides(env_cfg, env_over)
-    apply_overrides(train_cfg, train_over)
+    env_cfg, train_cfg = cfgs
     if args.experiment_name:
         train_cfg.experiment_name = args.experiment_name
     if args.run_name is not None:

@@ -177,24 +177,12 @@ class LadderEnv(LeggedEnv):
         """Same terrain and goal; the robot restarts from its snapshot with randomized base and joint
         velocities. The curriculum still scores the episode that ended."""
         dr, m = self.cfg.domain_rand, len(env_ids)
-        self._log_episodes(env_ids)
-        self.terrain.end_episodes(env_ids, self.goal_reached_ever[env_ids], self.goal_dist[env_ids],
-                                  self.start_goal_dist[env_ids])
+        self._end_episodes(env_ids)
         rand = lambda *s: torch.rand(*s, device=self.device, generator=self.gen) * 2 - 1
         qpos, qvel = self.snapshot_qpos[env_ids].clone(), self.snapshot_qvel[env_ids].clone()
         qvel[:, :3] += dr.resume_lin_vel_noise_m_s * rand(m, 3)
         qvel[:, 6:] += dr.resume_joint_vel_noise_rad_s * rand(m, 12)
-        self.sim.reset(env_ids, qpos, qvel)
-        self._sample_external_wrenches(env_ids)
-        self.actions[env_ids] = 0.0
-        for buf in (self.q_target, self.last_q_target, self.last_last_q_target):
-            buf[env_ids] = qpos[:, 7:]
-        self.last_joint_vel[env_ids] = qvel[:, 6:]
-        self.episode_length_buf[env_ids] = 0
-        self.goal_reached_ever[env_ids] = False
-        self.start_goal_dist[env_ids] = (self.goal_pos_w[env_ids, :2] - qpos[:, :2]).norm(dim=-1)
-        for total in self.episode_sums.values():
-            total[env_ids] = 0.0
+        self._start_episodes(env_ids, qpos, qvel)
 
     # ---------------------------------------------------------------------------- observations
     def _obs_joint_vel_history(self):

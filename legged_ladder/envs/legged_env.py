@@ -262,20 +262,27 @@ class LeggedEnv(TableIRewards, VecEnv):
         """Logs the finished episodes of ``env_ids``, then samples new goals, terrain and spawn states."""
         if len(env_ids) == 0:
             return
-        self._log_episodes(env_ids)
-        if self.episode_length_buf[env_ids].max() > 0:  # the very first reset ends no episode
-            self.terrain.end_episodes(env_ids, self.goal_reached_ever[env_ids], self.goal_dist[env_ids],
-                                      self.start_goal_dist[env_ids])
+        self._end_episodes(env_ids)
         c = self.cfg.commands
         spawn_yaw, self.goal_pos_w[env_ids], self.goal_yaw[env_ids] = self.terrain.reset(
             env_ids, c.goal_distance_m, c.goal_base_height_m)
         qpos, qvel = self._spawn_states(env_ids, spawn_yaw)
+        self._start_episodes(env_ids, qpos, qvel)
+
+    def _end_episodes(self, env_ids: torch.Tensor) -> None:
+        """Logs the finished episodes and scores them for the curriculum."""
+        self._log_episodes(env_ids)
+        if self.episode_length_buf[env_ids].max() > 0:  # the very first reset ends no episode
+            self.terrain.end_episodes(env_ids, self.goal_reached_ever[env_ids], self.goal_dist[env_ids],
+                                      self.start_goal_dist[env_ids])
+
+    def _start_episodes(self, env_ids: torch.Tensor, qpos: torch.Tensor, qvel: torch.Tensor) -> None:
+        """Puts the worlds into their start states and clears the per-episode buffers."""
         self.sim.reset(env_ids, qpos, qvel)
         self._sample_external_wrenches(env_ids)
         self.actions[env_ids] = 0.0
-        self.q_target[env_ids] = qpos[:, 7:]
-        self.last_q_target[env_ids] = qpos[:, 7:]
-        self.last_last_q_target[env_ids] = qpos[:, 7:]
+        for buf in (self.q_target, self.last_q_target, self.last_last_q_target):
+            buf[env_ids] = qpos[:, 7:]
         self.last_joint_vel[env_ids] = qvel[:, 6:]
         self.episode_length_buf[env_ids] = 0
         self.goal_reached_ever[env_ids] = False

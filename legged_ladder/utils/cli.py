@@ -26,11 +26,34 @@ def add_common_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--run_name", default=None, help="suffix of the run folder")
     p.add_argument("--load_run", default=None, help="run folder name under the experiment (default: latest)")
     p.add_argument("--checkpoint", type=int, default=None, help="iteration of model_<it>.pt (default: latest)")
+    p.add_argument("--algorithm", choices=["default", "ppo"], default="default",
+                   help="ppo: plain PPO with the constraint costs as a reward penalty (teacher tasks use IPO)")
     p.add_argument("--headless", action="store_true",
                    help="accepted for legged_gym compatibility; training never opens a viewer")
     p.add_argument("overrides", nargs="*", metavar="section.key=value",
                    help="config overrides: env ones as 'rewards.scales.joints=-0.002', train ones as "
                         "'train.algorithm.learning_rate=3e-4'")
+
+
+def task_cfgs(args: argparse.Namespace):
+    """(env_cfg, train_cfg) of ``args.task`` with the command line's overrides applied; None after
+    --list_tasks. A missing --task lists the tasks and exits."""
+    from legged_ladder.utils.config import apply_overrides
+    from legged_ladder.utils.registry import get_cfgs, task_names
+
+    if args.list_tasks or not args.task:
+        print("registered tasks:", ", ".join(task_names()))
+        if not args.list_tasks:
+            raise SystemExit("--task is required")
+        return None
+    env_cfg, train_cfg = get_cfgs(args.task)
+    if getattr(args, "algorithm", "default") == "ppo" and hasattr(env_cfg, "constraints"):
+        from legged_ladder.envs.ladder_config import use_ppo_baseline
+        use_ppo_baseline(env_cfg, train_cfg)
+    env_over, train_over = split_overrides(args.overrides)
+    apply_overrides(env_cfg, env_over)
+    apply_overrides(train_cfg, train_over)
+    return env_cfg, train_cfg
 
 
 def split_overrides(overrides: list[str]) -> tuple[list[str], list[str]]:
