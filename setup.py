@@ -17,6 +17,7 @@ setup(
         "warp-lang==1.19.0",
         "rsl-rl-lib==5.5.1",
         "trimesh",
+        "scipy",  # trimesh needs it for hulls, sampling and proximity
         "manifold3d",  # trimesh's boolean backend (hook geometry)
         "coacd",
         "gymnasium",
