@@ -55,3 +55,11 @@ def test_gymnasium_adapter_steps_with_matching_spaces():
     assert rew.shape == (3,) and terminated.dtype == bool and truncated.shape == (3,)
     with pytest.raises(ValueError, match="actions must have shape"):
         env.step(np.zeros((3, 5)))
+
+
+def test_env_benchmark_reports_steps_per_second():
+    from legged_ladder.envs import bench
+
+    out = bench.main(["--task", "anymal_d_rough", "--num_envs", "2", "--device", "cpu", "--steps", "3",
+                      "--warmup", "1", "terrain.ladder_fraction=0.5"])
+    assert out["env_steps_per_s"] > 0 and out["raw_policy_steps_per_s"] > 0 and 0 < out["env_over_raw"]

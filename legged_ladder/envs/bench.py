@@ -1,0 +1,73 @@
+"""Env benchmark: end-to-end env steps/s of a task (physics, terrain, observations, rewards, resets)
+next to the raw simulation figure of the same robot, measured in the same process.
+
+    python -m legged_ladder.envs.bench --task anymal_d_rough --num_envs 4096
+    python -m legged_ladder.envs.bench --task ladder_teacher --num_envs 4096 control.actuator=net
+    python -m legged_ladder.envs.bench --task anymal_d_rough --num_envs 4 --device cpu --steps 20 --no_raw
+
+Actions are random (uniform +-0.3) as an untrained policy's would be; figures come after a warm-up that
+compiles kernels and records graphs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import torch
+
+from legged_ladder.sim import bench as sim_bench
+from legged_ladder.utils.config import apply_overrides
+from legged_ladder.utils.registry import get_cfgs, make_env
+
+
+def _sync(device: torch.device) -> None:
+    if device.type == "cuda":
+        torch.cuda.synchronize(device)
+
+
+def run(task: str, num_envs: int, device: str | None, steps: int, warmup: int, overrides: list[str],
+        raw: bool = True) -> dict:
+    env_cfg, _ = get_cfgs(task)
+    apply_overrides(env_cfg, overrides)
+    env = make_env(task, env_cfg, num_envs=num_envs, device=device)
+    gen = torch.Generator(device=env.device).manual_seed(0)
+    act = lambda: (torch.rand(env.num_envs, env.num_actions, device=env.device, generator=gen) * 2 - 1) * 0.3
+    for _ in range(warmup):
+        env.step(act())
+    _sync(env.device)
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        env.step(act())
+    _sync(env.device)
+    sps = steps * env.num_envs / (time.perf_counter() - t0)
+    out = {"task": task, "device": str(env.device), "num_envs": env.num_envs, "foot": env_cfg.asset.foot,
+           "actuator": env_cfg.control.actuator, "overrides": overrides, "env_steps_per_s": round(sps),
+           "bad_world_resets": int(env.bad_world_resets)}
+    if env.device.type == "cuda":
+        out["gpu"] = torch.cuda.get_device_name(env.device)
+    if raw:
+        ref = sim_bench.run(num_envs, str(env.device), steps, warmup, env_cfg.asset.foot, 0.1)
+        out["raw_policy_steps_per_s"] = ref["policy_steps_per_s"]
+        out["env_over_raw"] = round(sps / ref["policy_steps_per_s"], 3)
+    return out
+
+
+def main(argv=None) -> dict:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--task", default="anymal_d_rough")
+    p.add_argument("--num_envs", type=int, default=64)
+    p.add_argument("--device", default=None)
+    p.add_argument("--steps", type=int, default=200)
+    p.add_argument("--warmup", type=int, default=20)
+    p.add_argument("--no_raw", action="store_true", help="skip the raw sim benchmark of the same robot")
+    p.add_argument("overrides", nargs="*", metavar="section.key=value")
+    a = p.parse_args(argv)
+    result = run(a.task, a.num_envs, a.device, a.steps, a.warmup, a.overrides, raw=not a.no_raw)
+    print(json.dumps(result))
+    return result
+
+
+if __name__ == "__main__":
+    main()
