@@ -9,7 +9,7 @@ import torch
 from legged_ladder import train
 from legged_ladder.envs import LadderEnv
 from legged_ladder.envs.base_config import RewardScales
-from legged_ladder.utils.math import quat_rotate_inverse, wrap_to_pi
+from legged_ladder.utils.math import wrap_to_pi
 
 
 def test_table_one_coefficients_are_the_default_scales():

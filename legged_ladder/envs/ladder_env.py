@@ -16,7 +16,6 @@ from __future__ import annotations
 import torch
 import warp as wp
 
-from legged_ladder.envs.ladder_config import LadderEnvCfg
 from legged_ladder.envs.legged_env import LeggedEnv
 from legged_ladder.robots import anymal_d
 from legged_ladder.terrain.height_scan import HeightScanner
@@ -61,9 +60,6 @@ class LadderEnv(LeggedEnv):
     )
     GROUPS = (("policy", "POLICY_OBS"), ("imu", "IMU_OBS"), ("height_scan", "HEIGHT_OBS"),
               ("privileged", "PRIVILEGED_OBS"))
-
-    def __init__(self, cfg: LadderEnvCfg):
-        super().__init__(cfg)
 
     # ------------------------------------------------------------------------------- building
     def _build_sim(self) -> None:

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import logging
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Callable, Sequence
 
 import mujoco
@@ -78,7 +78,7 @@ class Health:
     lost_state: torch.Tensor  # an overflow lost constraints or contacts
     nonfinite: torch.Tensor  # NaN/inf in qpos or qvel
     bad: torch.Tensor  # either: reset these worlds
-    total_bad: torch.Tensor = field(default=None)  # running count of bad world-steps (on device)
+    total_bad: torch.Tensor  # running count of bad world-steps since start (on device)
 
 
 @wp.kernel
