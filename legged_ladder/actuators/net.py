@@ -54,6 +54,21 @@ def _softsign(x: float) -> float:
     return x / (1.0 + wp.abs(x))
 
 
+_vec32 = wp.types.vector(length=HIDDEN, dtype=float)
+
+
+@wp.func
+def _hidden_layer(w: wp.array2d[float], b: wp.array[float], x: _vec32) -> _vec32:
+    """softsign(W x + b) for a 32 -> 32 layer."""
+    h = _vec32()
+    for o in range(HIDDEN):
+        s = b[o]
+        for i in range(HIDDEN):
+            s += w[o, i] * x[i]
+        h[o] = _softsign(s)
+    return h
+
+
 @wp.kernel
 def _net_torque_kernel(
     qpos: wp.array2d[float], qvel: wp.array2d[float], q_target: wp.array2d[float], qadr: int, vadr: int,
@@ -76,26 +91,15 @@ def _net_torque_kernel(
     x[3] = vel_hist[w, j, 0] * scales[1]
     x[4] = vel_hist[w, j, 4] * scales[1]
     x[5] = vel_hist[w, j, 8] * scales[1]
-    h0 = wp.vector(dtype=float, length=32)
-    for o in range(32):
+    h0 = _vec32()
+    for o in range(HIDDEN):
         s = b0[o]
         for i in range(6):
             s += w0[o, i] * x[i]
         h0[o] = _softsign(s)
-    h1 = wp.vector(dtype=float, length=32)
-    for o in range(32):
-        s = b1[o]
-        for i in range(32):
-            s += w1[o, i] * h0[i]
-        h1[o] = _softsign(s)
-    h2 = wp.vector(dtype=float, length=32)
-    for o in range(32):
-        s = b2[o]
-        for i in range(32):
-            s += w2[o, i] * h1[i]
-        h2[o] = _softsign(s)
+    h2 = _hidden_layer(w2, b2, _hidden_layer(w1, b1, h0))
     out = b3[0]
-    for i in range(32):
+    for i in range(HIDDEN):
         out += w3[0, i] * h2[i]
     ctrl[w, j] = wp.clamp(out * scales[2], -torque_limit, torque_limit)
 
