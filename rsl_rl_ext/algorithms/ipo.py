@@ -189,6 +189,20 @@ class IPO(PPO):
             out[f"barrier_{name}"] = float(barrier_sum[k] / n_updates)
         return out
 
+    # ---------------------------------------------------------------------------------- multi-GPU
+    def broadcast_parameters(self) -> None:
+        super().broadcast_parameters()
+        for tensor in self.cost_critic.state_dict().values():
+            torch.distributed.broadcast(tensor, src=0)
+
+    def reduce_parameters(self) -> None:
+        from itertools import chain
+
+        from rsl_rl.utils import reduce_gradients_in_buckets
+
+        params = chain(self.actor.parameters(), self.critic.parameters(), self.cost_critic.parameters())
+        reduce_gradients_in_buckets(params, self.gpu_world_size, self.grad_reduce_bucket_mb)
+
     # -------------------------------------------------------------------------- save / load / modes
     def train_mode(self) -> None:
         super().train_mode()
