@@ -201,6 +201,8 @@ class IPO(PPO):
         from rsl_rl.utils import reduce_gradients_in_buckets
 
         params = chain(self.actor.parameters(), self.critic.parameters(), self.cost_critic.parameters())
+        if self.rnd:
+            params = chain(params, self.rnd.parameters())
         reduce_gradients_in_buckets(params, self.gpu_world_size, self.grad_reduce_bucket_mb)
 
     # -------------------------------------------------------------------------- save / load / modes
