@@ -2,7 +2,7 @@
 
 Observations are the task's "policy" group (or another group) as float32 numpy arrays; episodes reset
 automatically inside ``step`` (gymnasium's same-step autoreset: the returned observation of a finished
-env is the first of its next episode).
+env is the first of its next episode, its last one is ``info["final_obs"]`` where ``info["_final_obs"]``).
 """
 
 from __future__ import annotations
@@ -22,6 +22,7 @@ class LeggedLadderVectorEnv(gym.vector.VectorEnv):
             raise KeyError(f"unknown observation group {obs_group!r}; the env has {list(obs.keys())}")
         self.obs_group = obs_group
         self.num_envs = env.num_envs
+        env.keep_final_observations = True
         dim = obs[obs_group].shape[-1]
         clip_o, clip_a = env.cfg.normalization.clip_observations, env.cfg.normalization.clip_actions
         self.single_observation_space = gym.spaces.Box(-clip_o, clip_o, (dim,), np.float32)
@@ -49,6 +50,10 @@ class LeggedLadderVectorEnv(gym.vector.VectorEnv):
         terminated = (dones & ~time_outs).cpu().numpy()
         truncated = time_outs.cpu().numpy()
         info = {k: float(v) for k, v in extras.get("log", {}).items()}
+        done = dones.cpu().numpy()
+        if done.any():
+            info["final_obs"] = self._obs(extras["final_obs"])
+            info["_final_obs"] = done
         return self._obs(obs), rew.cpu().numpy(), terminated, truncated, info
 
 

@@ -55,6 +55,12 @@ def test_gymnasium_adapter_steps_with_matching_spaces():
     assert rew.shape == (3,) and terminated.dtype == bool and truncated.shape == (3,)
     with pytest.raises(ValueError, match="actions must have shape"):
         env.step(np.zeros((3, 5)))
+    inner = env.env
+    inner.episode_length_buf[1] = inner.max_episode_length - 1
+    obs, rew, terminated, truncated, info = env.step(np.zeros((3, 12), dtype=np.float32))
+    assert truncated[1] and info["_final_obs"][1]
+    # the final observation is the old episode's (goal distance differs from the new episode's first)
+    assert not np.allclose(info["final_obs"][1], obs[1])
 
 
 def test_env_benchmark_reports_steps_per_second():

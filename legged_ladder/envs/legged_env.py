@@ -135,6 +135,7 @@ class LeggedEnv(TableIRewards, VecEnv):
         self.external_wrench_base = z(n, 6)
         self.external_force_feet = z(n, 4, 3)
         self.bad_world_resets = torch.zeros((), dtype=torch.long, device=dev)
+        self.keep_final_observations = False  # also observe finished episodes before auto-reset (costs a pass)
         self.extras: dict = {"log": {}}
 
     def _prepare_rewards(self) -> None:
@@ -197,6 +198,9 @@ class LeggedEnv(TableIRewards, VecEnv):
         self.extras = {"log": {}}
         env_ids = self.reset_buf.nonzero(as_tuple=False).flatten()
         if len(env_ids):
+            if self.keep_final_observations:  # the last observation of the finished episodes (gymnasium)
+                self._compute_observations()
+                self.extras["final_obs"] = self.obs.clone()
             self.reset_idx(env_ids)
             self._update_state()
         self._compute_observations()
