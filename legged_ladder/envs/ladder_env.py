@@ -215,32 +215,7 @@ class LadderEnv(LeggedEnv):
     def _obs_ladder_pose(self):
         return self.terrain.ladder_pose_b(self.base_pos, self.base_quat, self.base_yaw)
 
-    def _noise_scales(self) -> torch.Tensor:
+    def _noise_per_term(self) -> dict[str, float]:
         nz, nm = self.cfg.noise, self.cfg.normalization
-        per_term = {"projected_gravity": nz.gravity, "joint_pos": nz.joint_pos * nm.joint_pos,
-                    "joint_vel_history": nz.joint_vel * nm.joint_vel}
-        return torch.cat([torch.full((size,), per_term.get(name, 0.0)) for name, size in self.POLICY_OBS]).to(
-            self.device) * nz.noise_level
-
-    def _compute_observations(self) -> None:
-        from tensordict import TensorDict
-
-        clip = self.cfg.normalization.clip_observations
-        groups = {g: self._group(getattr(self, attr)) for g, attr in self.GROUPS}
-        if self.cfg.noise.add_noise:
-            if not hasattr(self, "_noise_vec"):
-                self._noise_vec = self._noise_scales()
-            groups["policy"] = groups["policy"] + (torch.rand_like(groups["policy"]) * 2 - 1) * self._noise_vec
-        self.obs = TensorDict({k: v.clamp(-clip, clip) for k, v in groups.items()}, batch_size=[self.num_envs],
-                              device=self.device)
-
-    @classmethod
-    def observation_layout(cls) -> dict[str, list[tuple[str, int, int]]]:
-        layout = {}
-        for group, attr in cls.GROUPS:
-            start, rows = 0, []
-            for name, size in getattr(cls, attr):
-                rows.append((name, start, size))
-                start += size
-            layout[group] = rows
-        return layout
+        return {"projected_gravity": nz.gravity, "joint_pos": nz.joint_pos * nm.joint_pos,
+                "joint_vel_history": nz.joint_vel * nm.joint_vel}

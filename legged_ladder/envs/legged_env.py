@@ -55,6 +55,7 @@ class LeggedEnv(TableIRewards, VecEnv):
         ("external_wrench_base", 6),  # N / 10, Nm / 10, world frame
         ("terrain_flat", 1),
     )
+    GROUPS = (("policy", "POLICY_OBS"), ("privileged", "PRIVILEGED_OBS"))  # (group, its term list)
 
     def __init__(self, cfg: LeggedEnvCfg):
         self.cfg = cfg
@@ -389,14 +390,18 @@ class LeggedEnv(TableIRewards, VecEnv):
     def _obs_terrain_flat(self):
         return self.terrain_flat.float()[:, None]
 
-    def _noise_scales(self) -> torch.Tensor:
-        """Uniform noise amplitude per policy observation entry (scaled like the observation)."""
+    def _noise_per_term(self) -> dict[str, float]:
+        """Uniform noise amplitude of the noisy policy terms (in observation units, i.e. scaled)."""
         nz, nm = self.cfg.noise, self.cfg.normalization
-        per_term = {"projected_gravity": nz.gravity, "base_lin_vel": nz.lin_vel * nm.lin_vel,
-                    "base_ang_vel": nz.ang_vel * nm.ang_vel, "joint_pos": nz.joint_pos * nm.joint_pos,
-                    "joint_vel": nz.joint_vel * nm.joint_vel}
+        return {"projected_gravity": nz.gravity, "base_lin_vel": nz.lin_vel * nm.lin_vel,
+                "base_ang_vel": nz.ang_vel * nm.ang_vel, "joint_pos": nz.joint_pos * nm.joint_pos,
+                "joint_vel": nz.joint_vel * nm.joint_vel}
+
+    def _noise_scales(self) -> torch.Tensor:
+        """Noise amplitude per policy observation entry."""
+        per_term = self._noise_per_term()
         return torch.cat([torch.full((size,), per_term.get(name, 0.0)) for name, size in self.POLICY_OBS]).to(
-            self.device) * nz.noise_level
+            self.device) * self.cfg.noise.noise_level
 
     def _group(self, terms) -> torch.Tensor:
         parts = []
@@ -408,25 +413,23 @@ class LeggedEnv(TableIRewards, VecEnv):
         return torch.cat(parts, -1)
 
     def _compute_observations(self) -> None:
+        """One TensorDict group per entry of GROUPS; noise on the "policy" group only."""
         clip = self.cfg.normalization.clip_observations
-        policy = self._group(self.POLICY_OBS)
-        privileged = self._group(self.PRIVILEGED_OBS)
+        groups = {group: self._group(getattr(self, attr)) for group, attr in self.GROUPS}
         if self.cfg.noise.add_noise:
             if not hasattr(self, "_noise_vec"):
                 self._noise_vec = self._noise_scales()
-            policy_noisy = policy + (torch.rand_like(policy) * 2 - 1) * self._noise_vec
-        else:
-            policy_noisy = policy
-        self.obs = TensorDict({"policy": policy_noisy.clamp(-clip, clip), "privileged": privileged.clamp(-clip, clip)},
-                              batch_size=[self.num_envs], device=self.device)
+            groups["policy"] = groups["policy"] + (torch.rand_like(groups["policy"]) * 2 - 1) * self._noise_vec
+        self.obs = TensorDict({k: v.clamp(-clip, clip) for k, v in groups.items()}, batch_size=[self.num_envs],
+                              device=self.device)
 
     @classmethod
     def observation_layout(cls) -> dict[str, list[tuple[str, int, int]]]:
         """{group: [(term, start, size), ...]}: the documented order of every observation group."""
         layout = {}
-        for group, terms in (("policy", cls.POLICY_OBS), ("privileged", cls.PRIVILEGED_OBS)):
+        for group, attr in cls.GROUPS:
             start, rows = 0, []
-            for name, size in terms:
+            for name, size in getattr(cls, attr):
                 rows.append((name, start, size))
                 start += size
             layout[group] = rows

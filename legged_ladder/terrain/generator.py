@@ -10,6 +10,7 @@ import math
 from dataclasses import dataclass, field
 
 import mujoco
+import mujoco_warp as mjw
 import numpy as np
 import torch
 
@@ -104,7 +105,7 @@ class TerrainGenerator:
                 goal_yaw[ladder] = 0.0  # facing on, away from the ladder
                 spread = math.radians(cfg.ladder_spawn_yaw_deg)
                 spawn_yaw[ladder] = (self._rand(len(lad_ids)) * 2 - 1) * spread
-            self.sim.set_const()  # rung sizes changed: bounding boxes
+            self.sim.set_const(int(mjw.SetConstGroup.FIXED))  # rung sizes changed: bounding boxes only
         self.sim.sync_static_geoms(env_ids, self.geom_ids)
         return spawn_yaw, goal, goal_yaw
 

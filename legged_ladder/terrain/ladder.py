@@ -229,8 +229,8 @@ class LadderTerrain:
         self.geom_pos[ids, self.all_ids[None].expand_as(ids), 2] = PARKED_Z_M
 
     def place(self, env_ids: torch.Tensor, lad: LadderBatch) -> None:
-        """Puts ladder ``lad`` (a batch of len(env_ids)) into worlds ``env_ids``. Call sim.set_const()
-        (FIXED group) afterwards: rung sizes changed."""
+        """Puts ladder ``lad`` (a batch of len(env_ids)) into worlds ``env_ids``. Call
+        sim.set_const(SetConstGroup.FIXED) afterwards: rung sizes changed."""
         m, r = len(env_ids), self.max_rungs
         if m == 0:
             return
