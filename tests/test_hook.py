@@ -68,10 +68,16 @@ def test_hook_robot_stands_like_the_ball_robot(ball_model):
     assert heights["hook"] > 0.45 and abs(heights["hook"] - heights["ball"]) < 0.05
 
 
-def test_screening_hook_holds_tension_the_ball_cannot():
-    from legged_ladder.robots.hook_screen import screen, summary
+def test_screening_hook_grips_rungs_that_fit_its_opening_only():
+    """Hook: grips a 2.5 cm rung (fits its 2.75 cm opening), loses the grip on a 3.5 cm one; ball: neither."""
+    from legged_ladder.robots.hook_screen import grips, required_tension_n, screen, summary
 
-    kw = dict(radii=(0.025,), thetas=(80.0,), tests=("tension",), max_force_n=400.0)
+    required = required_tension_n()
+    assert 240.0 < required < 280.0  # half of a ~52 kg robot's weight
+    kw = dict(radii=(0.025, 0.035), tests=("tension",))
     hook, ball = screen("hook", **kw), screen("ball", **kw)
-    assert summary(hook, 0.025, "tension") >= 300.0  # the claw catches the rung
+    assert grips(hook, 0.025, required)
+    assert not grips(hook, 0.035, required)
+    assert summary(hook, 0.035, "tension") > 2 * summary(ball, 0.035, "tension")  # weaker, but still a hook
+    assert not grips(ball, 0.025, required) and not grips(ball, 0.035, required)
     assert summary(ball, 0.025, "tension") < 60.0  # the ball only has its 20 N seat to lose

@@ -10,8 +10,14 @@ the rung in the pocket; the ball: on top of it) by a 20 N seating force, then a 
 direction ramps up to ``--max_force``; the force at which the foot has moved 2 cm from its seat is
 what it held (or 30 degrees of rotation: the foot rolled off). For a ladder at angle theta, tension pulls the foot away from the ladder plane,
 n = (-sin theta, 0, cos theta) (the leg pulling the body in), and shear pushes it down along the ladder,
--d = (-cos theta, 0, -sin theta) (the leg carrying weight). Our reproducible version of the paper's
-"heuristically evaluated and iteratively refined through simulation".
+-d = (-cos theta, 0, -sin theta) (the leg carrying weight). Each test direction is also tilted over a fan
+(default -60..+60 deg in the x-z plane) and the worst direction counts: the paper asks for "passively stable
+ladder engagement over a large range of angles".
+
+Pass criterion (our choice, printed with the table): a foot grips a rung when it holds, in tension over the
+whole fan, half the hook robot's weight (0.5 m g = 257 N): the load of one front leg when the robot hangs
+from the rungs with its centre of mass outside the support triangle (paper, "Hook design"). Our reproducible
+version of the paper's "heuristically evaluated and iteratively refined through simulation".
 """
 
 from __future__ import annotations
@@ -38,6 +44,15 @@ FAIL_ROTATION_RAD = math.radians(30.0)
 HOLD_STIFFNESS_NM_PER_RAD = 30.0
 HOLD_DAMPING_NMS_PER_RAD = 1.0
 TIMESTEP_S = 0.0025
+DEFAULT_PULL_OFFSETS_DEG = (-60.0, -30.0, 0.0, 30.0, 60.0)
+DEFAULT_MAX_FORCE_N = 400.0  # test cap: above the grip requirement, so a pass is decided before it
+
+
+def required_tension_n() -> float:
+    """The grip requirement: half the weight of the hook robot (N)."""
+    from legged_ladder.robots.anymal_d import build_model
+
+    return 0.5 * float(build_model(foot="hook").body_subtreemass[0]) * 9.81
 
 
 @dataclass
@@ -100,8 +115,8 @@ def _seat(foot: str, radius: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def screen(foot: str, radii=(0.020, 0.025, 0.030, 0.035), thetas=(70.0, 80.0, 90.0), tests=("tension", "shear"),
-           max_force_n: float = 600.0, ramp_s: float = 1.5, settle_s: float = 0.3, device: str = "cpu",
-           pull_offsets_deg=(0.0,)) -> ScreenResult:
+           max_force_n: float = DEFAULT_MAX_FORCE_N, ramp_s: float = 1.5, settle_s: float = 0.3,
+           device: str = "cpu", pull_offsets_deg=DEFAULT_PULL_OFFSETS_DEG) -> ScreenResult:
     """``pull_offsets_deg`` tilts each test direction by these angles (in the x-z plane) as extra cases."""
     cases = [(r, t, k, o) for r in radii for t in thetas for k in tests for o in pull_offsets_deg]
     n = len(cases)
@@ -158,21 +173,30 @@ def summary(res: ScreenResult, radius_m: float, test: str) -> float:
     return float(np.mean(vals))
 
 
-def table(results: list[ScreenResult]) -> str:
+def grips(res: ScreenResult, radius_m: float, required_n: float) -> bool:
+    """Whether the foot meets the grip requirement on this rung: tension held over the whole fan."""
+    return summary(res, radius_m, "tension") >= required_n
+
+
+def table(results: list[ScreenResult], required_n: float | None = None) -> str:
+    """``required_n``: mark each tension figure + (grips) or - (does not)."""
     radii = sorted(set(results[0].radius_m.round(4)))
     offsets = ", ".join(f"{o:+.0f}" for o in sorted(set(results[0].offset_deg)))
     lines = ["held force (N): worst of pull directions tilted by " + offsets + " deg, mean over ladder angles "
              + ", ".join(f"{t:.0f}" for t in sorted(set(results[0].theta_deg.round()))) + " deg; tension / shear",
-             f"{'foot':<12}" + "".join(f"  r={100 * r:.1f}cm T/S   " for r in radii)]
+             f"{'foot':<12}" + "".join(f"  r={100 * r:.1f}cm T/S    " for r in radii)]
     for res in results:
         row = f"{res.foot:<12}"
         for r in radii:
-            row += f"  {summary(res, r, 'tension'):6.0f} / {summary(res, r, 'shear'):6.0f}  "
+            mark = "" if required_n is None else ("+" if grips(res, r, required_n) else "-")
+            row += f"  {summary(res, r, 'tension'):6.0f}{mark:1} / {summary(res, r, 'shear'):6.0f}  "
         lines.append(row)
+    if required_n is not None:
+        lines.append(f"+ / -: grips / does not (tension >= {required_n:.0f} N = half the hook robot's weight)")
     return "\n".join(lines)
 
 
-def plot(results: list[ScreenResult], out: str) -> None:
+def plot(results: list[ScreenResult], out: str, required_n: float | None = None) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -188,6 +212,8 @@ def plot(results: list[ScreenResult], out: str) -> None:
         ax.set_ylabel("force held before 2 cm of travel (N)")
         ax.set_title(f"{kind} (worst pull direction, mean over ladder angles)")
         ax.axvline(2.75, color="0.5", ls=":", lw=1)
+    if required_n is not None:
+        axes[0].axhline(required_n, color="k", ls="--", lw=1, label="grip requirement")
     axes[0].legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(out, dpi=110)
@@ -198,15 +224,16 @@ def main(argv=None) -> list[ScreenResult]:
     p = argparse.ArgumentParser(description="Screen foot designs on rungs (pull-out and shear holding force)")
     p.add_argument("--feet", nargs="*", default=["ball", *HOOK_VARIANTS])
     p.add_argument("--out", default="hook_screen.png")
-    p.add_argument("--max_force", type=float, default=600.0)
+    p.add_argument("--max_force", type=float, default=DEFAULT_MAX_FORCE_N)
     p.add_argument("--device", default="cpu")
-    p.add_argument("--pull_offsets", type=float, nargs="*", default=[-30.0, 0.0, 30.0],
+    p.add_argument("--pull_offsets", type=float, nargs="*", default=list(DEFAULT_PULL_OFFSETS_DEG),
                    help="tilts (deg) of the test directions: a fan for passive stability over angles")
     a = p.parse_args(argv)
     results = [screen(f, max_force_n=a.max_force, device=a.device, pull_offsets_deg=tuple(a.pull_offsets))
                for f in a.feet]
-    print(table(results))
-    plot(results, a.out)
+    required = required_tension_n()
+    print(table(results, required))
+    plot(results, a.out, required)
     print(f"wrote {a.out}")
     return results
 
