@@ -147,6 +147,23 @@ def test_constraint_costs_zero_inside_and_growing_outside(teacher_env):
         env.joint_pos, env.joint_vel, env.q_target = saved
 
 
+def test_violation_rates_count_the_steps_beyond_each_limit(teacher_env):
+    env = teacher_env
+    before = env.violation_steps.clone()
+    env.step(torch.full((4, 12), 10.0))  # targets far from the joints: commanded torque beyond 80 Nm
+    steps = env.violation_steps - before
+    ended = env.episode_length_buf == 0  # worlds that reset in this step start a new count
+    assert (steps[~ended, 2] == 1).all()
+    env.violation_steps[0] = torch.tensor([0.0, 3.0, 6.0])
+    env.episode_length_buf[0] = 12
+    env._log_episodes(torch.tensor([0]))
+    log = env.extras["log"]
+    assert (log["Metrics/violation_joint_position"].item(), log["Metrics/violation_joint_velocity"].item(),
+            log["Metrics/violation_joint_torque"].item()) == (0.0, 0.25, 0.5)
+    env.reset_idx(torch.arange(4))
+    assert (env.violation_steps == 0).all()
+
+
 @pytest.mark.parametrize("axis, deg, terminated", [(1, 92.0, False), (1, 108.0, True), (2, 95.0, False),
                                                    (2, 105.0, True), (2, -105.0, True)])
 def test_termination_beyond_100_degrees(teacher_env, axis, deg, terminated):

@@ -102,6 +102,7 @@ class LadderEnv(LeggedEnv):
         self.snapshot_valid = torch.zeros(n, dtype=torch.bool, device=dev)
         self.snapshot_step = torch.randint(1, self.max_episode_length, (n,), device=dev, generator=self.gen)
         self.costs = torch.zeros(n, len(COST_NAMES), device=dev)
+        self.violation_steps = torch.zeros(n, len(COST_NAMES), device=dev)  # this episode's steps with cost > 0
 
     # --------------------------------------------------------------------------------- state
     def _update_state(self) -> None:
@@ -144,7 +145,21 @@ class LadderEnv(LeggedEnv):
 
     def _compute_rewards(self) -> torch.Tensor:
         self._step_costs = self.costs.clone()  # the step's costs, before auto-reset recomputes the state
+        self.violation_steps += (self._step_costs > 0).float()
         return super()._compute_rewards()
+
+    def _log_episodes(self, env_ids: torch.Tensor) -> None:
+        """Adds Metrics/violation_<cost>: the share of the ended episodes' steps that violate each limit."""
+        super()._log_episodes(env_ids)
+        steps = self.episode_length_buf[env_ids].clamp(min=1).float()[:, None]
+        rate = (self.violation_steps[env_ids] / steps).mean(0)
+        log = self.extras["log"]
+        for name, r in zip(COST_NAMES, rate):
+            log[f"Metrics/violation_{name}"] = r
+
+    def _start_episodes(self, env_ids, qpos, qvel) -> None:
+        super()._start_episodes(env_ids, qpos, qvel)
+        self.violation_steps[env_ids] = 0.0
 
     # -------------------------------------------------------------------------------- resets
     def reset_idx(self, env_ids: torch.Tensor) -> None:
