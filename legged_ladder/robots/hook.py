@@ -159,6 +159,18 @@ def convex_hulls(p: HookParams, cache_dir: Path = MESH_CACHE, max_hulls: int = 8
     return paths
 
 
+def cached_hook_mesh(p: HookParams, cache_dir: Path = MESH_CACHE) -> trimesh.Trimesh:
+    """The full hook mesh (visual + mass), built once and read from the cache folder afterwards, so that a
+    cached design needs neither the boolean engine (manifold3d) nor its build time."""
+    path = Path(cache_dir) / f"hook_{p.key()}" / "visual.obj"
+    if path.is_file():
+        return trimesh.load(path, force="mesh")
+    mesh = hook_mesh(p)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    mesh.export(path)
+    return mesh
+
+
 def variant(name: str) -> HookParams:
     if name not in HOOK_VARIANTS:
         raise ValueError(f"unknown hook variant {name!r}; choose one of {sorted(HOOK_VARIANTS)}")
@@ -176,7 +188,7 @@ def add_hook_foot(spec, p: HookParams, legs=("LF", "RF", "LH", "RH"), cache_dir:
     mass comes on top of the shank's 0.796 kg (which includes the ball foot it replaces)."""
     import mujoco
 
-    full = hook_mesh(p)
+    full = cached_hook_mesh(p, cache_dir)
     spec.add_mesh(name=f"{tag}_visual", uservert=full.vertices.flatten().tolist(),
                   userface=full.faces.flatten().tolist())
     hulls = [trimesh.load(path, force="mesh") for path in convex_hulls(p, cache_dir)]
