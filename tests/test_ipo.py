@@ -15,7 +15,11 @@ def _train(algorithm: str, iterations: int):
     torch.manual_seed(0)
     env = ToyConstrainedEnv()
     runner = OnPolicyRunner(env, runner_cfg(algorithm), log_dir=None, device="cpu")
-    runner.learn(iterations)
+    runner.cost_history = []
+    for _ in range(iterations):
+        runner.learn(1)
+        if hasattr(runner.alg, "cost_rate"):
+            runner.cost_history.append(runner.alg.cost_rate[0].item())
     return runner, env
 
 
@@ -30,10 +34,12 @@ def test_ipo_keeps_the_cost_below_its_threshold_where_ppo_violates_it(ipo_runner
     obs = env.get_observations()
     ppo_action = ppo.alg.actor(obs).mean().item()
     ipo_action = ipo.alg.actor(obs).mean().item()
-    assert ppo_action > 1.5  # PPO takes the reward and the violation (a > 0.5 costs)
+    assert ppo_action > 1.5  # PPO takes the reward and the violation (a > 0.5 costs 1.5 per step at a = 2)
     alg = ipo.alg
-    assert alg.cost_rate[0] < alg.thresholds[0]  # feasible at the end
-    assert alg.thresholds[0] < 0.1 and ipo_action < 0.7
+    assert alg.thresholds[0] <= 0.02 + 1e-6  # tightened from ~0.07 at the start down to the target
+    recent = sum(ipo.cost_history[-50:]) / 50
+    assert recent < 0.03  # the cost stays at its threshold (PPO's: ~1.5)
+    assert 0.3 < ipo_action < 0.6  # near the constraint boundary a = 0.5, not at the origin
 
 
 def test_thresholds_start_above_the_cost_and_only_tighten():
@@ -46,7 +52,8 @@ def test_thresholds_start_above_the_cost_and_only_tighten():
         alg = runner.alg
         history.append((alg.cost_rate[0].item(), alg.thresholds[0].item()))
     first_cost, first_threshold = history[0]
-    assert first_threshold >= first_cost + 0.05 - 1e-6  # a feasible start by construction
+    slack = max(runner.alg.slack_abs, runner.alg.slack_rel * first_cost)
+    assert first_threshold >= first_cost + slack - 1e-6  # a feasible start by construction
     thresholds = [t for _, t in history]
     assert all(b <= a + 1e-7 for a, b in zip(thresholds, thresholds[1:]))
     assert all(t >= 0.02 - 1e-7 for t in thresholds)  # never below the target

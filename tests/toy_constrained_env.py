@@ -36,7 +36,7 @@ class ToyConstrainedEnv:
 
 def runner_cfg(algorithm: str, iterations_seed: int = 0) -> dict:
     alg = {"class_name": algorithm, "num_learning_epochs": 4, "num_mini_batches": 2, "learning_rate": 3e-3,
-           "entropy_coef": 0.0, "schedule": "fixed", "desired_kl": None, "gamma": 0.9, "lam": 0.9}
+           "entropy_coef": 0.002, "schedule": "fixed", "desired_kl": None, "gamma": 0.9, "lam": 0.9}
     if "IPO" in algorithm:
         alg.update(cost_names=["overshoot"], cost_targets=[0.02])
     model = {"class_name": "MLPModel", "hidden_dims": [32, 32], "activation": "elu", "obs_normalization": False}

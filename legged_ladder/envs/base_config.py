@@ -174,8 +174,8 @@ class IPOAlgorithmCfg(AlgorithmCfg):
     class_name: str = "rsl_rl_ext.algorithms:IPO"
     cost_names: tuple[str, ...] = ("joint_position", "joint_velocity", "joint_torque")
     cost_targets: tuple[float, ...] = (0.01, 0.05, 0.5)  # per-step violation sums: rad, rad/s, Nm
-    barrier_t: float = 5.0
-    slack_abs: float = 0.05
+    barrier_t: float = 2.0  # barrier weight 1 / (t m) on normalized cost advantages, m the relative margin
+    slack_abs: float = 0.005
     slack_rel: float = 0.2
 
 

@@ -2,16 +2,25 @@
 al. 2023, "Not Only Rewards But Also Constraints"), as a subclass of rsl-rl's PPO.
 
 Constraints k = 1..K are per-step costs c_k >= 0 returned by the env in ``extras["costs"]`` ([N, K]).
-J_Ck is their mean per-step value under the current policy (the batch average). The objective adds to
-PPO's clipped surrogate a log barrier for each constraint,
+J_Ck is their mean per-step value under the current policy (the batch average of what the env measured).
+The objective adds to PPO's clipped surrogate a log barrier for each constraint,
 
-    L = L_clip + sum_k -log(d_k - J^_Ck) / t,   J^_Ck = J_Ck + E[ratio * A_Ck],
+    L = L_clip + sum_k -log(d_k - J^_Ck) / t,   J^_Ck = J_Ck + d_k E[max(ratio A^_Ck, clip(ratio) A^_Ck)],
 
-where A_Ck are GAE advantages of the costs (from a K-head cost critic) and the ratio-weighted cost
-surrogate J^_Ck carries the policy gradient of the constraint (a barrier on the batch's measured J_Ck
-alone would be a constant). Past d_k - eps the barrier continues linearly (slope 1 / (t eps)), so a
-policy that is, or steps, outside the feasible set is pushed back with a bounded gradient instead of a
-log of a negative number.
+where A^_Ck are GAE advantages of the costs (from a K-head cost critic), centred and scaled to unit
+standard deviation per constraint. The ratio-weighted cost surrogate carries the constraint's policy
+gradient (a barrier on the batch's measured J_Ck alone would be a constant); it is clipped pessimistically,
+as PPO clips the reward side, so that the cost term respects the same trust region. Scaling: one
+standard deviation of cost advantage counts as one threshold's worth of cost, so the barrier pulls with
+weight 1 / (t m_k) against the reward surrogate's normalized advantages, m_k = (d_k - J^_Ck) / d_k the
+relative margin, whatever the cost's units or the policy's noise. Past a margin of eps the barrier continues
+linearly (slope 1 / (t eps)), so a policy that is, or steps, outside the feasible set is pushed back with
+a bounded gradient instead of a log of a negative number.
+
+Why these two choices (measured on ladder_teacher, H100, 4096 envs): with raw cost advantages (return
+units) and the cost surrogate unclipped on its decreasing side, the barrier moved the policy past the
+trust region in every mini-batch, PPO's adaptive-KL schedule cut the learning rate to its 1e-5 floor
+in the first iteration and it stayed there (33 iterations: the policy's entropy did not move).
 
 Adaptive thresholds: a constraint starts at d_k = max(target_k, J_Ck + slack_k) (feasible by
 construction, so an infeasible start needs no special case) and after every rollout tightens,
@@ -31,8 +40,8 @@ from tensordict import TensorDict
 
 class IPO(PPO):
     def __init__(self, actor, critic, storage, cost_names: list[str] | tuple[str, ...] = ("cost",),
-                 cost_targets: list[float] | tuple[float, ...] = (0.0,), barrier_t: float = 5.0,
-                 barrier_eps: float = 0.02, slack_abs: float = 0.05, slack_rel: float = 0.2,
+                 cost_targets: list[float] | tuple[float, ...] = (0.0,), barrier_t: float = 2.0,
+                 barrier_eps: float = 0.02, slack_abs: float = 0.005, slack_rel: float = 0.2,
                  cost_gamma: float | None = None, cost_lam: float | None = None, cost_value_coef: float = 1.0,
                  **kwargs) -> None:
         super().__init__(actor, critic, storage, **kwargs)
@@ -57,6 +66,7 @@ class IPO(PPO):
         self.cost_rate = torch.zeros(k, device=dev)  # J_Ck of the last rollout
         t, n = storage.num_transitions_per_env, storage.num_envs
         self.cost_buf = torch.zeros(t, n, k, device=dev)
+        self.raw_cost_buf = torch.zeros(t, n, k, device=dev)
         self.cost_value_buf = torch.zeros(t, n, k, device=dev)
         self.cost_return_buf = torch.zeros(t, n, k, device=dev)
         self.cost_adv_buf = torch.zeros(t, n, k, device=dev)
@@ -75,9 +85,10 @@ class IPO(PPO):
         if costs.shape[-1] != self.num_costs:
             raise ValueError(f"extras['costs'] has {costs.shape[-1]} columns, IPO is configured for "
                              f"{self.num_costs}: {list(self.cost_names)}")
+        step = self.storage.step
+        self.raw_cost_buf[step] = costs  # J_Ck: what the env measured, without the bootstrap below
         if "time_outs" in extras:  # bootstrap costs on time-outs, as PPO does for rewards
             costs = costs + self.cost_gamma * self._cost_values * extras["time_outs"].to(self.device)[:, None].float()
-        step = self.storage.step
         self.cost_buf[step] = costs
         self.cost_value_buf[step] = self._cost_values
         super().process_env_step(obs, rewards, dones, extras)
@@ -95,7 +106,7 @@ class IPO(PPO):
             self.cost_return_buf[step] = adv + self.cost_value_buf[step]
         self.cost_adv_buf = self.cost_return_buf - self.cost_value_buf
         # J_Ck: mean per-step cost of this rollout; thresholds start above it and only tighten
-        self.cost_rate = self.cost_buf.mean(dim=(0, 1))
+        self.cost_rate = self.raw_cost_buf.mean(dim=(0, 1))
         slack = torch.maximum(torch.full_like(self.cost_rate, self.slack_abs), self.slack_rel * self.cost_rate)
         proposal = torch.maximum(self.cost_targets, self.cost_rate + slack)
         self.thresholds = torch.where(torch.isnan(self.thresholds), proposal,
@@ -115,7 +126,7 @@ class IPO(PPO):
         constraint barriers and the cost critic's loss added to every mini-batch's loss."""
         st = self.storage
         costs_adv = self.cost_adv_buf.flatten(0, 1)
-        costs_adv = costs_adv - costs_adv.mean(0, keepdim=True)  # centred; scale kept (J^ is in cost units)
+        costs_adv = (costs_adv - costs_adv.mean(0, keepdim=True)) / (costs_adv.std(0, keepdim=True) + 1e-8)
         return self._update(st.observations.flatten(0, 1), st.actions_log_prob.flatten(0, 1).squeeze(-1),
                             st.actions.flatten(0, 1), costs_adv, self.cost_return_buf.flatten(0, 1),
                             (st.num_envs * st.num_transitions_per_env) // self.num_mini_batches)
@@ -128,6 +139,7 @@ class IPO(PPO):
         old_params = tuple(p.flatten(0, 1) for p in st.distribution_params)
         totals = {"value": 0.0, "surrogate": 0.0, "entropy": 0.0, "cost_value": 0.0}
         barrier_sum = torch.zeros(self.num_costs, device=self.device)
+        thresholds = self.thresholds.clone()  # a normal tensor (set during the rollout, in inference mode)
         n_updates = 0
         for _ in range(self.num_learning_epochs):
             perm = torch.randperm(mini * self.num_mini_batches, device=self.device)
@@ -159,7 +171,10 @@ class IPO(PPO):
                 # constraint surrogate: J^_k = J_k + E[ratio * A_Ck] (ratio clipped like the reward side)
                 # (performance difference lemma: the change of the per-step cost rate is E[A_C] under the
                 # new policy, estimated by importance weights)
-                j_hat = self.cost_rate + (ratio.clamp(0.0, 1 + self.clip_param)[:, None] * costs_adv[idx]).mean(0)
+                a_c = costs_adv[idx]
+                r = ratio[:, None]
+                r_clip = r.clamp(1 - self.clip_param, 1 + self.clip_param)
+                j_hat = self.cost_rate + thresholds * torch.max(r * a_c, r_clip * a_c).mean(0)
                 barrier = self.barrier(j_hat)
                 cost_value_loss = (self.cost_critic(ob) - costs_ret[idx]).pow(2).mean()
                 loss = (surrogate + self.value_loss_coef * value_loss - self.entropy_coef * entropy.mean()
