@@ -81,3 +81,16 @@ def test_screening_hook_grips_rungs_that_fit_its_opening_only():
     assert summary(hook, 0.035, "tension") > 2 * summary(ball, 0.035, "tension")  # weaker, but still a hook
     assert not grips(ball, 0.025, required) and not grips(ball, 0.035, required)
     assert summary(ball, 0.025, "tension") < 60.0  # the ball only has its 20 N seat to lose
+
+def test_cached_hook_builds_without_the_boolean_engine(monkeypatch):
+    """The GPU image has no manifold3d: a cached design must not need it (mesh and hulls from disk)."""
+    import legged_ladder.robots.hook as hook
+    from legged_ladder.robots.anymal_d import build_model
+
+    def no_booleans(*args, **kwargs):
+        raise RuntimeError("boolean engine unavailable")
+
+    monkeypatch.setattr(hook, "hook_mesh", no_booleans)
+    assert (hook.MESH_CACHE / f"hook_{hook.HOOK_VARIANTS['hook'].key()}" / "visual.obj").is_file()
+    model = build_model(foot="hook")
+    assert 52.0 < model.body_subtreemass[0] < 52.7  # 51.75 kg ball robot + 4 x 144 g hooks
