@@ -144,7 +144,7 @@ def convex_hulls(p: HookParams, cache_dir: Path = MESH_CACHE, max_hulls: int = 8
     import coacd
 
     coacd.set_log_level("error")
-    mesh = hook_mesh(p)
+    mesh = cached_hook_mesh(p, cache_dir)
     parts = coacd.run_coacd(coacd.Mesh(mesh.vertices, mesh.faces), threshold=threshold,
                             max_convex_hull=max_hulls, max_ch_vertex=max_hull_vertices,
                             decimate=True, preprocess_mode="off", seed=0)

@@ -35,7 +35,7 @@ import warp as wp
 
 import legged_ladder.sim  # noqa: F401  (quiet warp logging)
 from legged_ladder.robots.anymal_d import BALL_FOOT_RADIUS_M, TERRAIN_CONAFFINITY, TERRAIN_CONTYPE
-from legged_ladder.robots.hook import HOOK_VARIANTS, add_hook_foot, hook_mesh
+from legged_ladder.robots.hook import HOOK_VARIANTS, add_hook_foot, cached_hook_mesh
 
 SEAT_FORCE_N = 20.0
 FAIL_DISPLACEMENT_M = 0.02
@@ -102,7 +102,7 @@ def _seat(foot: str, radius: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     p = HOOK_VARIANTS[foot]
     mouth = math.radians(p.mouth_direction_deg)
     u = np.array([math.cos(mouth), math.sin(mouth)])
-    pts, _ = trimesh.sample.sample_surface_even(hook_mesh(p), 20000, seed=0)
+    pts, _ = trimesh.sample.sample_surface_even(cached_hook_mesh(p), 20000, seed=0)
     xz = pts[:, [0, 2]]
     pocket = np.array(p.pocket_offset_m)
     pos = np.zeros((n, 2))

@@ -69,7 +69,6 @@ class IPO(PPO):
         self.raw_cost_buf = torch.zeros(t, n, k, device=dev)
         self.cost_value_buf = torch.zeros(t, n, k, device=dev)
         self.cost_return_buf = torch.zeros(t, n, k, device=dev)
-        self.cost_adv_buf = torch.zeros(t, n, k, device=dev)
         self._step = 0
 
     # ------------------------------------------------------------------------------------ rollout
@@ -104,7 +103,6 @@ class IPO(PPO):
             delta = self.cost_buf[step] + not_done * self.cost_gamma * next_values - self.cost_value_buf[step]
             adv = delta + not_done * self.cost_gamma * self.cost_lam * adv
             self.cost_return_buf[step] = adv + self.cost_value_buf[step]
-        self.cost_adv_buf = self.cost_return_buf - self.cost_value_buf
         # J_Ck: mean per-step cost of this rollout; thresholds start above it and only tighten
         self.cost_rate = self.raw_cost_buf.mean(dim=(0, 1))
         slack = torch.maximum(torch.full_like(self.cost_rate, self.slack_abs), self.slack_rel * self.cost_rate)
@@ -125,7 +123,7 @@ class IPO(PPO):
         """PPO's update (epochs x mini-batches, adaptive KL learning rate, clipped value loss) with the
         constraint barriers and the cost critic's loss added to every mini-batch's loss."""
         st = self.storage
-        costs_adv = self.cost_adv_buf.flatten(0, 1)
+        costs_adv = (self.cost_return_buf - self.cost_value_buf).flatten(0, 1)
         costs_adv = (costs_adv - costs_adv.mean(0, keepdim=True)) / (costs_adv.std(0, keepdim=True) + 1e-8)
         return self._update(st.observations.flatten(0, 1), st.actions_log_prob.flatten(0, 1).squeeze(-1),
                             st.actions.flatten(0, 1), costs_adv, self.cost_return_buf.flatten(0, 1),
