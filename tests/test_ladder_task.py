@@ -164,6 +164,25 @@ def test_violation_rates_count_the_steps_beyond_each_limit(teacher_env):
     assert (env.violation_steps == 0).all()
 
 
+def test_goal_reached_is_also_logged_per_world_type(teacher_env):
+    env = teacher_env
+    ladder = env.terrain.is_ladder
+    assert ladder.any() and (~ladder).any()  # the fixture's 4 worlds hold both types
+    saved = env.goal_reached_ever.clone()
+    try:
+        env.goal_reached_ever[:] = ladder  # every ladder world reached its goal, no rough world did
+        env._log_episodes(torch.arange(4))
+        log = env.extras["log"]
+        assert log["Metrics/goal_reached_ladder"].item() == 1.0
+        assert log["Metrics/goal_reached_rough"].item() == 0.0
+        assert log["Metrics/goal_reached"].item() == pytest.approx(ladder.float().mean().item())
+        env.extras = {"log": {}}
+        env._log_episodes(torch.nonzero(~ladder).flatten())  # only rough worlds ended: no ladder key
+        assert "Metrics/goal_reached_ladder" not in env.extras["log"]
+    finally:
+        env.goal_reached_ever[:] = saved
+
+
 @pytest.mark.parametrize("axis, deg, terminated", [(1, 92.0, False), (1, 108.0, True), (2, 95.0, False),
                                                    (2, 105.0, True), (2, -105.0, True)])
 def test_termination_beyond_100_degrees(teacher_env, axis, deg, terminated):

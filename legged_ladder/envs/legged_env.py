@@ -298,7 +298,13 @@ class LeggedEnv(TableIRewards, VecEnv):
         log = self.extras.setdefault("log", {})
         for name, total in self.episode_sums.items():
             log[f"Episode_Reward/{name}"] = total[env_ids].mean() / self.cfg.env.episode_length_s
-        log["Metrics/goal_reached"] = self.goal_reached_ever[env_ids].float().mean()
+        reached = self.goal_reached_ever[env_ids].float()
+        log["Metrics/goal_reached"] = reached.mean()
+        if self.terrain.has_ladders:  # the same split by world type (a key is absent when none ended)
+            ladder = self.terrain.is_ladder[env_ids]
+            for name, mask in (("rough", ~ladder), ("ladder", ladder)):
+                if mask.any():
+                    log[f"Metrics/goal_reached_{name}"] = reached[mask].mean()
         log["Metrics/final_goal_distance_m"] = self.goal_dist[env_ids].mean()
         log.update(self.terrain.stats())
         log["Sim/bad_world_resets"] = self.bad_world_resets.float()
