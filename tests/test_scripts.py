@@ -1,4 +1,4 @@
-"""train.py / play.py end to end on CPU with 8 envs, and the gymnasium adapter."""
+"""train.py / play.py end to end on CPU with 8 envs, the gymnasium adapter and the env benchmark."""
 
 import json
 
@@ -69,3 +69,19 @@ def test_env_benchmark_reports_steps_per_second():
     out = bench.main(["--task", "anymal_d_rough", "--num_envs", "2", "--device", "cpu", "--steps", "3",
                       "--warmup", "1", "terrain.ladder_fraction=0.5"])
     assert out["env_steps_per_s"] > 0 and out["raw_policy_steps_per_s"] > 0 and 0 < out["env_over_raw"]
+
+
+def test_env_benchmark_profile_splits_the_step_into_phases(teacher_env):
+    from legged_ladder.envs import bench
+
+    env = teacher_env
+    act = lambda: torch.zeros(env.num_envs, env.num_actions)
+    env.step(torch.full((4, 12), 10.0))  # wild targets for a reset or two in the window
+    ms = bench._profile(env, 3, act)
+    phases = ("physics", "state_update", "rewards", "resets", "observations", "height_scan")
+    assert set(phases) <= set(ms) and all(ms[k] >= 0 for k in phases)
+    assert ms["physics"] > 0 and 0 < ms["height_scan"] <= ms["observations"]
+    assert ms["other"] >= 0 and ms["step_total"] >= ms["physics"] + ms["observations"]
+    # the wrappers are gone: the methods are the classes' again
+    assert "step" not in env.sim.__dict__ and "_update_state" not in env.__dict__
+    assert "scan" not in env.height_scanner.__dict__

@@ -4,9 +4,13 @@ next to the raw simulation figure of the same robot, measured in the same proces
     python -m legged_ladder.envs.bench --task anymal_d_rough --num_envs 4096
     python -m legged_ladder.envs.bench --task ladder_teacher --num_envs 4096 control.actuator=net
     python -m legged_ladder.envs.bench --task anymal_d_rough --num_envs 4 --device cpu --steps 20 --no_raw
+    python -m legged_ladder.envs.bench --task ladder_teacher --num_envs 4096 --profile   # time per phase
 
 Actions are random (uniform +-0.3) as an untrained policy's would be; figures come after a warm-up that
-compiles kernels and records graphs.
+compiles kernels and records graphs. ``--profile`` adds the milliseconds per env step spent in each phase
+(physics, state update, rewards, resets, observations and, inside them, the height scan), measured with
+a device synchronization around every phase: the syncs cost a little, so the profiled run's own
+steps/s is printed apart from the unprofiled figure.
 """
 
 from __future__ import annotations
@@ -27,8 +31,66 @@ def _sync(device: torch.device) -> None:
         torch.cuda.synchronize(device)
 
 
+# env methods timed by --profile: (label, owner attribute or "" for the env itself, method name)
+PROFILED_PHASES = (
+    ("physics", "sim", "step"),
+    ("state_update", "", "_update_state"),
+    ("rewards", "", "_compute_rewards"),
+    ("resets", "", "reset_idx"),
+    ("observations", "", "_compute_observations"),
+    ("height_scan", "height_scanner", "scan"),  # part of observations
+)
+
+
+def _profile(env, steps: int, act) -> dict:
+    """Wraps each phase's method with synchronized timers, runs ``steps`` env steps, restores the methods.
+    Returns ms per env step for every phase the env has (a phase re-entered from inside itself counts once)."""
+    totals, depth, originals = {}, {}, []
+
+    def timed(label, fn):
+        def wrapper(*args, **kwargs):
+            if depth.get(label):
+                return fn(*args, **kwargs)
+            depth[label] = 1
+            _sync(env.device)
+            t0 = time.perf_counter()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                _sync(env.device)
+                totals[label] = totals.get(label, 0.0) + time.perf_counter() - t0
+                depth[label] = 0
+        return wrapper
+
+    for label, owner_attr, name in PROFILED_PHASES:
+        owner = getattr(env, owner_attr, None) if owner_attr else env
+        if owner is None or not hasattr(owner, name):
+            continue
+        originals.append((owner, name, owner.__dict__.get(name)))
+        setattr(owner, name, timed(label, getattr(owner, name)))
+        totals[label] = 0.0  # a phase that never ran (no reset in the window) reads 0
+    try:
+        _sync(env.device)
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            env.step(act())
+        _sync(env.device)
+        total = time.perf_counter() - t0
+    finally:
+        for owner, name, own in originals:  # drop the instance wrapper (or put back an instance attribute)
+            if own is None:
+                delattr(owner, name)
+            else:
+                setattr(owner, name, own)
+    out = {label: round(t / steps * 1e3, 3) for label, t in totals.items()}
+    out["step_total"] = round(total / steps * 1e3, 3)
+    out["other"] = round(out["step_total"] - sum(v for k, v in out.items() if k not in ("step_total", "height_scan")), 3)
+    out["profiled_env_steps_per_s"] = round(steps * env.num_envs / total)
+    return out
+
+
 def run(task: str, num_envs: int, device: str | None, steps: int, warmup: int, overrides: list[str],
-        raw: bool = True) -> dict:
+        raw: bool = True, profile: bool = False) -> dict:
     env_cfg, _ = get_cfgs(task)
     apply_overrides(env_cfg, overrides)
     env = make_env(task, env_cfg, num_envs=num_envs, device=device)
@@ -47,6 +109,8 @@ def run(task: str, num_envs: int, device: str | None, steps: int, warmup: int, o
            "bad_world_resets": int(env.bad_world_resets)}
     if env.device.type == "cuda":
         out["gpu"] = torch.cuda.get_device_name(env.device)
+    if profile:
+        out["ms_per_step"] = _profile(env, steps, act)
     if raw:
         ref = sim_bench.run(num_envs, str(env.device), steps, warmup, env_cfg.asset.foot, 0.1)
         out["raw_policy_steps_per_s"] = ref["policy_steps_per_s"]
@@ -62,9 +126,11 @@ def main(argv=None) -> dict:
     p.add_argument("--steps", type=int, default=200)
     p.add_argument("--warmup", type=int, default=20)
     p.add_argument("--no_raw", action="store_true", help="skip the raw sim benchmark of the same robot")
+    p.add_argument("--profile", action="store_true", help="also print ms per env step of each phase")
     p.add_argument("overrides", nargs="*", metavar="section.key=value")
     a = p.parse_args(argv)
-    result = run(a.task, a.num_envs, a.device, a.steps, a.warmup, a.overrides, raw=not a.no_raw)
+    result = run(a.task, a.num_envs, a.device, a.steps, a.warmup, a.overrides, raw=not a.no_raw,
+                 profile=a.profile)
     print(json.dumps(result))
     return result
 
