@@ -164,3 +164,37 @@ def test_preview_draws_a_png(tmp_path):
     out = tmp_path / "terrain.png"
     preview.main(["--out", str(out)])
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 20_000
+
+
+def test_height_scan_bvh_matches_brute_force_over_ladders_and_boxes(teacher_env):
+    """The BVH path (default) returns the brute-force heights over rungs, platforms and boxes, and follows
+    the terrain when it moves (a box placed by hand, then new terrain from a reset)."""
+    env = teacher_env
+    fast, brute = env.height_scanner, HeightScanner(env.sim, use_bvh=False)
+    assert fast._rc is not None and brute._rc is None
+    rough, world = env.terrain.rough, int(torch.nonzero(~env.terrain.is_ladder)[0])
+    ids = torch.tensor([world])
+    rough.park(ids)
+    gid = rough.geom_ids[0]
+    env.sim.model_field("geom_pos")[world, gid] = torch.tensor([0.6, 0.0, 0.12 - 0.25])  # top face at 0.12 m
+    env.sim.model_field("geom_quat")[world, gid] = torch.tensor([1.0, 0, 0, 0])
+    env.sim.sync_static_geoms(ids, rough.geom_ids)
+    gen = torch.Generator().manual_seed(0)
+
+    def compare() -> torch.Tensor:
+        highest = torch.zeros(env.num_envs)
+        for frac in torch.linspace(0.0, 1.0, 8):  # base positions from the world origin to the goal
+            base = env.goal_pos_w.clone() * frac
+            yaw = (torch.rand(env.num_envs, generator=gen) * 2 - 1) * math.pi
+            h_fast = fast.scan(base, yaw).clone()
+            h_brute = brute.scan(base, yaw)
+            torch.testing.assert_close(h_fast, h_brute, atol=1e-5, rtol=0)
+            highest = torch.maximum(highest, h_brute.max(-1).values)
+        return highest
+
+    highest = compare()
+    assert (highest[env.terrain.is_ladder] > 0.3).all()  # rungs / platform seen on every ladder world
+    assert highest[world] == pytest.approx(0.12, abs=0.01)  # the placed box
+    env.reset_idx(torch.arange(env.num_envs))  # new terrain everywhere: the BVH must follow
+    compare()
+    env._update_state()
