@@ -3,7 +3,7 @@
 
 By default the rays go through a per-world BVH of the terrain geoms (a mujoco_warp render context with
 no cameras, refit before every scan because resets move terrain geoms): without it every ray tests every
-geom of its world (52 in the ladder task, most of them parked far away), which made the scan 26% of a
+geom of its world (101 in the ladder task, 52 of them terrain, most parked far away), which made the scan 26% of a
 CPU env step; with it the scan (refit included) is 11x faster on CPU and returns the same heights."""
 
 from __future__ import annotations
