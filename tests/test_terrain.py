@@ -198,3 +198,14 @@ def test_height_scan_bvh_matches_brute_force_over_ladders_and_boxes(teacher_env)
     env.reset_idx(torch.arange(env.num_envs))  # new terrain everywhere: the BVH must follow
     compare()
     env._update_state()
+
+
+def test_height_scan_bvh_can_be_switched_off_from_the_config():
+    from legged_ladder.utils.config import apply_overrides
+    from legged_ladder.utils.registry import get_cfgs, make_env
+
+    cfg, _ = get_cfgs("ladder_teacher")
+    apply_overrides(cfg, ["height_scan_bvh=False"])
+    env = make_env("ladder_teacher", cfg, num_envs=2, device="cpu")
+    assert env.height_scanner._rc is None
+    assert env.get_observations()["height_scan"].shape == (2, 231)

@@ -45,6 +45,7 @@ class LadderEnvCfg(LeggedEnvCfg):
     domain_rand: LadderDomainRand = field(default_factory=LadderDomainRand)
     constraints: ConstraintsSection = field(default_factory=ConstraintsSection)
     imu_history: int = 8  # IMU samples at 400 Hz (one per physics substep)
+    height_scan_bvh: bool = True  # rays through a terrain BVH; False: test every geom (same heights, slower)
 
 
 PPO_PENALTY_SCALE = -1.0  # joint_limits reward scale of the PPO + reward-penalty baseline

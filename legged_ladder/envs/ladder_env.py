@@ -78,7 +78,7 @@ class LadderEnv(LeggedEnv):
                       outputs=[self._wp_imu], device=sim.wp_device)
 
         self.sim.substep_hooks.append(record_imu)
-        self.height_scanner = HeightScanner(self.sim)
+        self.height_scanner = HeightScanner(self.sim, use_bvh=self.cfg.height_scan_bvh)
         c = self.cfg.constraints
         lo, hi = torch.tensor(c.joint_pos_lower_rad), torch.tensor(c.joint_pos_upper_rad)
         lower, upper = [], []
