@@ -44,22 +44,19 @@ PROFILED_PHASES = (
 
 def _profile(env, steps: int, act) -> dict:
     """Wraps each phase's method with synchronized timers, runs ``steps`` env steps, restores the methods.
-    Returns ms per env step for every phase the env has (a phase re-entered from inside itself counts once)."""
-    totals, depth, originals = {}, {}, []
+    Returns ms per env step for every phase the env has. Only calls through the instance are timed (a
+    subclass's ``super().reset_idx`` runs inside its caller's timer), so no phase is counted twice."""
+    totals, originals = {}, []
 
     def timed(label, fn):
         def wrapper(*args, **kwargs):
-            if depth.get(label):
-                return fn(*args, **kwargs)
-            depth[label] = 1
             _sync(env.device)
             t0 = time.perf_counter()
             try:
                 return fn(*args, **kwargs)
             finally:
                 _sync(env.device)
-                totals[label] = totals.get(label, 0.0) + time.perf_counter() - t0
-                depth[label] = 0
+                totals[label] += time.perf_counter() - t0
         return wrapper
 
     for label, owner_attr, name in PROFILED_PHASES:
