@@ -104,7 +104,7 @@ def test_observation_groups_sizes_and_documented_order(teacher_env):
     obs = teacher_env.get_observations()
     layout = LadderEnv.observation_layout()
     sizes = {g: sum(r[2] for r in rows) for g, rows in layout.items()}
-    assert sizes == {"policy": 94, "imu": 48, "height_scan": 231, "privileged": 74}
+    assert sizes == {"policy": 94, "imu": 48, "height_scan": 231, "privileged": 74, "base_velocity": 6}
     assert {g: obs[g].shape[-1] for g in sizes} == sizes
     assert [r[0] for r in layout["policy"]] == ["goal_direction", "goal_distance", "heading_error",
                                                   "projected_gravity", "joint_pos", "joint_vel_history",
@@ -198,6 +198,15 @@ def test_termination_beyond_100_degrees(teacher_env, axis, deg, terminated):
     env.episode_length_buf[1] = 3
     _, _, dones, extras = env.step(torch.zeros(4, 12))
     assert bool(dones[1]) == terminated and not extras["time_outs"][1]
+    assert env._reward_termination()[1].item() == float(terminated)  # the tip-over penalty's indicator
+
+
+def test_time_outs_are_not_penalized_as_tip_overs(teacher_env):
+    env = teacher_env
+    env.episode_length_buf[:] = env.max_episode_length - 1
+    _, _, dones, extras = env.step(torch.zeros(4, 12))
+    assert dones.all() and extras["time_outs"].all()
+    assert (env._reward_termination() == 0).all()
 
 
 def test_randomization_stays_in_its_ranges(teacher_env):
@@ -234,3 +243,18 @@ def test_both_tasks_train_two_iterations(task, log_root):
     run = train.main([f"--task={task}", "--num_envs", "8", "--max_iterations", "2", "--device", "cpu",
                       "train.num_steps_per_env=8"])
     assert (run / "model_1.pt").is_file()
+
+
+def test_base_velocity_group_is_exact_and_can_feed_the_critic(teacher_env, log_root):
+    env = teacher_env
+    env.step(0.3 * torch.randn(4, 12))
+    obs = env.get_observations()["base_velocity"]
+    torch.testing.assert_close(obs[:, :3], env.base_lin_vel_b * env.cfg.normalization.lin_vel)
+    torch.testing.assert_close(obs[:, 3:], env.base_ang_vel_b * env.cfg.normalization.ang_vel)
+    groups = "['policy', 'imu', 'height_scan', 'privileged', 'base_velocity']"
+    run = train.main(["--task=ladder_teacher", "--num_envs", "8", "--max_iterations", "1", "--device", "cpu",
+                      "train.num_steps_per_env=8", f"train.obs_groups.critic={groups}"])
+    model = torch.load(run / "model_0.pt", map_location="cpu", weights_only=False)
+    sizes = {k: v.shape for k, v in model["critic_state_dict"].items() if k.endswith("mlp.0.weight")}
+    actor = {k: v.shape for k, v in model["actor_state_dict"].items() if k.endswith("mlp.0.weight")}
+    assert list(sizes.values())[0][1] == list(actor.values())[0][1] + 6  # the critic's input has 6 more

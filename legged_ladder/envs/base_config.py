@@ -83,6 +83,7 @@ class RewardScales:
     stand_still_contact: float = -0.5
     collision: float = -0.1
     base_collision: float = -1.0
+    termination: float = 0.0  # not in Table I; once per tip-over (x policy dt like every scale)
 
 
 @dataclass

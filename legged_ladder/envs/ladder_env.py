@@ -7,6 +7,8 @@ Observation groups (the documented order is ``LadderEnv.POLICY_OBS`` etc.; sizes
   height_scan o_e: 2 x 1 m at 10 cm around the robot, terrain height relative to the base
   privileged  s_p: contacts, foot forces, friction, external wrenches, added mass, foot air time, foot
               positions, ladder state s_l and ladder pose p_l
+  base_velocity  exact base linear and angular velocity: not in the paper and not used by the default
+              teacher; add it to ``train.obs_groups`` for ablations
 Per-step IPO constraint costs (joint position, velocity, torque limit violations) are returned in
 ``extras["costs"]`` ([num_envs, 3], column names in ``COST_NAMES``).
 """
@@ -58,8 +60,11 @@ class LadderEnv(LeggedEnv):
         ("ladder_state", 6),  # present, L_theta, L_width, L_radius, L_space, rungs / 10
         ("ladder_pose", 4),  # bottom rung position (base frame), relative yaw
     )
+    # not in the paper (its teacher sees no base velocity): exact base velocities for ablations, used by no
+    # network unless added to train.obs_groups (e.g. the critic's, for an asymmetric actor-critic)
+    BASE_VELOCITY_OBS = (("base_lin_vel", 3), ("base_ang_vel", 3))  # base frame, x normalization.lin/ang_vel
     GROUPS = (("policy", "POLICY_OBS"), ("imu", "IMU_OBS"), ("height_scan", "HEIGHT_OBS"),
-              ("privileged", "PRIVILEGED_OBS"))
+              ("privileged", "PRIVILEGED_OBS"), ("base_velocity", "BASE_VELOCITY_OBS"))
 
     # ------------------------------------------------------------------------------- building
     def _build_sim(self) -> None:

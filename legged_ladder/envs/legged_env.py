@@ -125,6 +125,7 @@ class LeggedEnv(TableIRewards, VecEnv):
         self.joint_acc = z(n, 12)
         self.episode_length_buf = torch.zeros(n, dtype=torch.long, device=dev)
         self.reset_buf = torch.ones(n, dtype=torch.bool, device=dev)
+        self.tipped_buf = torch.zeros(n, dtype=torch.bool, device=dev)
         self.time_out_buf = torch.zeros(n, dtype=torch.bool, device=dev)
         self.goal_pos_w = z(n, 3)
         self.goal_yaw = z(n)
@@ -247,6 +248,7 @@ class LeggedEnv(TableIRewards, VecEnv):
         self.bad_world_resets += bad_worlds.sum()
         self.reset_buf = tipped | self.time_out_buf | bad_worlds
         self.time_out_buf &= ~(tipped | bad_worlds)
+        self.tipped_buf = tipped
 
     def _spawn_states(self, env_ids: torch.Tensor, yaw: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         s, m = self.cfg.init_state, len(env_ids)

@@ -67,3 +67,10 @@ class TableIRewards:
     def _reward_base_collision(self) -> torch.Tensor:
         # -c_base
         return self.base_contact.float()
+
+    def _reward_termination(self) -> torch.Tensor:
+        # not in Table I: 1 on the step an episode ends by tipping beyond 100 deg (time-outs excluded).
+        # Without it, falling ends every later penalty (and IPO cost), so an early policy whose steps
+        # earn less than nothing learns to fall.
+        return self.tipped_buf.float()
+
