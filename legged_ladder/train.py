@@ -62,7 +62,7 @@ def main(argv=None) -> Path:
     runner = make_runner(env, train_cfg, str(log_dir))
     runner.add_git_repo_to_log(__file__)
     if resume_path is not None:
-        runner.load(str(resume_path))
+        runner.load(str(resume_path), map_location=str(env.device))  # a GPU checkpoint resumes on CPU too
         runner.current_learning_iteration += 1  # the checkpoint's iteration is done: go on with the next
         print(f"resumed from {resume_path} at iteration {runner.current_learning_iteration}")
     print(f"training {args.task} with {env.num_envs} envs on {env.device}; logging to {log_dir}")

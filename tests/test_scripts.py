@@ -30,6 +30,21 @@ def test_train_writes_checkpoints_events_and_config_then_resumes(log_root):
     assert json.loads((resumed / "config.json").read_text())["resumed_from"].endswith("model_1.pt")
 
 
+def test_resume_maps_the_checkpoint_onto_the_env_device(log_root, monkeypatch):
+    # a checkpoint written on a GPU must resume on a CPU-only machine: torch.load needs map_location
+    from rsl_rl_ext.runners import EnvStateOnPolicyRunner
+    seen, load = [], EnvStateOnPolicyRunner.load
+
+    def spy(self, path, load_cfg=None, strict=True, map_location=None):
+        seen.append(map_location)
+        return load(self, path, load_cfg, strict, map_location)
+
+    monkeypatch.setattr(EnvStateOnPolicyRunner, "load", spy)
+    _train()
+    _train("--resume")
+    assert seen == ["cpu"]
+
+
 def test_play_loads_the_latest_checkpoint_and_exports(log_root):
     run = _train()
     metrics = play.main(["--task=anymal_d_rough", "--num_envs", "4", "--max_steps", "20", "--device", "cpu",
