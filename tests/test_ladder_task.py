@@ -207,6 +207,7 @@ def test_time_outs_are_not_penalized_as_tip_overs(teacher_env):
     _, _, dones, extras = env.step(torch.zeros(4, 12))
     assert dones.all() and extras["time_outs"].all()
     assert (env._reward_termination() == 0).all()
+    assert env.reward_scales["termination"] == pytest.approx(-5.0)  # the ladder tasks' default per tip-over
 
 
 def test_randomization_stays_in_its_ranges(teacher_env):

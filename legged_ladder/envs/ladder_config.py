@@ -35,6 +35,10 @@ class LadderDomainRand(DomainRandSection):
 @dataclass
 class LadderRewardScales(RewardScales):
     joint_limits: float = 0.0  # PPO baseline only: penalty on the summed constraint costs (IPO: 0)
+    # Not in Table I: -5 per tip-over (x 0.02 s). Without it, lunging toward the goal and falling earns ~2.8x
+    # the discounted return of standing still, and the teacher settles there (README, Status);
+    # termination=0 gives the paper's reward set
+    termination: float = -250.0
 
 
 @dataclass
