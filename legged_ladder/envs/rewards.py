@@ -70,7 +70,6 @@ class TableIRewards:
 
     def _reward_termination(self) -> torch.Tensor:
         # not in Table I: 1 on the step an episode ends by tipping beyond 100 deg (time-outs excluded).
-        # Without it, falling ends every later penalty (and IPO cost), so an early policy whose steps
-        # earn less than nothing learns to fall.
+        # Without a cost on falling, lunging toward the goal (position_tracking paid at once) and falling
+        # out-earns standing still, and the ladder teacher settles there (README, Status).
         return self.tipped_buf.float()
-
