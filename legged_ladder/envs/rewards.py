@@ -1,6 +1,7 @@
 """Table I of the paper as ``_reward_<name>`` methods (symbols of Table II). Each returns the bracketed
 term per env; the table's coefficient is the default scale in ``RewardScales`` and the env multiplies by
-the policy dt. All quantities come from the env's state buffers updated after every policy step."""
+the policy dt. All quantities come from the env's state buffers updated after every policy step.
+One term is not in the table: ``_reward_termination`` (legged_gym's tip-over penalty, see its comment)."""
 
 from __future__ import annotations
 

@@ -166,7 +166,8 @@ class IPO(PPO):
                     value_loss = torch.max((values - returns_flat[idx]).pow(2), (v_clip - returns_flat[idx]).pow(2)).mean()
                 else:
                     value_loss = (returns_flat[idx] - values).pow(2).mean()
-                # constraint surrogate: J^_k = J_k + E[ratio * A_Ck] (ratio clipped like the reward side)
+                # constraint surrogate: J^_k = J_k + d_k E[max(ratio A^_Ck, clip(ratio) A^_Ck)] (pessimistic
+                # clip as on the reward side; A^ normalized, so one std counts as one threshold d_k)
                 # (performance difference lemma: the change of the per-step cost rate is E[A_C] under the
                 # new policy, estimated by importance weights)
                 a_c = costs_adv[idx]
