@@ -67,7 +67,9 @@ def main(argv=None) -> Path:
         print(f"resumed from {resume_path} at iteration {runner.current_learning_iteration}")
     print(f"training {args.task} with {env.num_envs} envs on {env.device}; logging to {log_dir}")
     try:
-        runner.learn(num_learning_iterations=train_cfg.max_iterations, init_at_random_ep_len=resume_path is None)
+        # random episode lengths on --resume too, or the worlds (most of whose episodes time out) would end
+        # theirs in step every 10 s from then on; the cut first episodes move no level (LeggedEnv._end_episodes)
+        runner.learn(num_learning_iterations=train_cfg.max_iterations, init_at_random_ep_len=True)
     except KeyboardInterrupt:
         path = log_dir / f"model_{runner.current_learning_iteration}.pt"
         runner.save(str(path))

@@ -209,3 +209,25 @@ def test_height_scan_bvh_can_be_switched_off_from_the_config():
     env = make_env("ladder_teacher", cfg, num_envs=2, device="cpu")
     assert env.height_scanner._rc is None
     assert env.get_observations()["height_scan"].shape == (2, 231)
+
+
+def test_cut_episodes_leave_the_curriculum_alone(ladder_env):
+    """Episodes the runner starts at a random length (init_at_random_ep_len, also on --resume) end early
+    without having had their chance: they must not move levels; a full episode that fails still demotes."""
+    env, cur = ladder_env, ladder_env.terrain.curriculum
+    saved = cur.level.clone()
+    cur.level[:] = 2
+    env.episode_length_buf = torch.tensor([env.max_episode_length - 3, 0, env.max_episode_length - 3, 0])
+    env.episode_steps[:] = 0
+    actions = torch.zeros(4, 12)
+    for _ in range(3):
+        _, _, dones, extras = env.step(actions)
+    assert dones[[0, 2]].all() and extras["time_outs"][[0, 2]].all() and not dones[[1, 3]].any()
+    assert cur.level.tolist() == [2, 2, 2, 2]  # worlds 0 and 2 ended 3 steps in, far from the goal: not scored
+    # a full episode (as long as it has been simulated) that ends far from its goal is demoted
+    assert env.episode_steps[1] == env.episode_length_buf[1] == 3
+    env.goal_reached_ever[1] = False
+    env.goal_dist[1] = env.start_goal_dist[1]
+    env._end_episodes(torch.tensor([1]))
+    assert cur.level.tolist() == [2, 1, 2, 2]
+    cur.level[:] = saved

@@ -124,6 +124,9 @@ class LeggedEnv(TableIRewards, VecEnv):
         self.last_joint_vel = z(n, 12)
         self.joint_acc = z(n, 12)
         self.episode_length_buf = torch.zeros(n, dtype=torch.long, device=dev)
+        # steps simulated in this episode; less than episode_length_buf when the runner started the episode
+        # at a random length (rsl-rl's init_at_random_ep_len): such a cut episode is not scored by the curriculum
+        self.episode_steps = torch.zeros(n, dtype=torch.long, device=dev)
         self.reset_buf = torch.ones(n, dtype=torch.bool, device=dev)
         self.tipped_buf = torch.zeros(n, dtype=torch.bool, device=dev)
         self.time_out_buf = torch.zeros(n, dtype=torch.bool, device=dev)
@@ -193,6 +196,7 @@ class LeggedEnv(TableIRewards, VecEnv):
         self._apply_external_wrenches()
         health = self.sim.step()
         self.episode_length_buf += 1
+        self.episode_steps += 1
         self._update_state()
         self._push_robots()
         self._check_termination(health.bad)
@@ -278,9 +282,12 @@ class LeggedEnv(TableIRewards, VecEnv):
     def _end_episodes(self, env_ids: torch.Tensor) -> None:
         """Logs the finished episodes and scores them for the curriculum."""
         self._log_episodes(env_ids)
-        if self.episode_length_buf[env_ids].max() > 0:  # the very first reset ends no episode
-            self.terrain.end_episodes(env_ids, self.goal_reached_ever[env_ids], self.goal_dist[env_ids],
-                                      self.start_goal_dist[env_ids])
+        # the very first reset ends no episode; a cut one (started at a random length) does not say how
+        # well the robot does at its level, so promoting or demoting on it would undo a resumed curriculum
+        steps = self.episode_steps[env_ids]
+        scored = (steps > 0) & (steps == self.episode_length_buf[env_ids])
+        self.terrain.end_episodes(env_ids, self.goal_reached_ever[env_ids], self.goal_dist[env_ids],
+                                  self.start_goal_dist[env_ids], scored)
 
     def _start_episodes(self, env_ids: torch.Tensor, qpos: torch.Tensor, qvel: torch.Tensor) -> None:
         """Puts the worlds into their start states and clears the per-episode buffers."""
@@ -291,6 +298,7 @@ class LeggedEnv(TableIRewards, VecEnv):
             buf[env_ids] = qpos[:, 7:]
         self.last_joint_vel[env_ids] = qvel[:, 6:]
         self.episode_length_buf[env_ids] = 0
+        self.episode_steps[env_ids] = 0
         self.goal_reached_ever[env_ids] = False
         self.start_goal_dist[env_ids] = (self.goal_pos_w[env_ids, :2] - qpos[:, :2]).norm(dim=-1)
         for total in self.episode_sums.values():
