@@ -21,6 +21,7 @@ from legged_ladder.envs.base_config import LeggedEnvCfg
 from legged_ladder.envs.rewards import TableIRewards
 from legged_ladder.robots import anymal_d
 from legged_ladder.sim import SimConfig, Simulator
+from legged_ladder.terrain.curriculum import TYPES as TERRAIN_TYPES
 from legged_ladder.terrain.generator import GEOM_FIELDS, TerrainGenerator
 from legged_ladder.utils.math import (
     inclination_from_gravity, quat_from_yaw, quat_rotate_inverse, wrap_to_pi, yaw_from_quat,
@@ -311,8 +312,9 @@ class LeggedEnv(TableIRewards, VecEnv):
         reached = self.goal_reached_ever[env_ids].float()
         log["Metrics/goal_reached"] = reached.mean()
         if self.terrain.has_ladders:  # the same split by world type (a key is absent when none ended)
-            ladder = self.terrain.is_ladder[env_ids]
-            for name, mask in (("rough", ~ladder), ("ladder", ladder)):
+            kind = self.terrain.curriculum.type[env_ids]
+            for t, name in enumerate(TERRAIN_TYPES):  # named as in the curriculum's Terrain/mean_level_<type>
+                mask = kind == t
                 if mask.any():
                     log[f"Metrics/goal_reached_{name}"] = reached[mask].mean()
         log["Metrics/final_goal_distance_m"] = self.goal_dist[env_ids].mean()

@@ -110,12 +110,10 @@ class TerrainGenerator:
         return spawn_yaw, goal, goal_yaw
 
     def end_episodes(self, env_ids: torch.Tensor, reached: torch.Tensor, final_dist: torch.Tensor,
-                     start_dist: torch.Tensor, scored: torch.Tensor | None = None) -> None:
+                     start_dist: torch.Tensor, scored: torch.Tensor) -> None:
         """Curriculum update for finished episodes; those with ``scored`` False keep their level."""
         failed = final_dist > self.cfg.failure_distance_fraction * start_dist
-        if scored is not None:
-            reached, failed = reached & scored, failed & scored
-        self.curriculum.update(env_ids, reached, failed)
+        self.curriculum.update(env_ids, reached & scored, failed & scored)
 
     # ---------------------------------------------------------------------------- observations
     def ladder_state(self) -> torch.Tensor:
