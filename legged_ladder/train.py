@@ -3,10 +3,13 @@
     python legged_ladder/train.py --task=anymal_d_rough
     python legged_ladder/train.py --task=anymal_d_rough --num_envs 8 --max_iterations 2 --device cpu
     python legged_ladder/train.py --task=anymal_d_rough --resume              # latest run, latest model
+    python legged_ladder/train.py --task=ladder_teacher --resume_from resources/policies/ladder_teacher/latest.pt
+    python legged_ladder/train.py --task=ladder_teacher --init_from resources/policies/ladder_teacher/latest.pt
     python legged_ladder/train.py --task=anymal_d_rough rewards.scales.joints=-0.002 train.algorithm.learning_rate=3e-4
 
 Runs land in logs/<experiment>/<YYYY-mm-dd_HH-MM-SS>_<run_name>/ (LEGGED_LADDER_LOG_ROOT moves the root)
-with tensorboard events, model_<it>.pt and the resolved configs. Ctrl-C saves a checkpoint first.
+with tensorboard events, model_<it>.pt, slim.pt (the latest checkpoint without optimizer state) and the
+resolved configs. Ctrl-C saves a checkpoint first.
 """
 
 from __future__ import annotations
@@ -32,7 +35,19 @@ def parse_args(argv=None) -> argparse.Namespace:
     cli.add_common_args(p)
     p.add_argument("--max_iterations", type=int, help="iterations to run (default: the task's)")
     p.add_argument("--resume", action="store_true", help="continue from a checkpoint (--load_run/--checkpoint)")
-    return p.parse_args(argv)
+    p.add_argument("--resume_from", metavar="FILE", help="continue from this checkpoint file, full or slim (its "
+                   "iteration, curriculum, IPO thresholds; a slim one starts a fresh optimizer)")
+    p.add_argument("--init_from", metavar="FILE", help="start from this checkpoint's network weights only (new "
+                   "iteration count, curriculum and thresholds: env or reward changes take effect)")
+    args = p.parse_args(argv)
+    given = [name for name in ("resume", "resume_from", "init_from") if getattr(args, name)]
+    if len(given) > 1:
+        p.error(f"choose one of --resume, --resume_from, --init_from (got {', '.join('--' + g for g in given)})")
+    for name in ("resume_from", "init_from"):
+        path = getattr(args, name)
+        if path and not Path(path).is_file():
+            p.error(f"--{name} {path}: no such checkpoint file")
+    return args
 
 
 def main(argv=None) -> Path:
@@ -53,18 +68,23 @@ def main(argv=None) -> Path:
     np.random.seed(train_cfg.seed)
 
     resume_path = cli.find_checkpoint(train_cfg.experiment_name, args.load_run, args.checkpoint) if args.resume else None
+    if args.resume_from:
+        resume_path = Path(args.resume_from)
     env = make_env(args.task, env_cfg, num_envs=args.num_envs, device=args.device)
     log_dir = cli.new_run_dir(train_cfg.experiment_name, train_cfg.run_name)
     log_dir.mkdir(parents=True, exist_ok=True)
     (log_dir / "config.json").write_text(json.dumps(
         {"task": args.task, "env": to_dict(env_cfg), "train": to_dict(train_cfg),
-         "resumed_from": str(resume_path) if resume_path else None}, indent=2))
+         "resumed_from": str(resume_path) if resume_path else None, "init_from": args.init_from}, indent=2))
     runner = make_runner(env, train_cfg, str(log_dir))
     runner.add_git_repo_to_log(__file__)
     if resume_path is not None:
         runner.load(str(resume_path), map_location=str(env.device))  # a GPU checkpoint resumes on CPU too
         runner.current_learning_iteration += 1  # the checkpoint's iteration is done: go on with the next
         print(f"resumed from {resume_path} at iteration {runner.current_learning_iteration}")
+    elif args.init_from:
+        runner.load(args.init_from, map_location=str(env.device), weights_only=True)
+        print(f"initialized the networks from {args.init_from}")
     print(f"training {args.task} with {env.num_envs} envs on {env.device}; logging to {log_dir}")
     try:
         # random episode lengths on --resume too, or the worlds (most of whose episodes time out) would end

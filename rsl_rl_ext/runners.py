@@ -2,25 +2,68 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
+import torch
 from rsl_rl.runners import OnPolicyRunner
+
+SLIM_NAME = "slim.pt"  # written next to every full checkpoint
 
 
 class EnvStateOnPolicyRunner(OnPolicyRunner):
-    """OnPolicyRunner whose checkpoints carry ``env.state_dict()`` under ``infos["env_state"]``.
+    """OnPolicyRunner whose checkpoints carry ``env.state_dict()`` under ``infos["env_state"]``, and which
+    writes a slim copy of each checkpoint (``slim.pt`` beside it, replaced each save).
 
-    Envs without ``state_dict``/``load_state_dict`` behave as with the plain runner. ``load`` restores the
-    env state, so ``--resume`` continues the curriculum where the checkpoint left it.
+    The slim checkpoint is what training continues from on another machine: the model weights (with their
+    observation normalizers), the algorithm's own state (IPO thresholds), the env state (curriculum), the
+    iteration and the current learning rate, but no optimizer state. ``load`` takes either kind: a full
+    one restores the optimizer too, a slim one starts a fresh optimizer at the saved learning rate.
+    Envs without ``state_dict``/``load_state_dict`` behave as with the plain runner.
     """
 
-    def save(self, path: str, infos: dict | None = None) -> None:
+    write_slim = True
+
+    def _infos(self, infos: dict | None) -> dict:
         infos = dict(infos or {})
         if hasattr(self.env, "state_dict"):
             infos["env_state"] = self.env.state_dict()
+        return infos
+
+    def save(self, path: str, infos: dict | None = None) -> None:
+        infos = self._infos(infos)
         super().save(path, infos)
+        if self.write_slim:
+            self.save_slim(str(Path(path).with_name(SLIM_NAME)), infos)
+
+    def save_slim(self, path: str, infos: dict | None = None) -> None:
+        """Writes the slim checkpoint (no optimizer state) to ``path``."""
+        saved = {k: v for k, v in self.alg.save().items() if "optimizer" not in k}
+        saved["iter"] = self.current_learning_iteration
+        saved["learning_rate"] = float(self.alg.learning_rate)
+        saved["infos"] = self._infos(None) if infos is None else infos
+        torch.save(saved, path)
 
     def load(self, path: str, load_cfg: dict | None = None, strict: bool = True,
-             map_location: str | None = None) -> dict:
-        infos = super().load(path, load_cfg, strict, map_location) or {}
+             map_location: str | None = None, weights_only: bool = False) -> dict:
+        """Loads a full or slim checkpoint. ``weights_only``: the networks alone (actor, critic, cost critic,
+        their normalizers); the iteration, the algorithm's state (IPO thresholds) and the env state stay
+        as they are, so that a changed env config takes effect."""
+        if not Path(path).is_file():
+            raise FileNotFoundError(f"checkpoint {path!r} does not exist")
+        loaded = torch.load(path, weights_only=False, map_location=map_location)
+        if weights_only:
+            load_cfg = {"actor": True, "critic": True, "optimizer": False, "iteration": False}
+            loaded = {k: v for k, v in loaded.items() if k not in ("ipo_state", "infos", "learning_rate")}
+        elif load_cfg is None:
+            load_cfg = {"actor": True, "critic": True, "optimizer": "optimizer_state_dict" in loaded,
+                        "iteration": True, "rnd": True}
+        if self.alg.load(loaded, load_cfg, strict):
+            self.current_learning_iteration = loaded["iter"]
+        if "learning_rate" in loaded and not load_cfg.get("optimizer"):
+            self.alg.learning_rate = loaded["learning_rate"]
+            for group in self.alg.optimizer.param_groups:
+                group["lr"] = loaded["learning_rate"]
+        infos = loaded.get("infos") or {}
         if "env_state" in infos and hasattr(self.env, "load_state_dict"):
             self.env.load_state_dict(infos["env_state"])
         return infos

@@ -57,6 +57,8 @@ def ladder_env():
 @pytest.fixture(scope="session")
 def teacher_env():
     """The ladder_teacher task (hook feet) with 4 CPU worlds: 0-1 ladders, 2-3 rough."""
-    from legged_ladder.utils.registry import make_env
+    from legged_ladder.utils.registry import get_cfgs, make_env
 
-    return make_env("ladder_teacher", num_envs=4, device="cpu")
+    cfg, _ = get_cfgs("ladder_teacher")
+    cfg.terrain.ladder_fraction = 0.5
+    return make_env("ladder_teacher", cfg, num_envs=4, device="cpu")

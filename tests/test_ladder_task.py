@@ -259,3 +259,93 @@ def test_base_velocity_group_is_exact_and_can_feed_the_critic(teacher_env, log_r
     sizes = {k: v.shape for k, v in model["critic_state_dict"].items() if k.endswith("mlp.0.weight")}
     actor = {k: v.shape for k, v in model["actor_state_dict"].items() if k.endswith("mlp.0.weight")}
     assert list(sizes.values())[0][1] == list(actor.values())[0][1] + 6  # the critic's input has 6 more
+
+
+def test_histories_advance_once_per_step_while_other_worlds_reset(teacher_env):
+    """Joint velocity and tracking-error histories of a world that does not reset hold its values at 0,
+    -0.02 and -0.04 s also in steps where another world resets, and its foot air time grows by one dt."""
+    env = teacher_env
+    env.reset_idx(torch.arange(4))
+    env._update_state()
+    env._advance_state(torch.arange(4))
+    gen = torch.Generator().manual_seed(3)
+    qd, err = [], []
+    for k in range(4):
+        if k == 3:
+            env.episode_length_buf[0] = env.max_episode_length - 1  # world 0 times out in this step
+        air_before = env.foot_air_time[3].clone()
+        _, _, dones, _ = env.step(0.3 * torch.randn(4, 12, generator=gen))
+        qd.append(env.sim.joint_vel[3].clone())
+        err.append((env.q_target[3] - env.sim.joint_pos[3]).clone())
+    assert bool(dones[0]) and not bool(dones[3])
+    torch.testing.assert_close(env.joint_vel_hist[3], torch.stack([qd[3], qd[2], qd[1]]))
+    torch.testing.assert_close(env.tracking_err_hist[3], torch.stack([err[3], err[2], err[1]]))
+    air = env.foot_air_time[3]
+    grew = ~env.foot_contact[3]
+    torch.testing.assert_close(air[grew], air_before[grew] + env.dt)
+    assert (air[~grew] == 0).all()
+    # the reset world starts its history from its fresh state
+    torch.testing.assert_close(env.joint_vel_hist[0, 0], env.sim.joint_vel[0])
+    assert (env.joint_vel_hist[0, 1:] == 0).all()
+    env.reset_idx(torch.arange(4))
+
+
+def test_foot_positions_come_from_one_instant(teacher_env):
+    """A robot flying at 3 m/s with its legs held still: the base-frame foot positions equal the legs'
+    forward kinematics (mixing the base position after the step with feet one substep older would put
+    them 3 m/s x 2.5 ms = 7.5 mm off)."""
+    import mujoco
+
+    env = teacher_env
+    qpos = env.sim.qpos[1].clone()
+    qpos[:3] = torch.tensor([0.0, 0.0, 2.0])
+    qpos[3:7] = torch.tensor([1.0, 0.0, 0.0, 0.0])
+    qpos[7:] = env.default_joint_pos
+    qvel = torch.zeros(env.sim.nv)
+    qvel[0] = 3.0
+    env.sim.reset(torch.tensor([1]), qpos, qvel)
+    env.q_target[1] = env.default_joint_pos
+    env.step(env.actions.clone() * 0)
+    data = mujoco.MjData(env.mjm)
+    data.qpos[:] = env.sim.qpos[1].numpy()
+    data.qpos[:7] = [0, 0, 0, 1, 0, 0, 0]  # base at the origin: body positions are base-frame positions
+    mujoco.mj_kinematics(env.mjm, data)
+    fk = torch.tensor(data.xpos[env.foot_ids.numpy()], dtype=torch.float32)
+    assert (env.foot_pos_b[1] - fk).abs().max() < 1e-3
+    env.reset_idx(torch.arange(4))
+
+
+def test_teacher_observations_are_noiseless(teacher_env):
+    env = teacher_env
+    assert not env.cfg.noise.add_noise
+    env._compute_observations()
+    first = env.obs["policy"].clone()
+    env._compute_observations()
+    torch.testing.assert_close(env.obs["policy"], first, rtol=0, atol=0)
+
+
+def test_flat_terrain_flag_is_local_to_the_robot(teacher_env):
+    """delta_f on a ladder world: flat on the floor before the ladder and on the platform at the goal,
+    not with the ladder under the robot."""
+    from legged_ladder.terrain.ladder import LadderParams, stack_params
+
+    env = teacher_env
+    world = int(torch.nonzero(env.terrain.is_ladder)[0])
+    p = LadderParams(length_m=1.2, theta_deg=60.0, spacing_m=0.3, foot_x_m=1.2, platform_gap_m=0.05)
+    ids = torch.tensor([world])
+    env.terrain.ladder.place(ids, stack_params([p], "cpu"))
+    env.sim.set_const()
+    env.sim.sync_static_geoms(ids, env.terrain.geom_ids)
+    top = p.top
+    saved = env.base_pos
+    flat = []
+    for x, z in ((0.0, 0.6), (p.foot_x_m + 0.3, 0.9), (top[0] + 0.05 + 0.75, top[2] + 0.6)):
+        env.base_pos = saved.clone()
+        env.base_pos[world] = torch.tensor([x, 0.0, z])
+        env._compute_observations()
+        flat.append(bool(env.terrain_flat[world]))
+    env.base_pos = saved
+    assert flat == [True, False, True]
+    env.reset_idx(torch.arange(4))
+    env._update_state()
+    env._compute_observations()

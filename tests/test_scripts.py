@@ -100,3 +100,73 @@ def test_env_benchmark_profile_splits_the_step_into_phases(teacher_env):
     # the wrappers are gone: the methods are the classes' again
     assert "step" not in env.sim.__dict__ and "_update_state" not in env.__dict__
     assert "scan" not in env.height_scanner.__dict__
+
+
+def _teacher(*extra):
+    return train.main(["--task=ladder_teacher", "--num_envs", "8", "--max_iterations", "1", "--device", "cpu",
+                       *extra, "train.num_steps_per_env=8"])
+
+
+def test_slim_checkpoint_resumes_and_initializes_training(log_root):
+    """slim.pt (no optimizer state) carries weights, normalizers, IPO thresholds, curriculum, iteration and
+    learning rate; --resume_from continues from it, --init_from takes the weights alone."""
+    from legged_ladder.utils.registry import make_env, make_runner
+    from legged_ladder.utils.registry import get_cfgs
+
+    run = _teacher()
+    slim = run / "slim.pt"
+    saved = torch.load(slim, weights_only=False)
+    assert not any("optimizer" in k for k in saved) and saved["iter"] == 0
+    assert {"actor_state_dict", "critic_state_dict", "cost_critic_state_dict", "ipo_state"} <= set(saved)
+    assert any("obs_normalizer" in k for k in saved["actor_state_dict"])
+    assert slim.stat().st_size < 5e6
+
+    env_cfg, train_cfg = get_cfgs("ladder_teacher")
+    env = make_env("ladder_teacher", env_cfg, num_envs=8, device="cpu", seed=5)  # other initial levels
+    level = saved["infos"]["env_state"]["terrain"]["curriculum"]["level"]
+    assert not torch.equal(env.terrain.curriculum.level, level)
+    runner = make_runner(env, train_cfg, None)
+    runner.load(str(slim), map_location="cpu")
+    assert torch.equal(env.terrain.curriculum.level, level)
+    torch.testing.assert_close(runner.alg.thresholds, saved["ipo_state"]["thresholds"])
+    assert runner.current_learning_iteration == 0
+    assert runner.alg.optimizer.param_groups[0]["lr"] == pytest.approx(saved["learning_rate"])
+    for k, v in saved["actor_state_dict"].items():
+        torch.testing.assert_close(runner.alg.get_policy().state_dict()[k], v)
+
+    fresh_env = make_env("ladder_teacher", env_cfg, num_envs=8, device="cpu", seed=5)
+    fresh_levels = fresh_env.terrain.curriculum.level.clone()
+    fresh = make_runner(fresh_env, train_cfg, None)
+    fresh.load(str(slim), map_location="cpu", weights_only=True)
+    assert torch.equal(fresh_env.terrain.curriculum.level, fresh_levels)  # env state as configured
+    assert torch.isnan(fresh.alg.thresholds).all()  # thresholds start again from the first rollout
+    for k, v in saved["critic_state_dict"].items():
+        torch.testing.assert_close(fresh.alg.critic.state_dict()[k], v)
+
+    resumed = _teacher("--resume_from", str(slim))
+    assert sorted(p.name for p in resumed.glob("model_*.pt")) == ["model_1.pt"]
+    assert json.loads((resumed / "config.json").read_text())["resumed_from"] == str(slim)
+    inited = _teacher("--init_from", str(slim))
+    assert sorted(p.name for p in inited.glob("model_*.pt")) == ["model_0.pt"]
+
+
+def test_checkpoint_flags_reject_bad_input(log_root, tmp_path):
+    with pytest.raises(SystemExit):
+        _teacher("--resume_from", str(tmp_path / "missing.pt"))
+    with pytest.raises(SystemExit):
+        _teacher("--resume", "--init_from", str(tmp_path / "missing.pt"))
+
+
+def test_curves_csv_appends_new_iterations_only(log_root, tmp_path):
+    from legged_ladder.utils import curves
+
+    run = _teacher()
+    out = tmp_path / "curves.csv"
+    assert curves.append_csv(curves.read_run(run), out) == 1
+    assert curves.append_csv(curves.read_run(run), out) == 0  # already there
+    lines = out.read_text().splitlines()
+    assert lines[0].split(",") == curves.HEADER and lines[1].startswith("0,")
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    with pytest.raises(FileNotFoundError, match="no tensorboard event files"):
+        curves.read_run(empty)

@@ -188,12 +188,12 @@ def test_height_scan_bvh_matches_brute_force_over_ladders_and_boxes(teacher_env)
             yaw = (torch.rand(env.num_envs, generator=gen) * 2 - 1) * math.pi
             h_fast = fast.scan(base, yaw).clone()
             h_brute = brute.scan(base, yaw)
-            torch.testing.assert_close(h_fast, h_brute, atol=1e-5, rtol=0)
+            torch.testing.assert_close(h_fast, h_brute, atol=1e-4, rtol=0)  # float32 ray distances from 10 m
             highest = torch.maximum(highest, h_brute.max(-1).values)
         return highest
 
     highest = compare()
-    assert (highest[env.terrain.is_ladder] > 0.3).all()  # rungs / platform seen on every ladder world
+    assert (highest[env.terrain.is_ladder] > 0.19).all()  # rungs / platform (>= 0.2 m) seen on every ladder world
     assert highest[world] == pytest.approx(0.12, abs=0.01)  # the placed box
     env.reset_idx(torch.arange(env.num_envs))  # new terrain everywhere: the BVH must follow
     compare()

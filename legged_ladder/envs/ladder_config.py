@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from legged_ladder.envs.base_config import (
-    AlgorithmCfg, AssetSection, DomainRandSection, IPOAlgorithmCfg, LeggedEnvCfg, RewardScales, RewardsSection,
+    AlgorithmCfg, AssetSection, DomainRandSection, IPOAlgorithmCfg, LeggedEnvCfg, NoiseSection, RewardScales, RewardsSection,
     TeacherModelCfg, TrainCfg,
 )
 from legged_ladder.terrain.generator import TerrainSection
@@ -44,12 +44,18 @@ class LadderRewardScales(RewardScales):
 @dataclass
 class LadderEnvCfg(LeggedEnvCfg):
     rewards: RewardsSection = field(default_factory=lambda: RewardsSection(scales=LadderRewardScales()))
-    terrain: TerrainSection = field(default_factory=lambda: TerrainSection(ladder_fraction=0.5))
+    # ours: three quarters ladder worlds (the paper does not give its mix); ladders lag rough walking
+    terrain: TerrainSection = field(default_factory=lambda: TerrainSection(ladder_fraction=0.75))
     asset: AssetSection = field(default_factory=lambda: AssetSection(foot="hook"))
     domain_rand: LadderDomainRand = field(default_factory=LadderDomainRand)
     constraints: ConstraintsSection = field(default_factory=ConstraintsSection)
+    noise: NoiseSection = field(default_factory=lambda: NoiseSection(add_noise=False))  # paper: noiseless teacher
     imu_history: int = 8  # IMU samples at 400 Hz (one per physics substep)
     height_scan_bvh: bool = True  # rays through a terrain BVH; False: test every geom (same heights, slower)
+    # delta_f (flat terrain) is local: the height-scan points within this half size (x, y) around the base
+    # (the feet of the standing robot) spread in height by less than flat_max_spread_m
+    flat_footprint_half_m: tuple[float, float] = (0.45, 0.3)
+    flat_max_spread_m: float = 0.04
 
 
 PPO_PENALTY_SCALE = -1.0  # joint_limits reward scale of the PPO + reward-penalty baseline

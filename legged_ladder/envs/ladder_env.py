@@ -84,6 +84,9 @@ class LadderEnv(LeggedEnv):
 
         self.sim.substep_hooks.append(record_imu)
         self.height_scanner = HeightScanner(self.sim, use_bvh=self.cfg.height_scan_bvh)
+        hx, hy = self.cfg.flat_footprint_half_m
+        pts = self.height_scanner.points_b
+        self._footprint = ((pts[:, 0].abs() <= hx + 1e-6) & (pts[:, 1].abs() <= hy + 1e-6)).nonzero().flatten()
         c = self.cfg.constraints
         lo, hi = torch.tensor(c.joint_pos_lower_rad), torch.tensor(c.joint_pos_upper_rad)
         lower, upper = [], []
@@ -107,19 +110,31 @@ class LadderEnv(LeggedEnv):
         self.snapshot_valid = torch.zeros(n, dtype=torch.bool, device=dev)
         self.snapshot_step = torch.randint(1, self.max_episode_length, (n,), device=dev, generator=self.gen)
         self.costs = torch.zeros(n, len(COST_NAMES), device=dev)
+        self.terrain_flat = torch.zeros(n, dtype=torch.bool, device=dev)  # set with each height scan
         self.violation_steps = torch.zeros(n, len(COST_NAMES), device=dev)  # this episode's steps with cost > 0
 
     # --------------------------------------------------------------------------------- state
     def _update_state(self) -> None:
         super()._update_state()
-        self.joint_vel_hist = torch.cat([self.joint_vel[:, None], self.joint_vel_hist[:, :2]], 1)
-        err = (self.q_target - self.joint_pos)[:, None]
-        self.tracking_err_hist = torch.cat([err, self.tracking_err_hist[:, :2]], 1)
-        self.foot_air_time = torch.where(self.foot_contact, torch.zeros_like(self.foot_air_time),
-                                         self.foot_air_time + self.dt)
-        foot_pos = self.sim.xpos[:, self.foot_ids] - self.base_pos[:, None]
-        self.foot_pos_b = quat_rotate_inverse(self.base_quat[:, None].expand(-1, 4, -1), foot_pos)
+        # feet and base from the same instant: xpos/xquat come from the last substep's kinematics, one
+        # substep older than qpos (base_pos), so mixing them would offset the feet by up to ~6 mm
+        base = self.base_id
+        foot_pos = self.sim.xpos[:, self.foot_ids] - self.sim.xpos[:, base, None]
+        self.foot_pos_b = quat_rotate_inverse(self.sim.xquat[:, base, None].expand(-1, 4, -1), foot_pos)
         self.costs = self.constraint_costs()
+
+    def _advance_state(self, env_ids: torch.Tensor | None = None) -> None:
+        super()._advance_state(env_ids)
+        ids = slice(None) if env_ids is None else env_ids
+        qd = self.joint_vel[ids]
+        self.joint_vel_hist[ids] = torch.cat([qd[:, None], self.joint_vel_hist[ids, :2]], 1)
+        err = (self.q_target[ids] - self.joint_pos[ids])[:, None]
+        self.tracking_err_hist[ids] = torch.cat([err, self.tracking_err_hist[ids, :2]], 1)
+        contact = self.foot_contact[ids]
+        air = self.foot_air_time[ids]
+        self.foot_air_time[ids] = torch.where(contact, torch.zeros_like(air), air + self.dt)
+        if env_ids is not None:
+            return  # fresh episodes: no snapshot at step 0
         # snapshot one state per episode (at a random step) for the paper's "start from the previous episode"
         take = (self.episode_length_buf == self.snapshot_step) & ~self.base_contact
         if take.any():
@@ -211,9 +226,21 @@ class LadderEnv(LeggedEnv):
         h = self.imu_history
         return torch.cat([h[..., :3] / 10.0, h[..., 3:] * self.cfg.normalization.ang_vel], -1).flatten(1)
 
+    def _update_terrain_flat(self) -> None:
+        """delta_f is local here (see ``_compute_observations``), not a flag of the world."""
+
+    def _compute_observations(self) -> None:
+        # one height scan per observation; it also gives delta_f: the ground under the robot's footprint
+        # (flat_footprint_half_m around the base) is flat when its heights spread less than flat_max_spread_m.
+        # On ladder worlds that is the floor before the ladder and the platform where the goal is; rewards
+        # read it one policy step later (the scan of the state the action was taken in)
+        self.terrain_z = self.height_scanner.scan(self.base_pos, self.base_yaw)
+        foot = self.terrain_z[:, self._footprint]
+        self.terrain_flat = (foot.amax(-1) - foot.amin(-1)) < self.cfg.flat_max_spread_m
+        super()._compute_observations()
+
     def _obs_height_scan(self):
-        z = self.height_scanner.scan(self.base_pos, self.base_yaw)
-        return (z - self.base_pos[:, 2:3]).clamp(-3.0, 3.0)
+        return (self.terrain_z - self.base_pos[:, 2:3]).clamp(-3.0, 3.0)
 
     def _obs_body_contact(self):
         return torch.cat([self.base_contact[:, None], self.leg_contact, self.foot_contact], -1).float()

@@ -74,6 +74,7 @@ class LeggedEnv(TableIRewards, VecEnv):
         self._randomize_model_params()
         self.reset_idx(torch.arange(self.num_envs, device=self.device))
         self._update_state()
+        self._advance_state()
         self._compute_observations()
 
     # ------------------------------------------------------------------------------------- building
@@ -136,6 +137,8 @@ class LeggedEnv(TableIRewards, VecEnv):
         self.goal_reached_ever = torch.zeros(n, dtype=torch.bool, device=dev)
         self.goal_dist = z(n)
         self.start_goal_dist = z(n)
+        self.start_base_z = z(n)  # base height at the episode's start (m)
+        self.max_base_z = z(n)  # highest base height so far this episode (m): the climb the curriculum scores
         self.foot_friction = torch.ones(n, 4, device=dev)
         self.added_base_mass = z(n)
         self.external_wrench_base = z(n, 6)
@@ -199,6 +202,7 @@ class LeggedEnv(TableIRewards, VecEnv):
         self.episode_length_buf += 1
         self.episode_steps += 1
         self._update_state()
+        self._advance_state()
         self._push_robots()
         self._check_termination(health.bad)
         rewards = self._compute_rewards()
@@ -209,13 +213,16 @@ class LeggedEnv(TableIRewards, VecEnv):
                 self._compute_observations()
                 self.extras["final_obs"] = self.obs.clone()
             self.reset_idx(env_ids)
-            self._update_state()
+            self._update_state()  # re-read the sim (idempotent for the worlds that did not reset)
+            self._advance_state(env_ids)  # the others advanced their histories once already this step
         self._compute_observations()
         self.extras["time_outs"] = self.time_out_buf.clone()
         return self.obs, rewards, self.reset_buf.clone(), self.extras
 
     # ------------------------------------------------------------------------------- state & resets
     def _update_state(self) -> None:
+        """Reads the state buffers from the sim. Idempotent: it runs again after resets, for all worlds;
+        whatever accumulates over steps belongs in ``_advance_state``."""
         sim = self.sim
         self.base_pos = sim.qpos[:, :3]
         self.base_quat = sim.qpos[:, 3:7]
@@ -233,8 +240,6 @@ class LeggedEnv(TableIRewards, VecEnv):
         self.goal_reached_ever |= self.at_goal
         self.joint_pos = sim.joint_pos
         self.joint_vel = sim.joint_vel
-        self.joint_acc = (self.joint_vel - self.last_joint_vel) / self.dt
-        self.last_joint_vel = self.joint_vel.clone()
         self.joint_torque = sim.joint_torque
         foot = torch.stack(self._foot_sensors, 1)  # [N, 4, 4]: found, force of the foot on the terrain
         self.foot_contact = foot[..., 0] > 0
@@ -245,7 +250,20 @@ class LeggedEnv(TableIRewards, VecEnv):
         cvel = sim.cvel[:, self.foot_ids]
         offset = sim.xpos[:, self.foot_ids] - sim.subtree_com[:, self.base_id, None, :]
         self.foot_vel = cvel[..., 3:6] + torch.cross(cvel[..., 0:3], offset, dim=-1)
+        self._update_terrain_flat()
+
+    def _update_terrain_flat(self) -> None:
+        """delta_f: here the world's flag (rough-type worlds without boxes); LadderEnv makes it local."""
         self.terrain_flat = self.terrain.flat
+
+    def _advance_state(self, env_ids: torch.Tensor | None = None) -> None:
+        """Advances what accumulates over policy steps (finite differences, histories, episode maxima) by
+        one step: for all worlds after the sim step (``env_ids`` None), and once more for the worlds that
+        were just reset, to start their histories from the fresh state."""
+        ids = slice(None) if env_ids is None else env_ids
+        self.joint_acc[ids] = (self.joint_vel[ids] - self.last_joint_vel[ids]) / self.dt
+        self.last_joint_vel[ids] = self.joint_vel[ids]
+        self.max_base_z[ids] = torch.maximum(self.max_base_z[ids], self.base_pos[ids, 2])
 
     def _check_termination(self, bad_worlds: torch.Tensor) -> None:
         tipped = self.inclination > TERMINATION_ANGLE_RAD  # beyond 100 deg of pitch or roll
@@ -288,7 +306,11 @@ class LeggedEnv(TableIRewards, VecEnv):
         steps = self.episode_steps[env_ids]
         scored = (steps > 0) & (steps == self.episode_length_buf[env_ids])
         self.terrain.end_episodes(env_ids, self.goal_reached_ever[env_ids], self.goal_dist[env_ids],
-                                  self.start_goal_dist[env_ids], scored)
+                                  self.start_goal_dist[env_ids], self.height_gained(env_ids), scored)
+
+    def height_gained(self, env_ids: torch.Tensor) -> torch.Tensor:
+        """The most the base rose above its start height in the current episode of ``env_ids`` (m)."""
+        return self.max_base_z[env_ids] - self.start_base_z[env_ids]
 
     def _start_episodes(self, env_ids: torch.Tensor, qpos: torch.Tensor, qvel: torch.Tensor) -> None:
         """Puts the worlds into their start states and clears the per-episode buffers."""
@@ -302,6 +324,8 @@ class LeggedEnv(TableIRewards, VecEnv):
         self.episode_steps[env_ids] = 0
         self.goal_reached_ever[env_ids] = False
         self.start_goal_dist[env_ids] = (self.goal_pos_w[env_ids, :2] - qpos[:, :2]).norm(dim=-1)
+        self.start_base_z[env_ids] = qpos[:, 2]
+        self.max_base_z[env_ids] = qpos[:, 2]
         for total in self.episode_sums.values():
             total[env_ids] = 0.0
 
@@ -313,10 +337,17 @@ class LeggedEnv(TableIRewards, VecEnv):
         log["Metrics/goal_reached"] = reached.mean()
         if self.terrain.has_ladders:  # the same split by world type (a key is absent when none ended)
             kind = self.terrain.curriculum.type[env_ids]
+            tipped = self.tipped_buf[env_ids].float()
             for t, name in enumerate(TERRAIN_TYPES):  # named as in the curriculum's Terrain/mean_level_<type>
                 mask = kind == t
                 if mask.any():
                     log[f"Metrics/goal_reached_{name}"] = reached[mask].mean()
+                    log[f"Metrics/tipped_{name}"] = tipped[mask].mean()
+            lad = kind == TERRAIN_TYPES.index("ladder")
+            if lad.any():
+                ids = env_ids[lad]
+                for key, value in self.terrain.climb_metrics(ids, self.height_gained(ids)).items():
+                    log[f"Metrics/{key}_ladder"] = value
         log["Metrics/final_goal_distance_m"] = self.goal_dist[env_ids].mean()
         log.update(self.terrain.stats())
         log["Sim/bad_world_resets"] = self.bad_world_resets.float()

@@ -49,9 +49,11 @@ class TerrainCurriculum:
         return {"level": self.level.detach().cpu().clone(), "type": self.type.detach().cpu().clone()}
 
     def load_state_dict(self, state: dict, gen: torch.Generator) -> None:
+        """Restores the levels. The world types always come from this env's config (ladder_fraction): with
+        the checkpoint's split, levels are restored world by world; with another split or env count (a new
+        ladder_fraction, play.py), each world draws its level from the checkpoint's levels of its type."""
         level, kind = state["level"].to(self.level.device), state["type"].to(self.level.device)
-        if level.shape != self.level.shape:
-            # another env count (e.g. play.py): draw levels per type from the checkpoint's distribution
+        if level.shape != self.level.shape or not torch.equal(kind, self.type):
             for t in range(len(TYPES)):
                 mine, theirs = self.type == t, level[kind == t]
                 if mine.any() and len(theirs):
@@ -59,4 +61,3 @@ class TerrainCurriculum:
                     self.level[mine] = theirs[pick]
             return
         self.level[:] = level.clamp(0, self.num_levels - 1)
-        self.type[:] = kind

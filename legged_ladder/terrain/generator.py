@@ -45,6 +45,14 @@ class TerrainSection:
     # ladders
     ladder: LadderRanges = field(default_factory=LadderRanges)
     ladder_spawn_yaw_deg: float = 45.0  # ladder worlds: spawn facing the ladder +- this
+    # ladder worlds' goal: on the platform this far past its near edge (ours: the paper says "on the
+    # platform"; 0.6 m puts all four feet on the platform at the goal, 0.75 is its centre)
+    ladder_goal_past_edge_m: float = 0.6
+    # ladder worlds are also promoted when the base rose by this share of the platform height (legged_gym
+    # promotes on distance walked), and demoted only when it rose less than ladder_demote_below_m and
+    # missed the goal; ladder_promote_height_fraction=0 promotes on the goal alone
+    ladder_promote_height_fraction: float = 0.6
+    ladder_demote_below_m: float = 0.1
 
 
 class TerrainGenerator:
@@ -55,8 +63,9 @@ class TerrainGenerator:
 
     def add_geoms(self, spec: mujoco.MjSpec) -> None:
         self._rough_names = add_rough_geoms(spec, self.cfg, self._rng)
-        self._ladder_names = add_ladder_geoms(spec, self.cfg.ladder.max_rungs, self.cfg.friction) \
-            if self.has_ladders else None
+        lad = self.cfg.ladder
+        self._ladder_names = add_ladder_geoms(spec, lad.max_rungs, self.cfg.friction,
+                                              lad.riser_rungs if lad.has_risers else 0) if self.has_ladders else None
 
     def bind(self, sim, gen: torch.Generator) -> None:
         self.sim, self.gen, dev = sim, gen, sim.device
@@ -99,7 +108,7 @@ class TerrainGenerator:
                 self.rough.park(lad_ids)
                 batch = sample_ladders(cfg.ladder, progress[ladder], self.gen)
                 self.ladder.place(lad_ids, batch)
-                plat = batch.platform_top_center()
+                plat = batch.platform_top_point(cfg.ladder_goal_past_edge_m)
                 plat[:, 2] += goal_base_height_m
                 goal[ladder] = plat
                 goal_yaw[ladder] = 0.0  # facing on, away from the ladder
@@ -110,10 +119,28 @@ class TerrainGenerator:
         return spawn_yaw, goal, goal_yaw
 
     def end_episodes(self, env_ids: torch.Tensor, reached: torch.Tensor, final_dist: torch.Tensor,
-                     start_dist: torch.Tensor, scored: torch.Tensor) -> None:
-        """Curriculum update for finished episodes; those with ``scored`` False keep their level."""
-        failed = final_dist > self.cfg.failure_distance_fraction * start_dist
-        self.curriculum.update(env_ids, reached & scored, failed & scored)
+                     start_dist: torch.Tensor, height_gained: torch.Tensor, scored: torch.Tensor) -> None:
+        """Curriculum update for finished episodes; those with ``scored`` False keep their level.
+        Rough worlds: promoted on the goal, demoted when they end farther than failure_distance_fraction
+        of the start distance. Ladder worlds: promoted on the goal or on climbing
+        ladder_promote_height_fraction of the platform height, demoted when the base rose less than
+        ladder_demote_below_m (``height_gained``, m)."""
+        cfg = self.cfg
+        promoted = reached
+        failed = final_dist > cfg.failure_distance_fraction * start_dist
+        if self.has_ladders:
+            lad = self.is_ladder[env_ids]
+            climb = self.ladder.params.top()[env_ids, 2]
+            if cfg.ladder_promote_height_fraction > 0:
+                promoted = reached | (lad & (height_gained >= cfg.ladder_promote_height_fraction * climb))
+            failed = torch.where(lad, height_gained < cfg.ladder_demote_below_m, failed)
+        self.curriculum.update(env_ids, promoted & scored, failed & scored)
+
+    def climb_metrics(self, env_ids: torch.Tensor, height_gained: torch.Tensor) -> dict[str, torch.Tensor]:
+        """Of ladder worlds among ``env_ids``: the mean height the base gained (m) and the share that rose
+        above the first rung's top (the base at least that much higher than at its start)."""
+        first = self.ladder.params.first_rung_top_z()[env_ids]
+        return {"climb_height_m": height_gained.mean(), "above_first_rung": (height_gained >= first).float().mean()}
 
     # ---------------------------------------------------------------------------- observations
     def ladder_state(self) -> torch.Tensor:

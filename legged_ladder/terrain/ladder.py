@@ -46,6 +46,7 @@ class LadderParams:
     rung_minor_m: float = 0.025
     platform_gap_m: float = 0.10
     foot_x_m: float = 1.2
+    risers: bool = False  # boards under the treads (training's easy levels)
 
     def __post_init__(self):
         errors = []
@@ -104,25 +105,60 @@ def min_platform_clearance_m(theta_deg, clearance_at_90_m: float = 0.08, from_de
 @dataclass
 class LadderRanges:
     """Training ladders by curriculum progress p in [0, 1] (0 easiest): angle and length are drawn from
-    [easy, lerp(easy, hard, p)], the rung's major semi-axis is lerp(easy, hard, p) (a cylinder at p = 1)."""
+    [easy, lerp(easy, hard, p)], the rung spacing from [lo, lerp(spacing_easy_max_m, hi, p)], the rung's
+    major semi-axis is lerp(easy, hard, p) (a cylinder at p = 1).
 
-    theta_deg: tuple[float, float] = (60.0, 90.0)
-    length_m: tuple[float, float] = (1.0, 3.0)
+    The easy end is ours (the paper trains on 1-3 m, 60-90 deg ladders but gives no curriculum): at p = 0 a
+    30 deg, 0.4 m ladder has one rung 0.13-0.14 m up and a 0.2 m platform, a step that rough-terrain
+    walking already masters; the 60-90 deg / 1-3 m ladders of the paper come from p = 0.5 on. Risers
+    (boards that close the space under each tread, so that the rungs become a staircase and the front
+    shanks cannot catch under rung 1: LADDER_LEARNING.md, "the trap at the foot") are present with
+    probability 1 - p / risers_until_progress; 0 disables them."""
+
+    theta_deg: tuple[float, float] = (30.0, 90.0)
+    length_m: tuple[float, float] = (0.4, 3.0)
     rung_major_m: tuple[float, float] = (0.06, 0.025)
     rung_minor_m: float = 0.025
     width_m: tuple[float, float] = (0.8, 1.3)
     spacing_m: tuple[float, float] = (0.25, 0.35)
+    spacing_easy_max_m: float = 0.28  # the spacing's upper bound at p = 0 (lower steps)
     foot_x_m: tuple[float, float] = (1.0, 1.6)  # distance of the ladder's foot ahead of the spawn point
     clearance_at_90_m: float = 0.08
     max_rungs: int = 12  # rung slots in the model (3 m / 0.25 m -> 11)
+    risers_until_progress: float = 0.4  # risers fade out by this progress (level 4 of 10); 0: never
+    riser_rungs: int = 6  # riser slots in the model: the lowest rungs get one (longer ladders have none)
+
+    def __post_init__(self):
+        for name in ("theta_deg", "length_m", "rung_major_m", "width_m", "spacing_m", "foot_x_m"):
+            if len(getattr(self, name)) != 2:
+                raise ValueError(f"ladder.{name}={getattr(self, name)} must be a (easy, hard) or (lo, hi) pair")
+        if not (0.0 < min(self.theta_deg) and max(self.theta_deg) <= 90.0):
+            raise ValueError(f"ladder.theta_deg={self.theta_deg} must lie in (0, 90]")
+        if min(self.length_m) <= max(self.spacing_m):
+            raise ValueError(f"ladder.length_m={self.length_m} must exceed the largest spacing "
+                             f"{max(self.spacing_m)} (a ladder needs a rung)")
+        if not self.spacing_m[0] <= self.spacing_easy_max_m <= self.spacing_m[1]:
+            raise ValueError(f"ladder.spacing_easy_max_m={self.spacing_easy_max_m} must lie in spacing_m="
+                             f"{self.spacing_m}")
+        if min(self.spacing_m) <= 2 * max(self.rung_major_m[1], self.rung_minor_m):
+            raise ValueError(f"ladder.spacing_m={self.spacing_m} must exceed the rung diameter")
+        if self.risers_until_progress < 0 or self.riser_rungs < 0:
+            raise ValueError(f"ladder.risers_until_progress={self.risers_until_progress} and riser_rungs="
+                             f"{self.riser_rungs} must be >= 0")
+
+    @property
+    def has_risers(self) -> bool:
+        return self.risers_until_progress > 0 and self.riser_rungs > 0
 
 
-def add_ladder_geoms(spec: mujoco.MjSpec, max_rungs: int, friction: float = 1.0) -> dict[str, list[str]]:
-    """Adds the parked ladder geoms (rung stadium parts, rails, platform); returns their names by role."""
+def add_ladder_geoms(spec: mujoco.MjSpec, max_rungs: int, friction: float = 1.0,
+                     riser_rungs: int = 0) -> dict[str, list[str]]:
+    """Adds the parked ladder geoms (rung stadium parts, rails, platform, ``riser_rungs`` riser boards);
+    returns their names by role."""
     kw = dict(contype=TERRAIN_CONTYPE, conaffinity=TERRAIN_CONAFFINITY, group=TERRAIN_GROUP,
               friction=[friction, 0.005, 0.0001], pos=[0, 0, PARKED_Z_M])
     wood, steel = [0.6, 0.45, 0.3, 1], [0.7, 0.7, 0.75, 1]
-    names = {"rung_cyl_a": [], "rung_cyl_b": [], "rung_box": [], "rail": [], "platform": []}
+    names = {"rung_cyl_a": [], "rung_cyl_b": [], "rung_box": [], "rail": [], "platform": [], "riser": []}
     for i in range(max_rungs):
         for part in ("a", "b"):
             name = f"ladder_rung{i}_cyl_{part}"
@@ -140,6 +176,10 @@ def add_ladder_geoms(spec: mujoco.MjSpec, max_rungs: int, friction: float = 1.0)
     spec.worldbody.add_geom(name="ladder_platform", type=mujoco.mjtGeom.mjGEOM_BOX, size=list(PLATFORM_HALF_SIZE_M),
                             rgba=wood, **kw)
     names["platform"].append("ladder_platform")
+    for i in range(riser_rungs):
+        name = f"ladder_riser{i}"
+        spec.worldbody.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.1, 0.5, 0.1], rgba=wood, **kw)
+        names["riser"].append(name)
     return names
 
 
@@ -155,6 +195,7 @@ class LadderBatch:
     rung_minor_m: torch.Tensor
     platform_gap_m: torch.Tensor
     foot_x_m: torch.Tensor
+    risers: torch.Tensor  # bool: boards under the treads (a staircase)
 
     @property
     def direction(self) -> torch.Tensor:
@@ -178,9 +219,16 @@ class LadderBatch:
 
     def platform_top_center(self) -> torch.Tensor:
         """Middle of the platform's top face."""
+        return self.platform_top_point(PLATFORM_HALF_SIZE_M[0])
+
+    def platform_top_point(self, past_edge_m: float) -> torch.Tensor:
+        """The point of the platform's top face on the ladder's centre line ``past_edge_m`` past its near edge."""
         top = self.top()
-        x = top[:, 0] + self.platform_gap_m + PLATFORM_HALF_SIZE_M[0]
+        x = top[:, 0] + self.platform_gap_m + past_edge_m
         return torch.stack([x, torch.zeros_like(x), top[:, 2]], -1)
+
+    def first_rung_top_z(self) -> torch.Tensor:
+        return self.spacing_m * torch.sin(torch.deg2rad(self.theta_deg)) + self.rung_minor_m
 
 
 def sample_ladders(ranges: LadderRanges, progress: torch.Tensor, gen: torch.Generator) -> LadderBatch:
@@ -191,19 +239,26 @@ def sample_ladders(ranges: LadderRanges, progress: torch.Tensor, gen: torch.Gene
     p = progress.clamp(0, 1)
     theta = lerp(ranges.theta_deg, p * u())
     length = lerp(ranges.length_m, p * u())
-    spacing = lerp(ranges.spacing_m, u())
+    spacing_hi = lerp((ranges.spacing_easy_max_m, ranges.spacing_m[1]), p)
+    spacing = ranges.spacing_m[0] + (spacing_hi - ranges.spacing_m[0]) * u()
     gap_lo = min_platform_clearance_m(theta, ranges.clearance_at_90_m)
+    if ranges.has_risers:
+        risers = u() < 1.0 - p / ranges.risers_until_progress
+    else:
+        risers = torch.zeros(m, dtype=torch.bool, device=dev)
     return LadderBatch(
         length_m=torch.maximum(length, spacing * 1.01 + 1e-3), theta_deg=theta, width_m=lerp(ranges.width_m, u()),
         spacing_m=spacing, rung_major_m=lerp(ranges.rung_major_m, p),
         rung_minor_m=torch.full((m,), ranges.rung_minor_m, device=dev),
-        platform_gap_m=gap_lo + (MAX_PLATFORM_GAP_M - gap_lo) * u(), foot_x_m=lerp(ranges.foot_x_m, u()))
+        platform_gap_m=gap_lo + (MAX_PLATFORM_GAP_M - gap_lo) * u(), foot_x_m=lerp(ranges.foot_x_m, u()),
+        risers=risers)
 
 
 def stack_params(params: list[LadderParams], device) -> LadderBatch:
     """A LadderBatch from explicit (validated) LadderParams, e.g. for evaluation grids and tests."""
     t = lambda name: torch.tensor([getattr(p, name) for p in params], dtype=torch.float32, device=device)
-    return LadderBatch(**{name: t(name) for name in LadderBatch.__dataclass_fields__})
+    return LadderBatch(**{name: t(name) for name in LadderBatch.__dataclass_fields__ if name != "risers"},
+                       risers=torch.tensor([p.risers for p in params], dtype=torch.bool, device=device))
 
 
 class LadderTerrain:
@@ -215,13 +270,14 @@ class LadderTerrain:
         ids = lambda role: torch.tensor([sim.geom_id(n) for n in names[role]], device=dev, dtype=torch.long)
         self.cyl_a, self.cyl_b, self.box = ids("rung_cyl_a"), ids("rung_cyl_b"), ids("rung_box")
         self.rails, self.platform = ids("rail"), ids("platform")
-        self.all_ids = torch.cat([self.cyl_a, self.cyl_b, self.box, self.rails, self.platform])
+        self.risers = ids("riser") if names.get("riser") else torch.zeros(0, dtype=torch.long, device=dev)
+        self.all_ids = torch.cat([self.cyl_a, self.cyl_b, self.box, self.rails, self.platform, self.risers])
         self.geom_pos, self.geom_quat = sim.model_field("geom_pos"), sim.model_field("geom_quat")
         self.geom_size = sim.model_field("geom_size")
         n = sim.num_envs
         z = lambda: torch.zeros(n, device=dev)
         self.present = torch.zeros(n, dtype=torch.bool, device=dev)
-        self.params = LadderBatch(z(), z(), z(), z(), z(), z(), z(), z())
+        self.params = LadderBatch(z(), z(), z(), z(), z(), z(), z(), z(), torch.zeros(n, dtype=torch.bool, device=dev))
 
     def park(self, env_ids: torch.Tensor) -> None:
         self.present[env_ids] = False
@@ -267,6 +323,31 @@ class LadderTerrain:
         plat = lad.platform_top_center()
         plat[:, 2] -= PLATFORM_HALF_SIZE_M[2]
         self.geom_pos[env_ids, self.platform[0]] = plat
+        if len(self.risers):
+            self._place_risers(env_ids, lad, centers)
+
+    def _place_risers(self, env_ids: torch.Tensor, lad: LadderBatch, centers: torch.Tensor) -> None:
+        """Riser k fills the space under rung k from the ground to the rung's top, from the rung's front
+        edge back to the next rung's front edge (the last one to the platform): a staircase whose treads
+        are the rungs. Worlds without risers, and rungs beyond the riser slots, get theirs parked."""
+        m, k = len(env_ids), len(self.risers)
+        a, b = lad.rung_major_m[:, None], lad.rung_minor_m[:, None]
+        n = lad.num_rungs[:, None]
+        idx = torch.arange(k, device=env_ids.device)[None]
+        front = centers[:, :k, 0] - a  # [m, k]
+        nxt = centers[:, 1:k + 1, 0] - a
+        plat_edge = (lad.top()[:, 0] + lad.platform_gap_m)[:, None]
+        back = torch.where(idx + 1 >= n, plat_edge.expand(m, k), nxt)
+        top = centers[:, :k, 2] + b
+        half_x = (0.5 * (back - front)).clamp(min=0.005)
+        pos = torch.stack([front + half_x, torch.zeros_like(front), 0.5 * top], -1)
+        used = lad.risers[:, None] & (idx < n) & (n <= k)  # a ladder with more rungs than slots gets none
+        rows, cols = env_ids[:, None].expand(m, k), self.risers[None].expand(m, k)
+        self.geom_pos[rows, cols] = torch.where(used[..., None], pos, pos.new_tensor([0.0, 0.0, PARKED_Z_M]))
+        self.geom_size[rows, cols, 0] = half_x
+        self.geom_size[rows, cols, 1] = 0.5 * lad.width_m[:, None].expand(m, k)
+        self.geom_size[rows, cols, 2] = (0.5 * top).clamp(min=0.005)
+        self.geom_quat[rows, cols] = pos.new_tensor([1.0, 0.0, 0.0, 0.0])
 
     def state_vector(self) -> torch.Tensor:
         """The paper's ladder state s_l: [present, L_theta (rad), L_width, L_radius, L_space, n_rungs]

@@ -1,0 +1,93 @@
+"""Training curves as a small CSV: the scalars that matter, one row per iteration, read from a run's
+tensorboard events and appended to a CSV that outlives the machine (``resources/policies/<task>/curves.csv``).
+
+    python -m legged_ladder.utils.curves logs/ladder_teacher/<run> --csv resources/policies/ladder_teacher/curves.csv
+
+Rows whose iteration the CSV already holds are skipped, so a run can be appended again as it grows.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+from pathlib import Path
+
+# (CSV column, tensorboard tag): rsl-rl's and the env's (Metrics/, Terrain/) scalars
+COLUMNS = (
+    ("goal_reached_rough", "Metrics/goal_reached_rough"),
+    ("goal_reached_ladder", "Metrics/goal_reached_ladder"),
+    ("mean_level_rough", "Terrain/mean_level_rough"),
+    ("mean_level_ladder", "Terrain/mean_level_ladder"),
+    ("climb_height_ladder_m", "Metrics/climb_height_m_ladder"),
+    ("above_first_rung_ladder", "Metrics/above_first_rung_ladder"),
+    ("tipped_rough", "Metrics/tipped_rough"),
+    ("tipped_ladder", "Metrics/tipped_ladder"),
+    ("violation_joint_position", "Metrics/violation_joint_position"),
+    ("violation_joint_velocity", "Metrics/violation_joint_velocity"),
+    ("violation_joint_torque", "Metrics/violation_joint_torque"),
+    ("noise_std", "Policy/mean_std"),
+    ("episode_length", "Train/mean_episode_length"),
+    ("steps_per_s", "Perf/total_fps"),
+)
+HEADER = ["iteration"] + [name for name, _ in COLUMNS]
+
+
+def read_run(run_dir: str | Path) -> dict[int, dict[str, float]]:
+    """{iteration: {column: value}} from every tensorboard event file under ``run_dir``."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    files = sorted(Path(run_dir).rglob("events.out.tfevents.*"))
+    if not files:
+        raise FileNotFoundError(f"no tensorboard event files under {run_dir}")
+    rows: dict[int, dict[str, float]] = {}
+    for f in files:
+        acc = EventAccumulator(str(f), size_guidance={"scalars": 0})
+        acc.Reload()
+        tags = set(acc.Tags()["scalars"])
+        for name, tag in COLUMNS:
+            if tag in tags:
+                for ev in acc.Scalars(tag):
+                    rows.setdefault(int(ev.step), {})[name] = float(ev.value)
+    return rows
+
+
+def append_csv(rows: dict[int, dict[str, float]], path: str | Path) -> int:
+    """Appends the rows of iterations past the CSV's last one; returns how many were written."""
+    path = Path(path)
+    last = -1
+    if path.is_file() and path.stat().st_size:
+        with path.open() as f:
+            reader = csv.reader(f)
+            header = next(reader)
+            if header != HEADER:
+                raise ValueError(f"{path} has columns {header}, expected {HEADER}")
+            for line in reader:
+                if line:
+                    last = max(last, int(line[0]))
+    new = [it for it in sorted(rows) if it > last]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("a", newline="") as f:
+        writer = csv.writer(f)
+        if last < 0 and (not path.is_file() or path.stat().st_size == 0):
+            writer.writerow(HEADER)
+        for it in new:
+            writer.writerow([it] + [_fmt(rows[it].get(name)) for name, _ in COLUMNS])
+    return len(new)
+
+
+def _fmt(value) -> str:
+    return "" if value is None else f"{value:.6g}"
+
+
+def main(argv=None) -> None:
+    p = argparse.ArgumentParser(description="Append a run's training curves to a CSV")
+    p.add_argument("run_dir", nargs="+", help="run folder(s) with tensorboard events, oldest first")
+    p.add_argument("--csv", required=True, help="the CSV to append to (created with a header if absent)")
+    args = p.parse_args(argv)
+    for run in args.run_dir:
+        n = append_csv(read_run(run), args.csv)
+        print(f"{run}: {n} new rows -> {args.csv}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,163 @@
+"""The ladder curriculum's easy end: sampled ladders per level, risers (a staircase on the first levels),
+promotion on height climbed, and curriculum state that follows the configured world split."""
+
+import math
+
+import pytest
+import torch
+
+from legged_ladder.terrain.curriculum import TerrainCurriculum
+from legged_ladder.terrain.height_scan import HeightScanner
+from legged_ladder.terrain.ladder import LadderParams, LadderRanges, sample_ladders, stack_params
+
+
+def _sample(p: float, n: int = 4000, ranges: LadderRanges | None = None):
+    return sample_ladders(ranges or LadderRanges(), torch.full((n,), p), torch.Generator().manual_seed(0))
+
+
+def test_level_zero_is_a_low_one_rung_ladder_with_risers():
+    b = _sample(0.0)
+    assert torch.allclose(b.theta_deg, torch.tensor(30.0)) and torch.allclose(b.length_m, torch.tensor(0.4))
+    assert ((b.spacing_m >= 0.25) & (b.spacing_m <= 0.28)).all()
+    assert (b.num_rungs == 1).all() and b.risers.all()
+    platform = b.top()[:, 2]
+    assert torch.allclose(platform, torch.tensor(0.2), atol=1e-5)  # a 0.2 m step up
+    rung_top = b.first_rung_top_z()
+    assert ((rung_top > 0.145) & (rung_top < 0.17)).all()
+
+
+@pytest.mark.parametrize("p", [0.25, 0.6, 1.0])
+def test_harder_levels_widen_angle_length_and_spacing_and_fade_the_risers(p):
+    r, b = LadderRanges(), _sample(p)
+    lerp = lambda lo_hi: lo_hi[0] + (lo_hi[1] - lo_hi[0]) * p
+    assert (b.theta_deg >= r.theta_deg[0]).all() and (b.theta_deg <= lerp(r.theta_deg) + 1e-4).all()
+    assert b.theta_deg.max() > lerp(r.theta_deg) - 2.0  # the range is used up to its bound
+    assert (b.length_m >= r.length_m[0]).all() and (b.length_m <= lerp(r.length_m) + 1e-4).all()
+    spacing_hi = r.spacing_easy_max_m + (r.spacing_m[1] - r.spacing_easy_max_m) * p
+    assert (b.spacing_m >= r.spacing_m[0]).all() and (b.spacing_m <= spacing_hi + 1e-6).all()
+    assert b.spacing_m.max() > spacing_hi - 0.005
+    share = max(0.0, 1.0 - p / r.risers_until_progress)
+    assert b.risers.float().mean().item() == pytest.approx(share, abs=0.03)
+
+
+def test_risers_can_be_switched_off():
+    r = LadderRanges(risers_until_progress=0.0)
+    assert not r.has_risers and not _sample(0.0, ranges=r).risers.any()
+
+
+def test_ladder_ranges_reject_impossible_values():
+    with pytest.raises(ValueError, match=r"theta_deg=\(30.0, 95.0\) must lie in \(0, 90\]"):
+        LadderRanges(theta_deg=(30.0, 95.0))
+    with pytest.raises(ValueError, match="must exceed the largest spacing"):
+        LadderRanges(length_m=(0.3, 3.0))
+    with pytest.raises(ValueError, match="spacing_easy_max_m=0.4"):
+        LadderRanges(spacing_easy_max_m=0.4)
+
+
+def _centre_line_heights(env, world: int, lo: float, hi: float) -> torch.Tensor:
+    """Terrain heights under the ladder's centre line (y = 0) at x in [lo, hi], in order of x."""
+    scanner = HeightScanner(env.sim)
+    row = scanner.points_b[:, 1].abs() < 1e-6
+    xs, hs = [], []
+    for x in torch.arange(lo, hi + 1.0, 1.0):
+        base = torch.zeros(env.num_envs, 3)
+        base[world, 0] = float(x) + 1.0
+        xs.append(scanner.points_b[row, 0] + float(x) + 1.0)
+        hs.append(scanner.scan(base, torch.zeros(env.num_envs))[world, row])
+    xs, hs = torch.cat(xs), torch.cat(hs)
+    keep = (xs >= lo) & (xs <= hi)
+    order = xs[keep].argsort()
+    return hs[keep][order]
+
+
+@pytest.mark.parametrize("risers", [True, False])
+def test_risers_turn_the_rungs_into_a_staircase(ladder_env, risers):
+    """With risers the ground under the ladder's centre line rises in steps whose treads are the rung
+    tops, up to the platform; without them the floor shows between the rungs."""
+    env, world = ladder_env, 0
+    p = LadderParams(length_m=1.0, theta_deg=40.0, spacing_m=0.3, rung_major_m=0.04, foot_x_m=1.0,
+                     platform_gap_m=0.1, risers=risers)
+    ids = torch.tensor([world])
+    env.terrain.ladder.place(ids, stack_params([p], "cpu"))
+    env.sim.set_const()
+    env.sim.sync_static_geoms(ids, env.terrain.geom_ids)
+    centres = p.rung_centers()
+    front, plat_edge = centres[0][0] - 0.04, p.top[0] + 0.1
+    h = _centre_line_heights(env, world, front + 0.005, plat_edge - 0.005)
+    tops = {round(float(c[2] + 0.025), 3) for c in centres}
+    if risers:
+        assert h.min() > min(tops) - 1e-3  # no hole between the rungs
+        assert set(round(float(v), 3) for v in h.unique()) <= tops  # every tread is a rung top
+        steps = h.diff()
+        assert (steps >= -1e-4).all()  # rising only
+    else:
+        assert h.min() < 1e-3  # the floor between the rungs
+    env.terrain.reset(torch.arange(env.num_envs), (1.0, 5.0), 0.55)
+
+
+
+def test_ladder_worlds_are_promoted_on_height_climbed(ladder_env):
+    """Ladder worlds move up when the base rose by 60% of the platform height, down when it rose less
+    than 0.1 m; rough worlds keep the distance rule."""
+    env = ladder_env
+    terrain, cur = env.terrain, env.terrain.curriculum
+    saved = cur.level.clone()
+    p = LadderParams(length_m=1.0, theta_deg=60.0, spacing_m=0.3)  # platform top 0.866 m
+    terrain.ladder.place(torch.tensor([0, 1]), stack_params([p, p], "cpu"))
+    cur.level[:] = 3
+    ids = torch.arange(4)
+    reached = torch.zeros(4, dtype=torch.bool)
+    final, start = torch.tensor([2.0, 2.0, 2.0, 0.5]), torch.full((4,), 2.5)  # rough: 2 fails, 3 does not
+    gained = torch.tensor([0.6, 0.05, 0.0, 0.0])  # 0.6 > 0.6 x 0.866; 0.05 < 0.1
+    terrain.end_episodes(ids, reached, final, start, gained, torch.ones(4, dtype=torch.bool))
+    assert cur.level.tolist() == [4, 2, 2, 3]
+    terrain.end_episodes(ids, reached, final, start, torch.tensor([0.4, 0.2, 0.0, 0.0]),
+                         torch.ones(4, dtype=torch.bool))
+    assert cur.level[:2].tolist() == [4, 2]  # climbed some but not enough: stays
+    saved_frac = terrain.cfg.ladder_promote_height_fraction
+    terrain.cfg.ladder_promote_height_fraction = 0.0  # goals alone promote
+    try:
+        terrain.end_episodes(ids[:1], reached[:1], final[:1], start[:1], torch.tensor([0.8]),
+                             torch.ones(1, dtype=torch.bool))
+    finally:
+        terrain.cfg.ladder_promote_height_fraction = saved_frac
+    assert cur.level[0] == 4
+    cur.level[:] = saved
+    env.terrain.reset(torch.arange(env.num_envs), (1.0, 5.0), 0.55)
+
+
+def test_a_new_ladder_fraction_takes_effect_on_resume():
+    """Restoring a curriculum saved with another world split keeps this config's split; levels are drawn
+    per type from the saved ones."""
+    gen = torch.Generator().manual_seed(0)
+    old = TerrainCurriculum(8, 10, 0.5, 0, True, "cpu", gen)
+    old.level[:] = torch.tensor([7, 7, 7, 7, 2, 2, 2, 2])  # ladder worlds 0-3 at 7, rough 4-7 at 2
+    new = TerrainCurriculum(8, 10, 0.75, 0, True, "cpu", gen)
+    new.load_state_dict(old.state_dict(), gen)
+    assert new.is_ladder.tolist() == [True] * 6 + [False] * 2
+    assert new.level.tolist() == [7] * 6 + [2] * 2
+
+
+def test_ladder_goal_lies_on_the_platform_past_its_edge(ladder_env):
+    env = ladder_env
+    env.reset_idx(torch.arange(4))
+    lad = env.terrain.ladder.params
+    edge = lad.top()[:, 0] + lad.platform_gap_m
+    past = env.cfg.terrain.ladder_goal_past_edge_m
+    torch.testing.assert_close(env.goal_pos_w[:2, 0], edge[:2] + past)
+    torch.testing.assert_close(env.goal_pos_w[:2, 2], lad.top()[:2, 2] + env.cfg.commands.goal_base_height_m)
+
+
+def test_climb_metrics_are_logged_for_ladder_worlds(ladder_env):
+    env = ladder_env
+    env.reset_idx(torch.arange(4))
+    first = env.terrain.ladder.params.first_rung_top_z()
+    env.max_base_z[:2] = env.start_base_z[:2] + torch.stack([first[0] + 0.01, first[1] - 0.01])
+    env.extras = {"log": {}}
+    env._log_episodes(torch.arange(4))
+    log = env.extras["log"]
+    assert log["Metrics/above_first_rung_ladder"].item() == pytest.approx(0.5)
+    expected = 0.5 * (first[0] + first[1]).item()
+    assert log["Metrics/climb_height_m_ladder"].item() == pytest.approx(expected, abs=1e-5)
+    assert "Metrics/tipped_ladder" in log and "Metrics/tipped_rough" in log
+    env.reset_idx(torch.arange(4))
