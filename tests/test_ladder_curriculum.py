@@ -161,3 +161,78 @@ def test_climb_metrics_are_logged_for_ladder_worlds(ladder_env):
     assert log["Metrics/climb_height_m_ladder"].item() == pytest.approx(expected, abs=1e-5)
     assert "Metrics/tipped_ladder" in log and "Metrics/tipped_rough" in log
     env.reset_idx(torch.arange(4))
+
+
+@pytest.fixture(scope="module")
+def staircase_env():
+    """8 ladder worlds with risers (levels 0-3), no pushes or external wrenches: for start states."""
+    from legged_ladder.utils.registry import get_cfgs, make_env
+
+    cfg, _ = get_cfgs("ladder_teacher")
+    cfg.terrain.ladder_fraction = 1.0
+    dr = cfg.domain_rand
+    dr.push_robots, dr.external_force_base_n, dr.external_torque_base_nm, dr.external_force_feet_n = False, 0, 0, 0
+    env = make_env("ladder_teacher", cfg, num_envs=8, device="cpu")
+    ids = torch.arange(8)
+    batch = sample_ladders(cfg.terrain.ladder, torch.linspace(0.0, 0.39, 8), torch.Generator().manual_seed(1))
+    batch.risers[:] = True
+    env.terrain.ladder.place(ids, batch)
+    env.sim.set_const()
+    env.sim.sync_static_geoms(ids, env.terrain.geom_ids)
+    return env
+
+
+def test_staircase_starts_are_collision_free_and_settle(staircase_env):
+    """Starts spread from "front feet on the first tread" to "hind feet on the platform": at spawn only
+    air under the feet and no body touches the ladder; held at their joint targets for 1.5 s they stand
+    on their treads without tipping or touching the ladder with the base."""
+    env = staircase_env
+    ids = torch.arange(8)
+    qpos, qvel = env.staircase_starts(ids, torch.linspace(0.0, 1.0, 8))
+    env.sim.reset(ids, qpos, qvel)
+    env._update_state()
+    assert not env.leg_contact.any() and not env.base_contact.any() and not env.foot_contact.any()
+    lad = env.terrain.ladder
+    feet_x = env.sim.xpos[:, env.foot_ids, 0]
+    ground = lad.staircase_height(ids, feet_x)
+    above = env.sim.xpos[:, env.foot_ids, 2] - ground  # foot centres over their treads (a leg out of
+    assert ((above > env.sole_offset_m) & (above < env.sole_offset_m + 0.04)).all()  # reach hangs <= 4 cm)
+    tipped, base_hit = torch.zeros(8, dtype=torch.bool), torch.zeros(8, dtype=torch.bool)
+    for _ in range(75):
+        env.sim.q_target[:] = qpos[:, 7:]
+        env.sim.step()
+        env._update_state()
+        tipped |= env.inclination > math.radians(60)
+        base_hit |= env.base_contact
+    assert not tipped.any() and not base_hit.any()
+    assert (env.foot_contact.sum(-1) >= 2).all()
+    assert env.base_pos[-1, 2] > env.base_pos[0, 2] + 0.15  # the last start stands high up the staircase
+
+
+def test_ladder_starts_are_drawn_on_riser_worlds_and_logged_apart(staircase_env):
+    """With ladder_starts.prob = 1 every fresh reset of a riser world starts on the staircase; such
+    episodes log their goal rate apart and move no curriculum level."""
+    env = staircase_env
+    cur = env.terrain.curriculum
+    saved_prob, saved_levels = env.cfg.ladder_starts.prob, cur.level.clone()
+    env.cfg.ladder_starts.prob = 1.0
+    cur.level[:] = 0  # level 0: every ladder has risers
+    try:
+        env.reset_idx(torch.arange(8))
+        assert env.started_on_ladder.all()
+        lad = env.terrain.ladder
+        front, _, _ = lad.tread_edges(torch.arange(8))
+        assert (env.sim.qpos[:, 0] > front[:, 0] - 0.6).all()  # on the ladder, not before it
+        env.episode_steps[:] = env.episode_length_buf[:] = 100
+        env.goal_reached_ever[:] = True
+        env.extras = {"log": {}}
+        env._end_episodes(torch.arange(8))
+        log = env.extras["log"]
+        assert log["Metrics/goal_reached_ladder_start"].item() == 1.0
+        assert "Metrics/goal_reached_ladder" not in log  # full climbs only
+        assert (cur.level == 0).all()  # reached, but not promoted
+    finally:
+        env.cfg.ladder_starts.prob = saved_prob
+        cur.level[:] = saved_levels
+        env.reset_idx(torch.arange(8))
+    assert not env.started_on_ladder.any()

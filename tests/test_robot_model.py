@@ -1,9 +1,10 @@
 import mujoco
 import numpy as np
 import pytest
+import torch
 
 from legged_ladder.robots import JOINT_NAMES, build_model
-from legged_ladder.robots.anymal_d import BALL_FOOT_RADIUS_M, FOOT_BODIES
+from legged_ladder.robots.anymal_d import BALL_FOOT_RADIUS_M, FOOT_BODIES, default_joint_pos
 
 
 def test_total_mass(ball_model):
@@ -53,3 +54,27 @@ def test_names_the_env_addresses(ball_model):
 def test_unknown_foot_is_a_clear_error():
     with pytest.raises(ValueError, match=r"unknown foot 'flipper'.*ball"):
         build_model("flipper")
+
+
+def test_sagittal_leg_ik_matches_mujoco_and_inverts():
+    """The IK's forward kinematics equal MuJoCo's foot positions (base frame, HAA = 0) for random legs,
+    and its inverse recovers joint angles that put the feet back there, knees bent as in the stance."""
+    import mujoco
+
+    from legged_ladder.robots.leg_ik import SagittalLegIK
+
+    m = build_model("ball")
+    ik = SagittalLegIK(m)
+    gen = torch.Generator().manual_seed(0)
+    data = mujoco.MjData(m)
+    default = torch.tensor(default_joint_pos(), dtype=torch.float32).reshape(4, 3)
+    for _ in range(5):
+        q = default.clone()
+        q[:, 1:] += 0.4 * (torch.rand(4, 2, generator=gen) * 2 - 1)
+        data.qpos[:7] = [0, 0, 0, 1, 0, 0, 0]
+        data.qpos[7:] = q.flatten().numpy()
+        mujoco.mj_kinematics(m, data)
+        feet = torch.tensor([data.xpos[m.body(b).id][[0, 2]] for b in FOOT_BODIES], dtype=torch.float32)
+        torch.testing.assert_close(ik.forward(q[:, 1], q[:, 2]), feet, atol=1e-5, rtol=0)
+        hfe, kfe = ik.inverse(feet, margin_m=0.0)
+        torch.testing.assert_close(torch.stack([hfe, kfe], -1), q[:, 1:], atol=1e-4, rtol=0)

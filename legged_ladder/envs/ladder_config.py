@@ -42,6 +42,24 @@ class LadderRewardScales(RewardScales):
 
 
 @dataclass
+class LadderStartSection:
+    """Reverse-curriculum starts (ours; LADDER_LEARNING.md E3, after Florensa et al. 2017): a share of the
+    fresh resets of ladder worlds with risers put the robot on the staircase instead of before it, at a
+    uniform point between "front feet on the first tread" and "hind feet on the platform", base pitched
+    along the steps and each foot on its tread (sagittal leg IK). Their episodes move no curriculum level
+    and log their goal rate apart (Metrics/goal_reached_ladder_start). prob = 0: every episode starts
+    before the ladder, as in the paper."""
+
+    prob: float = 0.0
+    yaw_deg: float = 5.0  # heading +- this about the climbing direction
+    pitch_fraction: float = 0.6  # base pitch: this share of the slope between hind and front footholds
+    max_pitch_deg: float = 35.0
+    edge_margin_m: float = 0.05  # feet are kept this far past a tread's near edge
+    riser_gap_m: float = 0.12  # and this far before the next riser (the shank leans toward it)
+    foot_clearance_m: float = 0.005  # sole above its tread at spawn
+
+
+@dataclass
 class LadderEnvCfg(LeggedEnvCfg):
     rewards: RewardsSection = field(default_factory=lambda: RewardsSection(scales=LadderRewardScales()))
     # ours: three quarters ladder worlds (the paper does not give its mix); ladders lag rough walking
@@ -50,6 +68,7 @@ class LadderEnvCfg(LeggedEnvCfg):
     domain_rand: LadderDomainRand = field(default_factory=LadderDomainRand)
     constraints: ConstraintsSection = field(default_factory=ConstraintsSection)
     noise: NoiseSection = field(default_factory=lambda: NoiseSection(add_noise=False))  # paper: noiseless teacher
+    ladder_starts: LadderStartSection = field(default_factory=LadderStartSection)
     imu_history: int = 8  # IMU samples at 400 Hz (one per physics substep)
     height_scan_bvh: bool = True  # rays through a terrain BVH; False: test every geom (same heights, slower)
     # delta_f (flat terrain) is local: the height-scan points within this half size (x, y) around the base

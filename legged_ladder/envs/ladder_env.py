@@ -15,13 +15,18 @@ Per-step IPO constraint costs (joint position, velocity, torque limit violations
 
 from __future__ import annotations
 
+import math
+
+import mujoco
+import numpy as np
 import torch
 import warp as wp
 
 from legged_ladder.envs.legged_env import LeggedEnv
 from legged_ladder.robots import anymal_d
+from legged_ladder.robots.leg_ik import SagittalLegIK
 from legged_ladder.terrain.height_scan import HeightScanner
-from legged_ladder.utils.math import quat_rotate_inverse
+from legged_ladder.utils.math import quat_from_yaw_pitch, quat_rotate_inverse
 
 COST_NAMES = ("joint_position", "joint_velocity", "joint_torque")
 
@@ -98,6 +103,25 @@ class LadderEnv(LeggedEnv):
             upper.append(h)
         self.soft_pos_lower = torch.cat(lower).to(self.sim.device)
         self.soft_pos_upper = torch.cat(upper).to(self.sim.device)
+        self.leg_ik = SagittalLegIK(self.mjm, self.sim.device)
+        self.sole_offset_m = self._sole_offset_m()
+
+    def _sole_offset_m(self) -> float:
+        """How far the lowest point of the foot geoms lies below the foot centre in the default stance (a
+        ray cast up at each foot, on CPU MuJoCo): the foot centre's height above the ground it stands on."""
+        mjm = self.mjm
+        data = mujoco.MjData(mjm)
+        data.qpos[:7] = [0.0, 0.0, 5.0, 1.0, 0.0, 0.0, 0.0]
+        data.qpos[7:] = anymal_d.default_joint_pos()
+        mujoco.mj_forward(mjm, data)
+        offsets, geom = [], np.zeros(1, dtype=np.int32)
+        for body in self.foot_ids.tolist():
+            below = data.xpos[body] - np.array([0.0, 0.0, 0.3])
+            dist = mujoco.mj_ray(mjm, data, below, np.array([0.0, 0.0, 1.0]), None, 0, -1, geom)
+            if dist < 0 or mjm.geom_bodyid[geom[0]] != body:
+                raise RuntimeError(f"no foot geom found below foot body {mjm.body(body).name}")
+            offsets.append(0.3 - dist)
+        return float(max(offsets))
 
     def _init_buffers(self) -> None:
         super()._init_buffers()
@@ -111,6 +135,7 @@ class LadderEnv(LeggedEnv):
         self.snapshot_step = torch.randint(1, self.max_episode_length, (n,), device=dev, generator=self.gen)
         self.costs = torch.zeros(n, len(COST_NAMES), device=dev)
         self.terrain_flat = torch.zeros(n, dtype=torch.bool, device=dev)  # set with each height scan
+        self.started_on_ladder = torch.zeros(n, dtype=torch.bool, device=dev)  # this episode: a ladder start
         self.violation_steps = torch.zeros(n, len(COST_NAMES), device=dev)  # this episode's steps with cost > 0
 
     # --------------------------------------------------------------------------------- state
@@ -176,6 +201,9 @@ class LadderEnv(LeggedEnv):
         log = self.extras["log"]
         for name, r in zip(COST_NAMES, rate):
             log[f"Metrics/violation_{name}"] = r
+        started = self.started_on_ladder[env_ids]
+        if started.any():  # the reverse-curriculum starts, apart from the full climbs
+            log["Metrics/goal_reached_ladder_start"] = self.goal_reached_ever[env_ids][started].float().mean()
 
     def _start_episodes(self, env_ids, qpos, qvel) -> None:
         super()._start_episodes(env_ids, qpos, qvel)
@@ -203,6 +231,70 @@ class LadderEnv(LeggedEnv):
         self.tracking_err_hist[env_ids] = 0.0
         self.foot_air_time[env_ids] = 0.0
         self.imu_history[env_ids] = 0.0
+
+    def _spawn_states(self, env_ids: torch.Tensor, yaw: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        qpos, qvel = super()._spawn_states(env_ids, yaw)
+        pick = torch.zeros(len(env_ids), dtype=torch.bool, device=self.device)
+        prob = self.cfg.ladder_starts.prob
+        if prob > 0 and self.terrain.has_ladders:
+            lad = self.terrain.ladder
+            eligible = self.terrain.is_ladder[env_ids] & lad.present[env_ids] & lad.params.risers[env_ids]
+            pick = eligible & (torch.rand(len(env_ids), device=self.device, generator=self.gen) < prob)
+            if pick.any():
+                qpos[pick], qvel[pick] = self.staircase_starts(env_ids[pick])
+        self.started_on_ladder[env_ids] = pick
+        return qpos, qvel
+
+    def staircase_starts(self, env_ids: torch.Tensor, where: torch.Tensor | None = None):
+        """Start states (qpos, qvel) on the staircases of riser ladder worlds ``env_ids``: the base at
+        ``where`` in [0, 1] (default uniform) of the way from "front feet on the first tread" to "hind feet
+        on the platform", pitched along the steps, each foot above its tread (see LadderStartSection)."""
+        s, ik, m, dev = self.cfg.ladder_starts, self.leg_ik, len(env_ids), self.device
+        rand = lambda: torch.rand(m, device=dev, generator=self.gen)
+        lad = self.terrain.ladder
+        front, _, plat_edge = lad.tread_edges(env_ids)
+        edges = torch.cat([front, plat_edge[:, None]], -1)  # [m, r + 1]
+        default = torch.tensor(anymal_d.default_joint_pos(), dtype=torch.float32, device=dev).reshape(4, 3)
+        stance = ik.forward(default[:, 1], default[:, 2])  # [4, 2] default foot centres (base x, z)
+        reach = stance[:, 0].max()
+        lo = front[:, 0] - reach + s.edge_margin_m  # front feet on the first tread
+        hi = plat_edge + reach + s.edge_margin_m  # hind feet on the platform
+        u = rand() if where is None else where.to(dev).expand(m)
+        base_x = lo + (hi - lo) * u
+        pitch = torch.zeros(m, device=dev)
+        max_pitch = math.radians(s.max_pitch_deg)
+        for _ in range(3):  # the default stance's feet under the pitched base, then the pitch of their treads
+            foot_x = base_x[:, None] + stance[None, :, 0] * torch.cos(pitch)[:, None]
+            near = (foot_x[..., None] - edges[:, None, :])  # [m, 4, r + 1]: foot x minus each edge x
+            close = (near > -s.riser_gap_m) & (near < s.edge_margin_m)  # on the edge or the shank at the riser
+            shift = torch.where(close, s.edge_margin_m - near, torch.zeros_like(near)).sum(-1)
+            foot_x = foot_x + shift  # onto the upper tread, clear of the edge
+            h = lad.staircase_height(env_ids, foot_x)
+            rise = h[:, :2].mean(-1) - h[:, 2:].mean(-1)
+            run = foot_x[:, :2].mean(-1) - foot_x[:, 2:].mean(-1)
+            pitch = (s.pitch_fraction * torch.atan2(rise, run)).clamp(-max_pitch, max_pitch)
+        foot_z = h + self.sole_offset_m + s.foot_clearance_m
+        base_z = (foot_z - stance[None, :, 1]).mean(-1)
+        # foot targets in the base frame (nose up by pitch): rotate the world offsets by -pitch about y
+        dx, dz = foot_x - base_x[:, None], foot_z - base_z[:, None]
+        c, sn = torch.cos(pitch)[:, None], torch.sin(pitch)[:, None]
+        foot_b = torch.stack([dx * c + dz * sn, dz * c - dx * sn], -1)
+        hfe, kfe = ik.inverse(foot_b)
+        qpos = torch.zeros(m, self.sim.nq, device=dev)
+        qpos[:, 0], qpos[:, 2] = base_x, base_z
+        yaw = (rand() * 2 - 1) * math.radians(s.yaw_deg)
+        qpos[:, 3:7] = quat_from_yaw_pitch(yaw, -pitch)
+        joints = torch.zeros(m, 4, 3, device=dev)
+        joints[..., 1], joints[..., 2] = hfe, kfe
+        qpos[:, 7:] = joints.flatten(1)
+        return qpos, torch.zeros(m, self.sim.nv, device=dev)
+
+    def _from_the_start(self, env_ids: torch.Tensor) -> torch.Tensor:
+        return ~self.started_on_ladder[env_ids]
+
+    def _scored(self, env_ids: torch.Tensor) -> torch.Tensor:
+        """Episodes that started on the ladder say nothing about the full climb: not scored."""
+        return super()._scored(env_ids) & self._from_the_start(env_ids)
 
     def _resume_previous_state(self, env_ids: torch.Tensor) -> None:
         """Same terrain and goal; the robot restarts from its snapshot with randomized base and joint

@@ -303,10 +303,18 @@ class LeggedEnv(TableIRewards, VecEnv):
         self._log_episodes(env_ids)
         # the very first reset ends no episode; a cut one (started at a random length) does not say how
         # well the robot does at its level, so promoting or demoting on it would undo a resumed curriculum
-        steps = self.episode_steps[env_ids]
-        scored = (steps > 0) & (steps == self.episode_length_buf[env_ids])
+        scored = self._scored(env_ids)
         self.terrain.end_episodes(env_ids, self.goal_reached_ever[env_ids], self.goal_dist[env_ids],
                                   self.start_goal_dist[env_ids], self.height_gained(env_ids), scored)
+
+    def _from_the_start(self, env_ids: torch.Tensor) -> torch.Tensor:
+        """Which ending episodes began at the task's start (the per-type metrics count only these)."""
+        return torch.ones(len(env_ids), dtype=torch.bool, device=self.device)
+
+    def _scored(self, env_ids: torch.Tensor) -> torch.Tensor:
+        """Which ending episodes the curriculum scores: those simulated from their start."""
+        steps = self.episode_steps[env_ids]
+        return (steps > 0) & (steps == self.episode_length_buf[env_ids])
 
     def height_gained(self, env_ids: torch.Tensor) -> torch.Tensor:
         """The most the base rose above its start height in the current episode of ``env_ids`` (m)."""
@@ -336,8 +344,10 @@ class LeggedEnv(TableIRewards, VecEnv):
         reached = self.goal_reached_ever[env_ids].float()
         log["Metrics/goal_reached"] = reached.mean()
         if self.terrain.has_ladders:  # the same split by world type (a key is absent when none ended)
-            kind = self.terrain.curriculum.type[env_ids]
-            tipped = self.tipped_buf[env_ids].float()
+            full = self._from_the_start(env_ids)
+            ended, reached = env_ids[full], reached[full]
+            kind = self.terrain.curriculum.type[ended]
+            tipped = self.tipped_buf[ended].float()
             for t, name in enumerate(TERRAIN_TYPES):  # named as in the curriculum's Terrain/mean_level_<type>
                 mask = kind == t
                 if mask.any():
@@ -345,7 +355,7 @@ class LeggedEnv(TableIRewards, VecEnv):
                     log[f"Metrics/tipped_{name}"] = tipped[mask].mean()
             lad = kind == TERRAIN_TYPES.index("ladder")
             if lad.any():
-                ids = env_ids[lad]
+                ids = ended[lad]
                 for key, value in self.terrain.climb_metrics(ids, self.height_gained(ids)).items():
                     log[f"Metrics/{key}_ladder"] = value
         log["Metrics/final_goal_distance_m"] = self.goal_dist[env_ids].mean()

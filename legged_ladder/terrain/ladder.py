@@ -25,6 +25,7 @@ import numpy as np
 import torch
 
 from legged_ladder.robots.anymal_d import TERRAIN_CONAFFINITY, TERRAIN_CONTYPE, TERRAIN_GROUP
+from legged_ladder.utils.math import quat_from_yaw_pitch
 PARKED_Z_M = -20.0
 RAIL_HALF_WIDTH_M, RAIL_HALF_DEPTH_M = 0.015, 0.03
 RAIL_HALF_LENGTH_M = 1.6  # rails are fixed 3.2 m boxes: a shorter ladder's rails run on below ground
@@ -314,7 +315,7 @@ class LadderTerrain:
         # rails: fixed-length boxes along the ladder with their top end at the ladder's top
         d, top = lad.direction, lad.top()
         rail_center = top - RAIL_HALF_LENGTH_M * d
-        quat = _quat_pitch(-torch.deg2rad(lad.theta_deg))
+        quat = quat_from_yaw_pitch(torch.zeros_like(lad.theta_deg), -torch.deg2rad(lad.theta_deg))
         for k, side in enumerate((1.0, -1.0)):
             pos = rail_center.clone()
             pos[:, 1] = side * (half_w[:, 0] + RAIL_HALF_WIDTH_M)
@@ -356,14 +357,28 @@ class LadderTerrain:
         return torch.stack([on, torch.deg2rad(p.theta_deg) * on, p.width_m * on, p.rung_major_m * on,
                             p.spacing_m * on, p.num_rungs.clamp(min=0).float() * on], -1)
 
+    def tread_edges(self, env_ids: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """The staircase of riser ladders ``env_ids``: the near edge x of each tread [m, max_rungs] (the
+        rung's front edge, +inf for unused slots), its height (the rung top) and the platform edge x [m]."""
+        p, r = self.params, self.max_rungs
+        sub = LadderBatch(**{k: getattr(p, k)[env_ids] for k in LadderBatch.__dataclass_fields__})
+        centres = sub.rung_centers(r)
+        used = torch.arange(r, device=env_ids.device)[None] < sub.num_rungs[:, None]
+        front = torch.where(used, centres[..., 0] - sub.rung_major_m[:, None], torch.full_like(centres[..., 0], math.inf))
+        return front, centres[..., 2] + sub.rung_minor_m[:, None], sub.top()[:, 0] + sub.platform_gap_m
+
+    def staircase_height(self, env_ids: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
+        """Ground height [m, K] at world x [m, K] along the centre line of riser ladders ``env_ids``: the
+        floor (0) before the first tread, the highest tread whose near edge lies behind x, the platform top
+        past its edge."""
+        front, top, plat_edge = self.tread_edges(env_ids)
+        on = front[:, None, :] <= x[..., None]
+        h = torch.where(on, top[:, None, :], torch.zeros_like(top[:, None, :])).amax(-1)
+        plat_top = (self.params.top()[env_ids, 2])[:, None].expand_as(x)
+        return torch.where(x >= plat_edge[:, None], plat_top, h)
+
     def bottom_rung_w(self) -> tuple[torch.Tensor, torch.Tensor]:
         """World position of the bottom rung's centre and the ladder's yaw (it climbs along +x: yaw 0)."""
         p = self.params
         pos = p.foot() + p.spacing_m[:, None] * p.direction
         return pos, torch.zeros_like(p.length_m)
-
-
-def _quat_pitch(pitch: torch.Tensor) -> torch.Tensor:
-    """(w, x, y, z) of a rotation by ``pitch`` about y."""
-    z = torch.zeros_like(pitch)
-    return torch.stack([torch.cos(0.5 * pitch), z, torch.sin(0.5 * pitch), z], -1)

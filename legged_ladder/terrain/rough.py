@@ -16,6 +16,7 @@ import torch
 
 from legged_ladder.robots.anymal_d import TERRAIN_CONAFFINITY, TERRAIN_CONTYPE
 from legged_ladder.terrain.ladder import TERRAIN_GROUP
+from legged_ladder.utils.math import quat_from_yaw_pitch
 
 BOX_HALF_HEIGHT_M = 0.25
 SLOPE_HALF_LENGTH_M = 0.6  # a ramp rises over 0.6 m to at most 0.6 sin(20 deg) = 0.2 m, then drops
@@ -73,7 +74,7 @@ def sample_rough_layout(cfg, half_sizes: torch.Tensor, is_slope: torch.Tensor, g
     hz = half_sizes[None, :, 2]
     z = torch.where(is_slope[None], -hz / torch.cos(tilt), top - hz)
     z = torch.where(placed, z, torch.full_like(z, PARKED_Z_M))
-    return {"pos": torch.stack([pick[..., 0], pick[..., 1], z], dim=-1), "quat": _quat_yaw_pitch(yaw, -tilt),
+    return {"pos": torch.stack([pick[..., 0], pick[..., 1], z], dim=-1), "quat": quat_from_yaw_pitch(yaw, -tilt),
             "rough": rough, "tilt": tilt, "yaw": yaw, "placed": placed}
 
 
@@ -111,10 +112,3 @@ class RoughTerrain:
         ids, gids = env_ids[:, None].expand(m, k), self.geom_ids[None].expand(m, k)
         self.geom_pos[ids, gids] = layout["pos"]
         self.geom_quat[ids, gids] = layout["quat"]
-
-
-def _quat_yaw_pitch(yaw: torch.Tensor, pitch: torch.Tensor) -> torch.Tensor:
-    """(w, x, y, z) of R = Rz(yaw) Ry(pitch)."""
-    cy, sy = torch.cos(0.5 * yaw), torch.sin(0.5 * yaw)
-    cp, sp = torch.cos(0.5 * pitch), torch.sin(0.5 * pitch)
-    return torch.stack([cy * cp, -sy * sp, cy * sp, sy * cp], dim=-1)

@@ -33,6 +33,13 @@ def quat_from_yaw(yaw: torch.Tensor) -> torch.Tensor:
     return torch.stack([torch.cos(half), zeros, zeros, torch.sin(half)], dim=-1)
 
 
+def quat_from_yaw_pitch(yaw: torch.Tensor, pitch: torch.Tensor) -> torch.Tensor:
+    """(w, x, y, z) of R = Rz(yaw) Ry(pitch); a positive pitch turns +x toward -z (nose down)."""
+    cy, sy = torch.cos(0.5 * yaw), torch.sin(0.5 * yaw)
+    cp, sp = torch.cos(0.5 * pitch), torch.sin(0.5 * pitch)
+    return torch.stack([cy * cp, -sy * sp, cy * sp, sy * cp], dim=-1)
+
+
 def wrap_to_pi(angle: torch.Tensor) -> torch.Tensor:
     """Wraps angles (rad) to [-pi, pi)."""
     return torch.remainder(angle + math.pi, 2.0 * math.pi) - math.pi
