@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
 from pathlib import Path
 
@@ -86,15 +87,31 @@ def main(argv=None) -> Path:
         runner.load(args.init_from, map_location=str(env.device), weights_only=True)
         print(f"initialized the networks from {args.init_from}")
     print(f"training {args.task} with {env.num_envs} envs on {env.device}; logging to {log_dir}")
+    previous = signal.signal(signal.SIGTERM, _raise_terminated)  # kill, timeout, schedulers: save as on Ctrl-C
     try:
         # random episode lengths on --resume too, or the worlds (most of whose episodes time out) would end
         # theirs in step every 10 s from then on; the cut first episodes move no level (LeggedEnv._end_episodes)
         runner.learn(num_learning_iterations=train_cfg.max_iterations, init_at_random_ep_len=True)
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, Terminated) as stop:
         path = log_dir / f"model_{runner.current_learning_iteration}.pt"
         runner.save(str(path))
-        print(f"\ninterrupted: saved {path}")
+        print(f"\n{'terminated (SIGTERM)' if isinstance(stop, Terminated) else 'interrupted'}: saved {path}")
+    except Exception:
+        path = log_dir / f"model_{runner.current_learning_iteration}.pt"
+        runner.save(str(path))  # training cannot go on: keep what it learned, then show the error
+        print(f"\ntraining stopped by an error: saved {path}", file=sys.stderr)
+        raise
+    finally:
+        signal.signal(signal.SIGTERM, previous)
     return log_dir
+
+
+class Terminated(Exception):
+    """SIGTERM arrived."""
+
+
+def _raise_terminated(signum, frame):
+    raise Terminated()
 
 
 if __name__ == "__main__":

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+import time
 from pathlib import Path
 
 import torch
@@ -23,6 +25,22 @@ class EnvStateOnPolicyRunner(OnPolicyRunner):
 
     write_slim = True
 
+    def __init__(self, env, train_cfg: dict, log_dir: str | None = None, device: str = "cpu") -> None:
+        super().__init__(env, train_cfg, log_dir, device)
+        # checkpoints by wall time too (cfg "save_every_min"), so that a killed run loses minutes, not
+        # save_interval iterations: hooked after the logger's per-iteration call inside learn()
+        self._save_every_s = 60.0 * float(train_cfg.get("save_every_min", 0.0) or 0.0)
+        self._last_save = time.monotonic()
+        log = self.logger.log
+
+        def log_then_maybe_save(**kwargs):
+            log(**kwargs)
+            due = self._save_every_s > 0 and time.monotonic() - self._last_save >= self._save_every_s
+            if due and self.logger.writer is not None:
+                self.save(os.path.join(self.logger.log_dir, f"model_{kwargs['it']}.pt"))
+
+        self.logger.log = log_then_maybe_save
+
     def _infos(self, infos: dict | None) -> dict:
         infos = dict(infos or {})
         if hasattr(self.env, "state_dict"):
@@ -32,6 +50,7 @@ class EnvStateOnPolicyRunner(OnPolicyRunner):
     def save(self, path: str, infos: dict | None = None) -> None:
         infos = self._infos(infos)
         super().save(path, infos)
+        self._last_save = time.monotonic()
         if self.write_slim:
             self.save_slim(str(Path(path).with_name(SLIM_NAME)), infos)
 

@@ -1,6 +1,7 @@
 """train.py / play.py end to end on CPU with 8 envs, the gymnasium adapter and the env benchmark."""
 
 import json
+import math
 
 import numpy as np
 import pytest
@@ -170,3 +171,60 @@ def test_curves_csv_appends_new_iterations_only(log_root, tmp_path):
     empty.mkdir()
     with pytest.raises(FileNotFoundError, match="no tensorboard event files"):
         curves.read_run(empty)
+
+
+@pytest.mark.parametrize("task", ["anymal_d_rough", "ladder_teacher"])
+def test_worlds_that_blow_up_do_not_stop_training(task, log_root):
+    """A NaN world (pushed at 1e30 m/s every step) is reset and earns no reward or cost that step, so
+    rsl-rl's NaN check passes and training goes on to its checkpoints."""
+    run = train.main([f"--task={task}", "--num_envs", "8", "--max_iterations", "2", "--device", "cpu",
+                      "train.num_steps_per_env=8", "domain_rand.max_push_vel_m_s=1e30",
+                      "domain_rand.push_interval_s=0.02"])
+    assert (run / "model_1.pt").is_file()
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    acc = EventAccumulator(str(next(run.glob("events.out.tfevents.*"))))
+    acc.Reload()
+    assert acc.Scalars("Sim/bad_world_resets")[-1].value > 0
+    assert all(math.isfinite(e.value) for e in acc.Scalars("Train/mean_reward"))
+
+
+def test_wall_time_checkpoints(log_root):
+    run = train.main(["--task=anymal_d_rough", "--num_envs", "8", "--max_iterations", "3", "--device", "cpu",
+                      "train.num_steps_per_env=8", "train.save_interval=100", "train.save_every_min=1e-6",
+                      "train.check_for_nan=True"])
+    # iteration 0 by save_interval, 2 as the final save: model_1.pt only by wall time
+    assert sorted(p.name for p in run.glob("model_*.pt")) == ["model_0.pt", "model_1.pt", "model_2.pt"]
+
+
+def test_sigterm_saves_a_checkpoint(log_root):
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    env = dict(os.environ, LEGGED_LADDER_LOG_ROOT=str(log_root), PYTHONUNBUFFERED="1", OMP_NUM_THREADS="1")
+    proc = subprocess.Popen([sys.executable, "legged_ladder/train.py", "--task=anymal_d_rough", "--num_envs", "8",
+                             "--device", "cpu", "--max_iterations", "100000", "train.num_steps_per_env=8",
+                             "train.save_interval=100000"], cwd=str(cli_root()), env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    out = []
+    deadline = time.time() + 300
+    for line in proc.stdout:
+        out.append(line)
+        if "Learning iteration 2/" in line or time.time() > deadline:
+            break
+    proc.send_signal(signal.SIGTERM)
+    rest, _ = proc.communicate(timeout=120)
+    text = "".join(out) + rest
+    assert proc.returncode == 0, text[-2000:]
+    assert "terminated (SIGTERM): saved" in text
+    runs = list((log_root / "anymal_d_rough").iterdir())
+    assert any(p.name != "model_0.pt" for r in runs for p in r.glob("model_*.pt"))
+
+
+def cli_root():
+    from legged_ladder.utils.cli import REPO_ROOT
+
+    return REPO_ROOT

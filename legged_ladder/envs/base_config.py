@@ -203,6 +203,8 @@ class TrainCfg:
     algorithm: AlgorithmCfg = field(default_factory=AlgorithmCfg)
     obs_groups: dict = field(default_factory=lambda: {"actor": ["policy"], "critic": ["policy", "privileged"]})
     logger: str = "tensorboard"
+    check_for_nan: bool = True  # rsl-rl stops on NaN observations, rewards or dones
+    save_every_min: float = 5.0  # also checkpoint after this much wall time (0: only every save_interval)
 
     def to_rsl_rl(self) -> dict:
         """The runner dict of rsl-rl 5.5 (class names resolved by rsl-rl)."""

@@ -189,7 +189,8 @@ class LadderEnv(LeggedEnv):
         return obs, rew, dones, extras
 
     def _compute_rewards(self) -> torch.Tensor:
-        self._step_costs = self.costs.clone()  # the step's costs, before auto-reset recomputes the state
+        # the step's costs, before auto-reset recomputes the state; none for a bad (NaN) world
+        self._step_costs = torch.where(self.bad_buf[:, None], 0.0, self.costs)
         self.violation_steps += (self._step_costs > 0).float()
         return super()._compute_rewards()
 

@@ -130,6 +130,7 @@ class LeggedEnv(TableIRewards, VecEnv):
         # at a random length (rsl-rl's init_at_random_ep_len): such a cut episode is not scored by the curriculum
         self.episode_steps = torch.zeros(n, dtype=torch.long, device=dev)
         self.reset_buf = torch.ones(n, dtype=torch.bool, device=dev)
+        self.bad_buf = torch.zeros(n, dtype=torch.bool, device=dev)
         self.tipped_buf = torch.zeros(n, dtype=torch.bool, device=dev)
         self.time_out_buf = torch.zeros(n, dtype=torch.bool, device=dev)
         self.goal_pos_w = z(n, 3)
@@ -199,6 +200,7 @@ class LeggedEnv(TableIRewards, VecEnv):
         self.sim.q_target[:] = self.q_target
         self._apply_external_wrenches()
         health = self.sim.step()
+        self.bad_buf = health.bad  # worlds whose state overflowed or went NaN: they earn 0 and are reset
         self.episode_length_buf += 1
         self.episode_steps += 1
         self._update_state()
@@ -263,7 +265,7 @@ class LeggedEnv(TableIRewards, VecEnv):
         ids = slice(None) if env_ids is None else env_ids
         self.joint_acc[ids] = (self.joint_vel[ids] - self.last_joint_vel[ids]) / self.dt
         self.last_joint_vel[ids] = self.joint_vel[ids]
-        self.max_base_z[ids] = torch.maximum(self.max_base_z[ids], self.base_pos[ids, 2])
+        self.max_base_z[ids] = torch.fmax(self.max_base_z[ids], self.base_pos[ids, 2])  # fmax: NaN of a bad world
 
     def _check_termination(self, bad_worlds: torch.Tensor) -> None:
         tipped = self.inclination > TERMINATION_ANGLE_RAD  # beyond 100 deg of pitch or roll
@@ -388,7 +390,7 @@ class LeggedEnv(TableIRewards, VecEnv):
     def _compute_rewards(self) -> torch.Tensor:
         total = torch.zeros(self.num_envs, device=self.device)
         for name, fn in self.reward_functions.items():
-            term = fn() * self.reward_scales[name]
+            term = torch.where(self.bad_buf, 0.0, fn() * self.reward_scales[name])  # a bad world's state is NaN
             total += term
             self.episode_sums[name] += term
         if self.cfg.rewards.only_positive_rewards:
