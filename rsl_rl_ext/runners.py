@@ -60,7 +60,7 @@ class EnvStateOnPolicyRunner(OnPolicyRunner):
         saved["iter"] = self.current_learning_iteration
         saved["learning_rate"] = float(self.alg.learning_rate)
         saved["infos"] = self._infos(None) if infos is None else infos
-        torch.save(saved, path)
+        torch.save(_to_cpu(saved), path)  # loads on any machine, also without map_location
 
     def load(self, path: str, load_cfg: dict | None = None, strict: bool = True,
              map_location: str | None = None, weights_only: bool = False) -> dict:
@@ -86,3 +86,14 @@ class EnvStateOnPolicyRunner(OnPolicyRunner):
         if "env_state" in infos and hasattr(self.env, "load_state_dict"):
             self.env.load_state_dict(infos["env_state"])
         return infos
+
+
+def _to_cpu(obj):
+    """``obj`` with every tensor in its dicts, lists and tuples moved to the CPU."""
+    if isinstance(obj, torch.Tensor):
+        return obj.detach().cpu()
+    if isinstance(obj, dict):
+        return {k: _to_cpu(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return type(obj)(_to_cpu(v) for v in obj)
+    return obj
