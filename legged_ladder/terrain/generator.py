@@ -60,6 +60,7 @@ class TerrainGenerator:
         self.cfg, self.num_envs = cfg, num_envs
         self._rng = np.random.default_rng(seed)
         self.has_ladders = cfg.ladder_fraction > 0
+        self.fixed_ladders = None  # set by fix_ladders (evaluation): ladder worlds always get these
 
     def add_geoms(self, spec: mujoco.MjSpec) -> None:
         self._rough_names = add_rough_geoms(spec, self.cfg, self._rng)
@@ -106,7 +107,10 @@ class TerrainGenerator:
             self.ladder.park(env_ids[~ladder])
             if len(lad_ids):
                 self.rough.park(lad_ids)
-                batch = sample_ladders(cfg.ladder, progress[ladder], self.gen)
+                if self.fixed_ladders is None:
+                    batch = sample_ladders(cfg.ladder, progress[ladder], self.gen)
+                else:
+                    batch = self.fixed_ladders.take(lad_ids)
                 self.ladder.place(lad_ids, batch)
                 plat = batch.platform_top_point(cfg.ladder_goal_past_edge_m)
                 plat[:, 2] += goal_base_height_m
@@ -117,6 +121,13 @@ class TerrainGenerator:
             self.sim.set_const(int(mjw.SetConstGroup.FIXED))  # rung sizes changed: bounding boxes only
         self.sim.sync_static_geoms(env_ids, self.geom_ids)
         return spawn_yaw, goal, goal_yaw
+
+    def fix_ladders(self, batch) -> None:
+        """From now on every reset of ladder world i places ladder i of ``batch`` (a LadderBatch of
+        num_envs ladders) instead of sampling one from the curriculum; None samples again."""
+        if batch is not None and batch.length_m.shape[0] != self.num_envs:
+            raise ValueError(f"fixed ladders: need one per world ({self.num_envs}), got {batch.length_m.shape[0]}")
+        self.fixed_ladders = batch
 
     def end_episodes(self, env_ids: torch.Tensor, reached: torch.Tensor, final_dist: torch.Tensor,
                      start_dist: torch.Tensor, height_gained: torch.Tensor, scored: torch.Tensor) -> None:

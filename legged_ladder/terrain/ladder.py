@@ -207,6 +207,10 @@ class LadderBatch:
     def num_rungs(self) -> torch.Tensor:
         return num_rungs(self.length_m, self.spacing_m)
 
+    def take(self, idx: torch.Tensor) -> "LadderBatch":
+        """The ladders at ``idx``."""
+        return LadderBatch(**{k: getattr(self, k)[idx] for k in LadderBatch.__dataclass_fields__})
+
     def foot(self) -> torch.Tensor:
         return torch.stack([self.foot_x_m, torch.zeros_like(self.foot_x_m), torch.zeros_like(self.foot_x_m)], -1)
 
@@ -361,7 +365,7 @@ class LadderTerrain:
         """The staircase of riser ladders ``env_ids``: the near edge x of each tread [m, max_rungs] (the
         rung's front edge, +inf for unused slots), its height (the rung top) and the platform edge x [m]."""
         p, r = self.params, self.max_rungs
-        sub = LadderBatch(**{k: getattr(p, k)[env_ids] for k in LadderBatch.__dataclass_fields__})
+        sub = p.take(env_ids)
         centres = sub.rung_centers(r)
         used = torch.arange(r, device=env_ids.device)[None] < sub.num_rungs[:, None]
         front = torch.where(used, centres[..., 0] - sub.rung_major_m[:, None], torch.full_like(centres[..., 0], math.inf))

@@ -1,0 +1,253 @@
+"""The paper's simulation protocol ("Simulation Results", Fig. 5): success over a grid of ladder
+inclination x rung radius, with the failure that ended each unsuccessful climb and the climbing speed.
+
+Per cell, ``ladders_per_cell`` ladders with L_len U(1, 3) m, L_width U(1.0, 1.25) m, L_space U(27.5, 32.5) cm
+and cylindrical rungs; the agents of a cell share its ladders round-robin. An agent succeeds when its base
+reaches the goal on the platform (within the task's goal radius) before it tips over and within
+``time_limit_s`` (15 s). The protocol adds pushes, planar base velocity offsets drawn from N(0, 1 m/s) every
+5 s, and the task's observation noise; ``noise_free`` removes both. Same seed, same ladders and pushes.
+
+Failures: ``tipped_over`` (terminated without having risen above the first rung), ``fell_off_ladder``
+(terminated after rising above it), ``timed_out_below_first_rung`` and ``timed_out_on_ladder``.
+Climbing speed of a success: ladder length over the time from the first foot contact above the floor to
+all four feet on the platform.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import sys
+from dataclasses import dataclass
+
+import torch
+
+from legged_ladder.terrain.ladder import (
+    MAX_PLATFORM_GAP_M, LadderBatch, LadderRanges, min_platform_clearance_m, num_rungs,
+)
+
+FAILURES = ("tipped_over", "fell_off_ladder", "timed_out_below_first_rung", "timed_out_on_ladder")
+OUTCOMES = ("success",) + FAILURES
+FLOOR_CLEARANCE_M = 0.05  # a foot higher than this above the floor stands on the ladder or the platform
+
+
+@dataclass
+class Protocol:
+    thetas_deg: tuple[float, ...] = (70.0, 75.0, 80.0, 85.0, 90.0)
+    radii_cm: tuple[float, ...] = (2.0, 2.5, 3.0, 3.5)
+    ladders_per_cell: int = 50
+    num_envs: int = 3072  # agents over all cells
+    lengths_m: tuple[float, float] = (1.0, 3.0)
+    widths_m: tuple[float, float] = (1.0, 1.25)
+    spacings_m: tuple[float, float] = (0.275, 0.325)
+    time_limit_s: float = 15.0
+    push_interval_s: float = 5.0
+    push_std_m_s: float = 1.0
+    noise_free: bool = False
+    seed: int = 0
+
+    def __post_init__(self):
+        errors = []
+        if not self.thetas_deg or any(not 0.0 < t <= 90.0 for t in self.thetas_deg):
+            errors.append(f"thetas {list(self.thetas_deg)} must lie in (0, 90] deg")
+        if not self.radii_cm or any(r <= 0 for r in self.radii_cm):
+            errors.append(f"radii {list(self.radii_cm)} must be positive (cm)")
+        for name in ("lengths_m", "widths_m", "spacings_m"):
+            lo, hi = getattr(self, name)
+            if not 0 < lo <= hi:
+                errors.append(f"{name}={getattr(self, name)} must be a range 0 < lo <= hi")
+        if self.radii_cm and 2 * max(self.radii_cm) / 100 >= self.spacings_m[0]:
+            errors.append(f"rungs of radius {max(self.radii_cm)} cm do not fit a spacing of {self.spacings_m[0]} m")
+        if self.lengths_m[0] <= self.spacings_m[1]:
+            errors.append(f"ladders of {self.lengths_m[0]} m hold no rung at a spacing of {self.spacings_m[1]} m")
+        if self.ladders_per_cell < 1:
+            errors.append(f"ladders_per_cell={self.ladders_per_cell} must be >= 1")
+        if self.num_envs < self.num_cells:
+            errors.append(f"num_envs={self.num_envs} must be at least the number of cells ({self.num_cells})")
+        if self.time_limit_s <= 0 or self.push_interval_s <= 0 or self.push_std_m_s < 0:
+            errors.append("time_limit_s and push_interval_s must be positive, push_std_m_s >= 0")
+        if errors:
+            raise ValueError("invalid evaluation protocol: " + "; ".join(errors))
+
+    @property
+    def cells(self) -> list[tuple[float, float]]:
+        """(theta_deg, radius_cm) of every cell, theta major."""
+        return list(itertools.product(self.thetas_deg, self.radii_cm))
+
+    @property
+    def num_cells(self) -> int:
+        return len(self.thetas_deg) * len(self.radii_cm)
+
+    @property
+    def agents_per_cell(self) -> int:
+        return self.num_envs // self.num_cells
+
+
+def sample_protocol_ladders(p: Protocol, device) -> tuple[LadderBatch, torch.Tensor, torch.Tensor]:
+    """One ladder per agent (``agents_per_cell`` x cells agents): (ladders, cell index, ladder index)."""
+    gen = torch.Generator(device="cpu").manual_seed(p.seed)
+    u = lambda *s: torch.rand(*s, generator=gen)
+    n_cell, n_lad, per = p.num_cells, p.ladders_per_cell, p.agents_per_cell
+    # per cell and ladder: the protocol's ranges
+    lerp = lambda lo_hi, x: lo_hi[0] + (lo_hi[1] - lo_hi[0]) * x
+    length, width, spacing = lerp(p.lengths_m, u(n_cell, n_lad)), lerp(p.widths_m, u(n_cell, n_lad)), \
+        lerp(p.spacings_m, u(n_cell, n_lad))
+    foot_x = lerp(LadderRanges().foot_x_m, u(n_cell, n_lad))
+    theta = torch.tensor([c[0] for c in p.cells])[:, None].expand(n_cell, n_lad)
+    radius = torch.tensor([c[1] / 100.0 for c in p.cells])[:, None].expand(n_cell, n_lad)
+    gap_lo = min_platform_clearance_m(theta)
+    gap = gap_lo + (MAX_PLATFORM_GAP_M - gap_lo) * u(n_cell, n_lad)
+    cell = torch.arange(n_cell).repeat_interleave(per)
+    ladder = torch.arange(per).remainder(n_lad).repeat(n_cell)
+    pick = lambda t: t[cell, ladder].float().contiguous().to(device)
+    batch = LadderBatch(length_m=pick(length), theta_deg=pick(theta), width_m=pick(width), spacing_m=pick(spacing),
+                        rung_major_m=pick(radius), rung_minor_m=pick(radius), platform_gap_m=pick(gap),
+                        foot_x_m=pick(foot_x), risers=torch.zeros(len(cell), dtype=torch.bool, device=device))
+    if (num_rungs(batch.length_m, batch.spacing_m) < 1).any():
+        raise ValueError("a protocol ladder has no rung")
+    return batch, cell.to(device), ladder.to(device)
+
+
+def prepare_env_cfg(env_cfg, p: Protocol) -> None:
+    """The task's env config for the protocol: ladder worlds only, no curriculum, no starts from earlier
+    states or on the ladder, episodes longer than the time limit, the protocol's pushes instead of the
+    task's, the task's observation noise unless noise-free."""
+    env_cfg.env.num_envs = p.agents_per_cell * p.num_cells
+    env_cfg.env.seed = p.seed
+    env_cfg.env.episode_length_s = p.time_limit_s + 1.0
+    env_cfg.terrain.ladder_fraction = 1.0
+    env_cfg.terrain.curriculum = False
+    env_cfg.domain_rand.push_robots = False
+    if hasattr(env_cfg.domain_rand, "resume_previous_state_prob"):
+        env_cfg.domain_rand.resume_previous_state_prob = 0.0
+    if hasattr(env_cfg, "ladder_starts"):
+        env_cfg.ladder_starts.prob = 0.0
+    env_cfg.noise.add_noise = not p.noise_free
+
+
+def push_schedule(p: Protocol, num_agents: int, dt: float) -> tuple[int, torch.Tensor]:
+    """(steps between pushes, planar velocity offsets [pushes, agents, 2]) of the protocol, seeded."""
+    every = max(1, int(round(p.push_interval_s / dt)))
+    count = int(p.time_limit_s // p.push_interval_s)
+    gen = torch.Generator(device="cpu").manual_seed(p.seed + 1)
+    std = 0.0 if p.noise_free else p.push_std_m_s
+    return every, torch.randn(count, num_agents, 2, generator=gen) * std
+
+
+def classify(success: torch.Tensor, terminated: torch.Tensor, rose: torch.Tensor) -> torch.Tensor:
+    """Outcome index into OUTCOMES per agent from its success, termination and whether its base rose
+    above the first rung."""
+    out = torch.where(terminated, torch.where(rose, 2, 1), torch.where(rose, 4, 3))
+    return torch.where(success, torch.zeros_like(out), out)
+
+
+def run_protocol(env, policy, p: Protocol, progress: bool = True) -> dict[str, torch.Tensor]:
+    """Rolls every agent out once on its protocol ladder; returns per-agent results (CPU tensors)."""
+    dev, n = env.device, env.num_envs
+    ladders, cell, ladder_idx = sample_protocol_ladders(p, dev)
+    env.terrain.fix_ladders(ladders)
+    env.reset_idx(torch.arange(n, device=dev))
+    env._update_state()
+    env._advance_state()
+    env._compute_observations()
+    obs = env.get_observations()
+    lad = env.terrain.ladder
+    first_rung = lad.params.first_rung_top_z()
+    plat_edge = lad.params.top()[:, 0] + lad.params.platform_gap_m
+    plat_top = lad.params.top()[:, 2]
+    start_z = env.base_pos[:, 2].clone()
+    steps = int(math.ceil(p.time_limit_s / env.dt))
+    every, pushes = push_schedule(p, n, env.dt)
+    pushes = pushes.to(dev)
+    active = torch.ones(n, dtype=torch.bool, device=dev)
+    success = torch.zeros(n, dtype=torch.bool, device=dev)
+    terminated = torch.zeros(n, dtype=torch.bool, device=dev)
+    rose = torch.zeros(n, dtype=torch.bool, device=dev)
+    time_to_goal = torch.full((n,), math.nan, device=dev)
+    first_contact = torch.full((n,), math.nan, device=dev)
+    on_platform = torch.full((n,), math.nan, device=dev)
+    with torch.inference_mode():
+        for t in range(steps):
+            if t > 0 and t % every == 0 and t // every <= len(pushes):
+                env.sim.qvel[:, :2] += pushes[t // every - 1] * active[:, None]
+            obs, _, dones, extras = env.step(policy(obs))
+            now = (t + 1) * env.dt
+            ended = dones & active
+            terminated |= ended & ~extras["time_outs"]
+            alive = active & ~dones
+            # the state of this step (worlds that ended were reset already: skip them)
+            feet = env.sim.xpos[:, env.foot_ids]
+            sole_z = feet[..., 2] - env.sole_offset_m if hasattr(env, "sole_offset_m") else feet[..., 2]
+            up = env.foot_contact & (sole_z > FLOOR_CLEARANCE_M)
+            first_contact = torch.where(alive & up.any(-1) & first_contact.isnan(), now, first_contact)
+            all_on = (env.foot_contact & (feet[..., 0] > plat_edge[:, None])
+                      & (sole_z > plat_top[:, None] - FLOOR_CLEARANCE_M)).all(-1)
+            on_platform = torch.where(alive & all_on & on_platform.isnan(), now, on_platform)
+            rose |= alive & (env.base_pos[:, 2] - start_z >= first_rung)
+            reached = alive & env.at_goal
+            time_to_goal = torch.where(reached, now, time_to_goal)
+            success |= reached
+            active &= ~(ended | reached)
+            if progress and (t % max(1, steps // 20) == 0 or t == steps - 1):
+                done = n - int(active.sum())
+                bar = "#" * int(20 * (t + 1) / steps)
+                print(f"\r  [{bar:<20}] {t + 1}/{steps} steps, {done}/{n} agents resolved", end="", file=sys.stderr)
+            if not active.any():
+                break
+    if progress:
+        print(file=sys.stderr)
+    env.terrain.fix_ladders(None)
+    climb_time = on_platform - first_contact
+    speed = torch.where(success & (climb_time > 0), ladders.length_m / climb_time, torch.full_like(climb_time, math.nan))
+    out = {"cell": cell, "ladder": ladder_idx, "theta_deg": ladders.theta_deg, "radius_cm": ladders.rung_major_m * 100,
+           "length_m": ladders.length_m, "width_m": ladders.width_m, "spacing_m": ladders.spacing_m,
+           "outcome": classify(success, terminated, rose), "time_to_goal_s": time_to_goal,
+           "climb_speed_m_s": speed}
+    return {k: v.detach().cpu() for k, v in out.items()}
+
+
+def summarize(results: dict[str, torch.Tensor], p: Protocol) -> dict:
+    """Per-cell success rate, failure counts and climbing speed, and their means."""
+    cells = []
+    for c, (theta, radius) in enumerate(p.cells):
+        mask = results["cell"] == c
+        outcome = results["outcome"][mask]
+        speed = results["climb_speed_m_s"][mask]
+        speed = speed[~speed.isnan()]
+        cells.append({
+            "theta_deg": theta, "radius_cm": radius, "agents": int(mask.sum()),
+            "success_rate": float((outcome == 0).float().mean()),
+            "failures": {name: int((outcome == k + 1).sum()) for k, name in enumerate(FAILURES)},
+            "climb_speed_m_s": {"mean": float(speed.mean()) if len(speed) else None,
+                                "std": float(speed.std()) if len(speed) > 1 else None, "n": int(len(speed))},
+        })
+    speed = results["climb_speed_m_s"]
+    speed = speed[~speed.isnan()]
+    return {"mean_success_rate": sum(c["success_rate"] for c in cells) / len(cells), "cells": cells,
+            "climb_speed_m_s": {"mean": float(speed.mean()) if len(speed) else None,
+                                "std": float(speed.std()) if len(speed) > 1 else None, "n": int(len(speed))},
+            "noise_free": p.noise_free}
+
+
+def heatmap(summary: dict, p: Protocol, path, title: str = "") -> None:
+    """Success rate per cell (theta x rung radius), as the paper's Fig. 5."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    grid = torch.tensor([c["success_rate"] for c in summary["cells"]]).reshape(len(p.thetas_deg), len(p.radii_cm))
+    fig, ax = plt.subplots(figsize=(max(5.0, 1.2 * len(p.radii_cm) + 2), 0.8 * len(p.thetas_deg) + 1.5))
+    im = ax.imshow(100 * grid.numpy(), vmin=0, vmax=100, cmap="viridis", origin="lower", aspect="auto")
+    for i in range(grid.shape[0]):
+        for j in range(grid.shape[1]):
+            ax.text(j, i, f"{100 * grid[i, j]:.0f}", ha="center", va="center", color="w" if grid[i, j] < 0.6 else "k")
+    ax.set_xticks(range(len(p.radii_cm)), [f"{r:g}" for r in p.radii_cm])
+    ax.set_yticks(range(len(p.thetas_deg)), [f"{t:g}" for t in p.thetas_deg])
+    ax.set_xlabel("rung radius (cm)")
+    ax.set_ylabel("ladder inclination (deg)")
+    ax.set_title(title or f"success (%), mean {100 * summary['mean_success_rate']:.1f}%", fontsize=9)
+    fig.colorbar(im, ax=ax, label="success (%)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)

@@ -1,0 +1,134 @@
+"""The simulation protocol of evaluate.py: protocol ladders, pushes, the success rule and failure
+breakdown on scripted rollouts, the files a tiny evaluation writes, and clear errors for bad input."""
+
+import json
+import math
+
+import pytest
+import torch
+
+from legged_ladder import evaluate, evaluation
+from legged_ladder.evaluation import Protocol
+
+
+def test_protocol_ladders_lie_in_the_paper_ranges_with_cylindrical_rungs():
+    p = Protocol(ladders_per_cell=7, num_envs=20 * 9)
+    lad, cell, idx = evaluation.sample_protocol_ladders(p, "cpu")
+    assert len(cell) == 180 and p.agents_per_cell == 9
+    for c, (theta, radius) in enumerate(p.cells):
+        m = cell == c
+        assert torch.allclose(lad.theta_deg[m], torch.tensor(theta))
+        assert torch.allclose(lad.rung_major_m[m], torch.tensor(radius / 100))
+    assert torch.equal(lad.rung_major_m, lad.rung_minor_m)  # cylinders
+    assert ((lad.length_m >= 1.0) & (lad.length_m <= 3.0)).all()
+    assert ((lad.width_m >= 1.0) & (lad.width_m <= 1.25)).all()
+    assert ((lad.spacing_m >= 0.275) & (lad.spacing_m <= 0.325)).all()
+    assert not lad.risers.any()
+    assert idx.max() == 6  # 9 agents share 7 ladders round-robin
+    again, _, _ = evaluation.sample_protocol_ladders(p, "cpu")
+    assert torch.equal(again.length_m, lad.length_m)  # same seed, same ladders
+
+
+def test_push_schedule_every_five_seconds_with_one_meter_per_second_std():
+    every, pushes = evaluation.push_schedule(Protocol(), 20000, 0.02)
+    assert every == 250 and pushes.shape == (3, 20000, 2)  # at 5, 10 and 15 s
+    assert pushes.std().item() == pytest.approx(1.0, abs=0.02) and pushes.mean().abs() < 0.02
+    _, calm = evaluation.push_schedule(Protocol(noise_free=True), 10, 0.02)
+    assert (calm == 0).all()
+    _, same = evaluation.push_schedule(Protocol(), 20000, 0.02)
+    assert torch.equal(same, pushes)
+
+
+def test_outcomes_from_success_termination_and_height():
+    success = torch.tensor([True, False, False, False, False])
+    terminated = torch.tensor([False, True, True, False, False])
+    rose = torch.tensor([True, False, True, False, True])
+    names = [evaluation.OUTCOMES[i] for i in evaluation.classify(success, terminated, rose)]
+    assert names == ["success", "tipped_over", "fell_off_ladder", "timed_out_below_first_rung",
+                     "timed_out_on_ladder"]
+
+
+def test_invalid_protocols_are_named():
+    with pytest.raises(ValueError, match=r"thetas \[95.0\] must lie in \(0, 90\]"):
+        Protocol(thetas_deg=(95.0,))
+    with pytest.raises(ValueError, match="radius 20.0 cm do not fit"):
+        Protocol(radii_cm=(20.0,))
+    with pytest.raises(ValueError, match="num_envs=3 must be at least the number of cells"):
+        Protocol(num_envs=3)
+
+
+@pytest.fixture(scope="module")
+def eval_env():
+    """A ladder_teacher env prepared for a 2-cell protocol with 2 agents per cell."""
+    from legged_ladder.utils.registry import get_cfgs, make_env
+
+    p = Protocol(thetas_deg=(70.0, 90.0), radii_cm=(2.5,), ladders_per_cell=2, num_envs=4, time_limit_s=0.4)
+    cfg, _ = get_cfgs("ladder_teacher")
+    evaluation.prepare_env_cfg(cfg, p)
+    return make_env("ladder_teacher", cfg, device="cpu"), p
+
+
+def test_success_rule_on_scripted_rollouts(eval_env):
+    """Agent 0 is flipped over (a tip-over), agent 1 is carried up beside its goal (a success with its
+    time), agents 2-3 stand still until the time limit (timed out below the first rung)."""
+    env, p = eval_env
+    zero = torch.zeros(env.num_envs, 12)
+    calls = [0]
+
+    def scripted(obs):
+        calls[0] += 1
+        if calls[0] == 3:
+            q = env.sim.qpos[0].clone()
+            q[3:7] = torch.tensor([0.0, 1.0, 0.0, 0.0])  # upside down
+            q[2] = 1.0
+            env.sim.reset(torch.tensor([0]), q)
+            q = env.sim.qpos[1].clone()
+            q[:3] = env.goal_pos_w[1] + torch.tensor([0.0, 0.0, 0.1])  # the base by its goal on the platform
+            q[3:7] = torch.tensor([1.0, 0.0, 0.0, 0.0])
+            q[7:] = env.default_joint_pos
+            env.sim.reset(torch.tensor([1]), q)
+        return zero
+
+    res = evaluation.run_protocol(env, scripted, p, progress=False)
+    names = [evaluation.OUTCOMES[i] for i in res["outcome"]]
+    assert names == ["tipped_over", "success", "timed_out_below_first_rung", "timed_out_below_first_rung"]
+    assert res["time_to_goal_s"][1].item() == pytest.approx(3 * env.dt)
+    assert res["time_to_goal_s"][[0, 2, 3]].isnan().all()
+    summary = evaluation.summarize(res, p)
+    assert [c["success_rate"] for c in summary["cells"]] == [0.5, 0.0]
+    assert summary["cells"][0]["failures"]["tipped_over"] == 1
+    assert summary["cells"][1]["failures"]["timed_out_below_first_rung"] == 2
+    assert env.terrain.fixed_ladders is None  # training's sampling is back
+
+
+def test_tiny_evaluation_writes_csv_json_png(tmp_path, log_root):
+    from legged_ladder import train
+
+    run = train.main(["--task=ladder_teacher", "--num_envs", "8", "--max_iterations", "1", "--device", "cpu",
+                      "train.num_steps_per_env=8"])
+    out = tmp_path / "eval"
+    summary = evaluate.main(["--task=ladder_teacher", "--policy", str(run / "slim.pt"), "--thetas", "70", "90",
+                             "--radii", "2.5", "--ladders", "2", "--num_envs", "4", "--time_limit", "0.2",
+                             "--device", "cpu", "--noise_free", "--out", str(out)])
+    assert sorted(p.name for p in out.iterdir()) == ["agents.csv", "success.png", "summary.json"]
+    rows = (out / "agents.csv").read_text().splitlines()
+    assert rows[0].split(",") == ["cell", "ladder", "theta_deg", "radius_cm", "length_m", "width_m", "spacing_m",
+                                  "outcome", "time_to_goal_s", "climb_speed_m_s"]
+    assert len(rows) == 5 and all(r.split(",")[7] in evaluation.OUTCOMES for r in rows[1:])
+    saved = json.loads((out / "summary.json").read_text())
+    assert saved["mode"] == "noise_free" and len(saved["cells"]) == 2 and saved == {**saved, **summary}
+    assert 0.0 <= saved["mean_success_rate"] <= 1.0 and math.isfinite(saved["wall_time_s"])
+
+
+def test_bad_inputs_get_clear_errors(tmp_path, log_root):
+    from legged_ladder import train
+
+    with pytest.raises(KeyError, match="unknown task 'ladder_nope'"):
+        evaluate.main(["--task=ladder_nope", "--policy", "x.pt", "--device", "cpu"])
+    with pytest.raises(FileNotFoundError, match="missing.pt"):
+        evaluate.main(["--task=ladder_teacher", "--policy", str(tmp_path / "missing.pt"), "--device", "cpu"])
+    rough = train.main(["--task=anymal_d_rough", "--num_envs", "8", "--max_iterations", "1", "--device", "cpu",
+                        "train.num_steps_per_env=8"])
+    with pytest.raises(ValueError, match=r"takes 52 actor observations; this task's actor gets 447"):
+        evaluate.main(["--task=ladder_teacher", "--policy", str(rough / "slim.pt"), "--thetas", "90", "--radii",
+                       "2.5", "--ladders", "1", "--num_envs", "1", "--device", "cpu", "--out", str(tmp_path / "e")])
