@@ -15,12 +15,9 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-import os
 import sys
 import time
 from pathlib import Path
-
-os.environ.setdefault("MUJOCO_GL", "egl")
 
 if __package__ in (None, ""):  # run as a file path: make the repository importable
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
