@@ -146,10 +146,7 @@ def run_protocol(env, policy, p: Protocol, progress: bool = True) -> dict[str, t
     dev, n = env.device, env.num_envs
     ladders, cell, ladder_idx = sample_protocol_ladders(p, dev)
     env.terrain.fix_ladders(ladders)
-    env.reset_idx(torch.arange(n, device=dev))
-    env._update_state()
-    env._advance_state()
-    env._compute_observations()
+    env.reset_worlds(torch.arange(n, device=dev))
     obs = env.get_observations()
     lad = env.terrain.ladder
     first_rung = lad.params.first_rung_top_z()

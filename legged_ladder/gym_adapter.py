@@ -36,9 +36,7 @@ class LeggedLadderVectorEnv(gym.vector.VectorEnv):
     def reset(self, *, seed=None, options=None):
         if seed is not None:
             self.env.gen.manual_seed(int(seed))
-        self.env.reset_idx(torch.arange(self.num_envs, device=self.env.device))
-        self.env._update_state()
-        self.env._compute_observations()
+        self.env.reset_worlds(torch.arange(self.num_envs, device=self.env.device))
         return self._obs(self.env.get_observations()), {}
 
     def step(self, actions):

@@ -41,6 +41,10 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--init_from", metavar="FILE", help="start from this checkpoint's network weights only (new "
                    "iteration count, curriculum and thresholds: env or reward changes take effect)")
     args = p.parse_args(argv)
+    if args.max_iterations is not None and args.max_iterations < 1:
+        p.error(f"--max_iterations {args.max_iterations}: train at least one iteration")
+    if (args.load_run is not None or args.checkpoint is not None) and not args.resume:
+        p.error("--load_run/--checkpoint choose the checkpoint of --resume: add --resume")
     given = [name for name in ("resume", "resume_from", "init_from") if getattr(args, name)]
     if len(given) > 1:
         p.error(f"choose one of --resume, --resume_from, --init_from (got {', '.join('--' + g for g in given)})")

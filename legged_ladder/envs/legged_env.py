@@ -72,10 +72,7 @@ class LeggedEnv(TableIRewards, VecEnv):
         self._init_buffers()
         self._prepare_rewards()
         self._randomize_model_params()
-        self.reset_idx(torch.arange(self.num_envs, device=self.device))
-        self._update_state()
-        self._advance_state()
-        self._compute_observations()
+        self.reset_worlds(torch.arange(self.num_envs, device=self.device))
 
     # ------------------------------------------------------------------------------------- building
     def _build_spec(self):
@@ -299,6 +296,14 @@ class LeggedEnv(TableIRewards, VecEnv):
             env_ids, c.goal_distance_m, c.goal_base_height_m)
         qpos, qvel = self._spawn_states(env_ids, spawn_yaw)
         self._start_episodes(env_ids, qpos, qvel)
+
+    def reset_worlds(self, env_ids: torch.Tensor) -> None:
+        """Resets ``env_ids`` outside ``step`` (new episodes, terrain and goals) and brings their state,
+        histories and the observations up to date, as ``step`` does after its auto-reset."""
+        self.reset_idx(env_ids)
+        self._update_state()
+        self._advance_state(env_ids)
+        self._compute_observations()
 
     def _end_episodes(self, env_ids: torch.Tensor) -> None:
         """Logs the finished episodes and scores them for the curriculum."""

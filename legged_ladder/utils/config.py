@@ -44,16 +44,69 @@ def apply_override(cfg: Any, path: str, value: Any) -> None:
             if key not in names:
                 raise KeyError(f"unknown config key {path!r}: {where} has no {key!r} (has {names})")
             if last:
-                old = getattr(node, key)
-                if isinstance(old, float) and isinstance(value, int) and not isinstance(value, bool):
-                    value = float(value)
-                if isinstance(old, tuple) and isinstance(value, list):
-                    value = tuple(value)
-                setattr(node, key, value)
+                setattr(node, key, _checked(path, getattr(node, key), value))
             else:
                 node = getattr(node, key)
         else:
             raise KeyError(f"unknown config key {path!r}: {where} is a value, not a section")
+
+
+def _checked(path: str, old: Any, value: Any) -> Any:
+    """``value`` for a field whose default is ``old``, converted where that is lossless (int -> float,
+    list -> tuple); a value of another type, or a tuple of another length, is an error naming the key."""
+    def fail(what: str):
+        raise ValueError(f"config override {path}={value!r}: {what}")
+
+    if old is None or isinstance(old, dict):
+        return value  # optional or free-form fields (e.g. actuator_net_path, obs_groups)
+    if isinstance(old, bool):
+        if not isinstance(value, bool):
+            fail("expected True or False")
+        return value
+    if isinstance(old, float):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            fail("expected a number")
+        return float(value)
+    if isinstance(old, int):
+        if isinstance(value, bool) or not isinstance(value, int):
+            fail("expected an integer")
+        return value
+    if isinstance(old, str):
+        if not isinstance(value, str):
+            fail("expected a string")
+        return value
+    if isinstance(old, (tuple, list)):
+        if not isinstance(value, (tuple, list)):
+            fail(f"expected a sequence like {tuple(old)!r}")
+        if isinstance(old, tuple) and len(old) == 2 and len(value) != 2:
+            fail(f"expected {len(old)} values like {tuple(old)!r}")
+        if old and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in old):
+            if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
+                fail("expected numbers")
+            value = [float(v) if isinstance(old[0], float) else v for v in value]
+        return type(old)(value)
+    return value
+
+
+# keys whose value must be positive (path: what it is)
+POSITIVE_KEYS = {
+    "env.num_envs": "worlds", "env.episode_length_s": "episode length", "control.decimation": "substeps",
+    "commands.goal_radius_m": "goal radius", "max_iterations": "iterations", "num_steps_per_env": "steps per env",
+    "save_interval": "save interval", "algorithm.num_learning_epochs": "epochs",
+    "algorithm.num_mini_batches": "mini-batches", "algorithm.learning_rate": "learning rate",
+}
+
+
+def check_positive(cfg: Any, keys=POSITIVE_KEYS) -> None:
+    """Raises for a present key of ``keys`` whose value is not positive, naming it."""
+    for path, what in keys.items():
+        node = cfg
+        for part in path.split("."):
+            node = getattr(node, part, None)
+            if node is None:
+                break
+        if node is not None and not node > 0:
+            raise ValueError(f"config {path}={node!r}: the {what} must be positive")
 
 
 def apply_overrides(cfg: Any, overrides: list[str]) -> None:
