@@ -57,18 +57,7 @@ def protocol_from_args(a: argparse.Namespace) -> evaluation.Protocol:
 
 
 def load_policy(env, train_cfg, path: Path):
-    """The inference policy of checkpoint ``path``; a checkpoint made for other observations is an error
-    that names both layouts."""
-    if not path.is_file():
-        raise FileNotFoundError(f"checkpoint {str(path)!r} does not exist")
-    saved = torch.load(path, weights_only=False, map_location="cpu")
-    groups = train_cfg.obs_groups["actor"]
-    expected = sum(env.get_observations()[g].shape[-1] for g in groups)
-    mean = saved.get("actor_state_dict", {}).get("obs_normalizer._mean")
-    if mean is not None and mean.shape[-1] != expected:
-        layout = ", ".join(f"{g} ({env.get_observations()[g].shape[-1]})" for g in groups)
-        raise ValueError(f"checkpoint {str(path)!r} takes {mean.shape[-1]} actor observations; this task's actor "
-                         f"gets {expected}: {layout}. Was it trained for another task?")
+    """The inference policy of checkpoint ``path`` (the runner names a file made for other observations)."""
     runner = make_runner(env, train_cfg, log_dir=None)
     runner.write_slim = False
     runner.load(str(path), map_location=str(env.device), weights_only=True)

@@ -82,6 +82,7 @@ def main(argv=None) -> Path:
         {"task": args.task, "env": to_dict(env_cfg), "train": to_dict(train_cfg),
          "resumed_from": str(resume_path) if resume_path else None, "init_from": args.init_from}, indent=2))
     runner = make_runner(env, train_cfg, str(log_dir))
+    runner.checkpoint_info = {"task": args.task}
     runner.add_git_repo_to_log(__file__)
     if resume_path is not None:
         runner.load(str(resume_path), map_location=str(env.device))  # a GPU checkpoint resumes on CPU too

@@ -24,6 +24,7 @@ class EnvStateOnPolicyRunner(OnPolicyRunner):
     """
 
     write_slim = True
+    checkpoint_info: dict = {}  # saved with every checkpoint under infos (train.py: the task name)
 
     def __init__(self, env, train_cfg: dict, log_dir: str | None = None, device: str = "cpu") -> None:
         super().__init__(env, train_cfg, log_dir, device)
@@ -42,7 +43,7 @@ class EnvStateOnPolicyRunner(OnPolicyRunner):
         self.logger.log = log_then_maybe_save
 
     def _infos(self, infos: dict | None) -> dict:
-        infos = dict(infos or {})
+        infos = {**self.checkpoint_info, **(infos or {})}
         if hasattr(self.env, "state_dict"):
             infos["env_state"] = self.env.state_dict()
         return infos
@@ -67,9 +68,8 @@ class EnvStateOnPolicyRunner(OnPolicyRunner):
         """Loads a full or slim checkpoint. ``weights_only``: the networks alone (actor, critic, cost critic,
         their normalizers); the iteration, the algorithm's state (IPO thresholds) and the env state stay
         as they are, so that a changed env config takes effect."""
-        if not Path(path).is_file():
-            raise FileNotFoundError(f"checkpoint {path!r} does not exist")
-        loaded = torch.load(path, weights_only=False, map_location=map_location)
+        loaded = read_checkpoint(path, map_location)
+        self.check_observation_size(loaded, path)
         if weights_only:
             load_cfg = {"actor": True, "critic": True, "optimizer": False, "iteration": False}
             loaded = {k: v for k, v in loaded.items() if k not in ("ipo_state", "infos", "learning_rate")}
@@ -86,6 +86,38 @@ class EnvStateOnPolicyRunner(OnPolicyRunner):
         if "env_state" in infos and hasattr(self.env, "load_state_dict"):
             self.env.load_state_dict(infos["env_state"])
         return infos
+
+
+    def check_observation_size(self, loaded: dict, path: str) -> None:
+        """A checkpoint whose actor takes another number of observations than this env's actor gets is an
+        error naming the file, the task it was trained for and both layouts."""
+        mean = loaded.get("actor_state_dict", {}).get("obs_normalizer._mean")
+        obs, groups = self.env.get_observations(), self.cfg["obs_groups"]["actor"]
+        expected = sum(obs[g].shape[-1] for g in groups)
+        if mean is not None and mean.shape[-1] != expected:
+            task = (loaded.get("infos") or {}).get("task", "another task")
+            layout = ", ".join(f"{g} ({obs[g].shape[-1]})" for g in groups)
+            raise ValueError(f"checkpoint {str(path)!r} (trained for {task}) takes {mean.shape[-1]} actor "
+                             f"observations; this task's actor gets {expected}: {layout}")
+
+
+def read_checkpoint(path: str, map_location=None) -> dict:
+    """torch.load with errors that name the file; an unreadable one points to the previous checkpoint."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"checkpoint {str(path)!r} does not exist")
+    try:
+        return torch.load(path, weights_only=False, map_location=map_location)
+    except Exception as err:
+        earlier = sorted((p for p in path.parent.glob("model_*.pt") if p != path and _iteration(p) < _iteration(path)),
+                         key=_iteration)
+        hint = f"; the previous checkpoint is {earlier[-1]}" if earlier else ""
+        raise ValueError(f"checkpoint {str(path)!r} could not be read, it may be truncated ({err}){hint}") from err
+
+
+def _iteration(path: Path) -> int:
+    digits = path.stem.rpartition("_")[2]
+    return int(digits) if digits.isdigit() else 1 << 62
 
 
 def _to_cpu(obj):

@@ -129,6 +129,6 @@ def test_bad_inputs_get_clear_errors(tmp_path, log_root):
         evaluate.main(["--task=ladder_teacher", "--policy", str(tmp_path / "missing.pt"), "--device", "cpu"])
     rough = train.main(["--task=anymal_d_rough", "--num_envs", "8", "--max_iterations", "1", "--device", "cpu",
                         "train.num_steps_per_env=8"])
-    with pytest.raises(ValueError, match=r"takes 52 actor observations; this task's actor gets 447"):
+    with pytest.raises(ValueError, match=r"trained for anymal_d_rough\) takes 52 actor observations; this task.s actor gets 447"):
         evaluate.main(["--task=ladder_teacher", "--policy", str(rough / "slim.pt"), "--thetas", "90", "--radii",
                        "2.5", "--ladders", "1", "--num_envs", "1", "--device", "cpu", "--out", str(tmp_path / "e")])

@@ -228,3 +228,11 @@ def cli_root():
     from legged_ladder.utils.cli import REPO_ROOT
 
     return REPO_ROOT
+
+
+def test_unreadable_checkpoint_names_the_file_and_the_previous_one(log_root):
+    run = _train("--run_name", "broken")  # model_0.pt and model_1.pt
+    last = run / "model_1.pt"
+    last.write_bytes(last.read_bytes()[:1000])  # truncated
+    with pytest.raises(ValueError, match=r"model_1.pt' could not be read, it may be truncated.*previous checkpoint is .*model_0.pt"):
+        _train("--resume_from", str(last))
