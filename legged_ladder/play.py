@@ -30,7 +30,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     cli.add_common_args(p)
     p.add_argument("--max_steps", type=int, default=1000, help="policy steps to roll out")
     p.add_argument("--video", metavar="PATH.mp4", help="render world 0 offscreen into this video")
-    p.add_argument("--export", action="store_true", help="write policy.pt (JIT) and policy.onnx")
+    p.add_argument("--export", action="store_true", help="write policy.pt (JIT), policy.onnx and their input "
+                   "layout policy.json")
     a = p.parse_args(argv)
     if a.num_envs is None:
         a.num_envs = 16
@@ -52,10 +53,10 @@ def main(argv=None) -> dict:
     policy = runner.get_inference_policy(device=str(env.device))
     print(f"loaded {path}")
     if args.export:
-        out = path.parent / "exported"
-        runner.export_policy_to_jit(str(out), "policy.pt")
-        runner.export_policy_to_onnx(str(out), "policy.onnx")
-        print(f"exported {out / 'policy.pt'} and {out / 'policy.onnx'}")
+        from legged_ladder.export import export_policy
+
+        files = export_policy(runner, env, train_cfg, path.parent / "exported")
+        print("exported " + ", ".join(str(p) for p in files.values()))
 
     recorder = None
     if args.video:

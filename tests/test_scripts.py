@@ -236,3 +236,24 @@ def test_unreadable_checkpoint_names_the_file_and_the_previous_one(log_root):
     last.write_bytes(last.read_bytes()[:1000])  # truncated
     with pytest.raises(ValueError, match=r"model_1.pt' could not be read, it may be truncated.*previous checkpoint is .*model_0.pt"):
         _train("--resume_from", str(last))
+
+
+def test_teacher_export_is_one_onnx_file_for_any_batch_with_its_layout(log_root):
+    import onnxruntime as ort
+
+    run = _teacher()
+    play.main(["--task=ladder_teacher", "--num_envs", "2", "--max_steps", "2", "--device", "cpu", "--export"])
+    out = run / "exported"
+    assert sorted(p.name for p in out.iterdir()) == ["policy.json", "policy.onnx", "policy.pt"]  # no .data sidecar
+    layout = json.loads((out / "policy.json").read_text())
+    groups = layout["input"]["groups"]
+    assert [g["group"] for g in groups] == ["policy", "imu", "height_scan", "privileged"]
+    assert sum(g["size"] for g in groups) == layout["input"]["size"] == 447
+    assert groups[0]["terms"][0] == {"name": "goal_direction", "start": 0, "size": 3}
+    assert len(layout["output"]["joint_names"]) == 12 and layout["output"]["action_scale"] == 0.5
+    obs = torch.randn(3, 447)
+    sess = ort.InferenceSession(str(out / "policy.onnx"))
+    onnx_actions = sess.run(None, {"obs": obs.numpy()})[0]
+    jit_actions = torch.jit.load(str(out / "policy.pt"))(obs)
+    assert onnx_actions.shape == (3, 12)
+    np.testing.assert_allclose(onnx_actions, jit_actions.detach().numpy(), atol=1e-4)
