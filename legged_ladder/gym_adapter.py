@@ -11,6 +11,8 @@ import gymnasium as gym
 import numpy as np
 import torch
 
+from legged_ladder.robots import anymal_d
+
 
 class LeggedLadderVectorEnv(gym.vector.VectorEnv):
     metadata = {"autoreset_mode": gym.vector.AutoresetMode.SAME_STEP}
@@ -26,7 +28,14 @@ class LeggedLadderVectorEnv(gym.vector.VectorEnv):
         dim = obs[obs_group].shape[-1]
         clip_o, clip_a = env.cfg.normalization.clip_observations, env.cfg.normalization.clip_actions
         self.single_observation_space = gym.spaces.Box(-clip_o, clip_o, (dim,), np.float32)
-        self.single_action_space = gym.spaces.Box(-clip_a, clip_a, (env.num_actions,), np.float32)
+        # actions whose joint targets q* = q_default + action_scale * a stay inside the soft joint ranges
+        # (larger ones are accepted and clipped at +-clip_actions, but sample() should give sane targets)
+        c = getattr(env.cfg, "constraints", None)
+        lower, upper = anymal_d.soft_joint_limits(*((c.joint_pos_lower_rad, c.joint_pos_upper_rad) if c else ()))
+        default, scale = anymal_d.default_joint_pos(), env.cfg.control.action_scale
+        low = np.clip((lower - default) / scale, -clip_a, clip_a).astype(np.float32)
+        high = np.clip((upper - default) / scale, -clip_a, clip_a).astype(np.float32)
+        self.single_action_space = gym.spaces.Box(low, high, (env.num_actions,), np.float32)
         self.observation_space = gym.vector.utils.batch_space(self.single_observation_space, self.num_envs)
         self.action_space = gym.vector.utils.batch_space(self.single_action_space, self.num_envs)
 
@@ -34,8 +43,10 @@ class LeggedLadderVectorEnv(gym.vector.VectorEnv):
         return obs[self.obs_group].detach().cpu().numpy().astype(np.float32)
 
     def reset(self, *, seed=None, options=None):
-        if seed is not None:
+        if seed is not None:  # every generator of the env's episodes: spawns, goals, terrain, noise
             self.env.gen.manual_seed(int(seed))
+            self.env.terrain.gen.manual_seed(int(seed) + 1)
+            self.action_space.seed(int(seed))
         self.env.reset_worlds(torch.arange(self.num_envs, device=self.env.device))
         return self._obs(self.env.get_observations()), {}
 

@@ -257,3 +257,19 @@ def test_teacher_export_is_one_onnx_file_for_any_batch_with_its_layout(log_root)
     jit_actions = torch.jit.load(str(out / "policy.pt"))(obs)
     assert onnx_actions.shape == (3, 12)
     np.testing.assert_allclose(onnx_actions, jit_actions.detach().numpy(), atol=1e-4)
+
+
+def test_gymnasium_actions_keep_joint_targets_in_range_and_seeded_resets_repeat():
+    from legged_ladder.robots import anymal_d
+
+    env = legged_ladder.make("anymal_d_rough", num_envs=3, device="cpu", noise__add_noise=True)
+    lower, upper = anymal_d.soft_joint_limits()
+    targets = anymal_d.default_joint_pos() + 0.5 * env.action_space.sample()
+    assert (targets >= lower[None] - 1e-6).all() and (targets <= upper[None] + 1e-6).all()
+    assert env.single_action_space.high.max() < 10  # not the +-100 clip (+-50 rad targets)
+    first, _ = env.reset(seed=123)
+    env.step(env.action_space.sample())
+    again, _ = env.reset(seed=123)
+    np.testing.assert_array_equal(first, again)  # noise included
+    other, _ = env.reset(seed=124)
+    assert not np.array_equal(first, other)

@@ -8,6 +8,7 @@ from legged_ladder.envs.base_config import (
     AlgorithmCfg, AssetSection, DomainRandSection, IPOAlgorithmCfg, LeggedEnvCfg, NoiseSection, RewardScales, RewardsSection,
     TeacherModelCfg, TrainCfg,
 )
+from legged_ladder.robots import anymal_d
 from legged_ladder.terrain.generator import TerrainSection
 
 
@@ -15,12 +16,12 @@ from legged_ladder.terrain.generator import TerrainSection
 class ConstraintsSection:
     """Joint limits whose violations are the IPO constraint costs (extras["costs"], one column each).
 
-    ANYmal D's HFE/KFE are +-3 pi in the URDF; the soft position ranges below are our assumption of what
-    keeps the legs clear of the torso and of their hard stops (HAA: the URDF's range).
+    The soft position ranges are ``anymal_d.SOFT_JOINT_POS_*_RAD`` (HAA, HFE, KFE of the left legs; right
+    legs mirror HAA), where their assumption is explained.
     """
 
-    joint_pos_lower_rad: tuple[float, float, float] = (-0.72, -1.6, -2.6)  # HAA, HFE, KFE (left legs;
-    joint_pos_upper_rad: tuple[float, float, float] = (0.49, 1.6, 2.6)  # right legs mirror HAA)
+    joint_pos_lower_rad: tuple[float, float, float] = anymal_d.SOFT_JOINT_POS_LOWER_RAD
+    joint_pos_upper_rad: tuple[float, float, float] = anymal_d.SOFT_JOINT_POS_UPPER_RAD
     joint_vel_limit_rad_s: float = 8.5  # ANYdrive
     joint_torque_limit_nm: float = 80.0  # commanded PD torque beyond the drive's peak
 

@@ -93,16 +93,9 @@ class LadderEnv(LeggedEnv):
         pts = self.height_scanner.points_b
         self._footprint = ((pts[:, 0].abs() <= hx + 1e-6) & (pts[:, 1].abs() <= hy + 1e-6)).nonzero().flatten()
         c = self.cfg.constraints
-        lo, hi = torch.tensor(c.joint_pos_lower_rad), torch.tensor(c.joint_pos_upper_rad)
-        lower, upper = [], []
-        for leg in anymal_d.LEGS:
-            l, h = lo.clone(), hi.clone()
-            if leg[0] == "R":  # right legs mirror the HAA range
-                l[0], h[0] = -hi[0], -lo[0]
-            lower.append(l)
-            upper.append(h)
-        self.soft_pos_lower = torch.cat(lower).to(self.sim.device)
-        self.soft_pos_upper = torch.cat(upper).to(self.sim.device)
+        lower, upper = anymal_d.soft_joint_limits(c.joint_pos_lower_rad, c.joint_pos_upper_rad)
+        self.soft_pos_lower = torch.tensor(lower, dtype=torch.float32, device=self.sim.device)
+        self.soft_pos_upper = torch.tensor(upper, dtype=torch.float32, device=self.sim.device)
         self.leg_ik = SagittalLegIK(self.mjm, self.sim.device)
         self.sole_offset_m = self._sole_offset_m()
 

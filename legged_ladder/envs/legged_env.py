@@ -485,7 +485,8 @@ class LeggedEnv(TableIRewards, VecEnv):
         if self.cfg.noise.add_noise:
             if not hasattr(self, "_noise_vec"):
                 self._noise_vec = self._noise_scales()
-            groups["policy"] = groups["policy"] + (torch.rand_like(groups["policy"]) * 2 - 1) * self._noise_vec
+            u = torch.rand(groups["policy"].shape, device=self.device, generator=self.gen)  # seeded with the env
+            groups["policy"] = groups["policy"] + (u * 2 - 1) * self._noise_vec
         self.obs = TensorDict({k: v.clamp(-clip, clip) for k, v in groups.items()}, batch_size=[self.num_envs],
                               device=self.device)
 

@@ -29,6 +29,23 @@ VELOCITY_LIMIT_RAD_S = 8.5
 # Default standing pose (rad), ANYmal C/D convention: HAA 0, HFE +-0.4, KFE -+0.8 (front / hind).
 DEFAULT_JOINT_POS = {"HAA": (0.0, 0.0), "HFE": (0.4, -0.4), "KFE": (-0.8, 0.8)}
 SPAWN_BASE_HEIGHT_M = 0.62
+# Soft joint position ranges (rad) of the left legs (HAA, HFE, KFE); right legs mirror HAA. HFE/KFE are
+# +-3 pi in the URDF: these are our assumption of what keeps the legs clear of the torso and of their
+# hard stops (HAA: the URDF's range). IPO's joint-position constraint and the gym action bounds use them.
+SOFT_JOINT_POS_LOWER_RAD = (-0.72, -1.6, -2.6)
+SOFT_JOINT_POS_UPPER_RAD = (0.49, 1.6, 2.6)
+
+
+def soft_joint_limits(lower=SOFT_JOINT_POS_LOWER_RAD, upper=SOFT_JOINT_POS_UPPER_RAD) -> tuple[np.ndarray, np.ndarray]:
+    """(lower, upper) [12] in JOINT_NAMES order from the left legs' (HAA, HFE, KFE) ranges."""
+    lo, hi = [], []
+    for leg in LEGS:
+        l, h = list(lower), list(upper)
+        if leg[0] == "R":  # right legs mirror the HAA range
+            l[0], h[0] = -upper[0], -lower[0]
+        lo += l
+        hi += h
+    return np.array(lo, dtype=np.float64), np.array(hi, dtype=np.float64)
 
 # Robot geoms collide with terrain only: robot contype=1/conaffinity=0, terrain contype=0/conaffinity=1.
 TERRAIN_CONTYPE, TERRAIN_CONAFFINITY = 0, 1
