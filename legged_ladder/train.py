@@ -36,6 +36,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     cli.add_common_args(p)
     p.add_argument("--max_iterations", type=int, help="iterations to run (default: the task's)")
     p.add_argument("--resume", action="store_true", help="continue from a checkpoint (--load_run/--checkpoint)")
+    p.add_argument("--logger", choices=["tensorboard", "wandb", "neptune"], help="rsl-rl's log writer "
+                   "(default: the task's, tensorboard)")
     p.add_argument("--resume_from", metavar="FILE", help="continue from this checkpoint file, full or slim (its "
                    "iteration, curriculum, IPO thresholds; a slim one starts a fresh optimizer)")
     p.add_argument("--init_from", metavar="FILE", help="start from this checkpoint's network weights only (new "
@@ -67,6 +69,8 @@ def main(argv=None) -> Path:
         train_cfg.run_name = args.run_name
     if args.max_iterations is not None:
         train_cfg.max_iterations = args.max_iterations
+    if args.logger:
+        train_cfg.logger = logger_cfg(args.logger, train_cfg.experiment_name)
     if args.seed is not None:
         train_cfg.seed = env_cfg.env.seed = args.seed
     torch.manual_seed(train_cfg.seed)
@@ -109,6 +113,12 @@ def main(argv=None) -> Path:
     finally:
         signal.signal(signal.SIGTERM, previous)
     return log_dir
+
+
+def logger_cfg(name: str, project: str):
+    """rsl-rl 5.5's writer config for --logger (its plain "wandb"/"neptune" strings are deprecated)."""
+    writers = {"wandb": "WandbLogWriter", "neptune": "NeptuneLogWriter"}
+    return name if name == "tensorboard" else {"class_name": writers[name], "project_name": project}
 
 
 class Terminated(Exception):

@@ -273,3 +273,11 @@ def test_gymnasium_actions_keep_joint_targets_in_range_and_seeded_resets_repeat(
     np.testing.assert_array_equal(first, again)  # noise included
     other, _ = env.reset(seed=124)
     assert not np.array_equal(first, other)
+
+
+def test_logger_flag_picks_rsl_rl_writers():
+    assert train.logger_cfg("tensorboard", "x") == "tensorboard"
+    assert train.logger_cfg("wandb", "ladder") == {"class_name": "WandbLogWriter", "project_name": "ladder"}
+    assert train.parse_args(["--task=ladder_teacher", "--logger", "neptune"]).logger == "neptune"
+    with pytest.raises(SystemExit):
+        train.parse_args(["--task=ladder_teacher", "--logger", "mlflow"])

@@ -202,7 +202,7 @@ class TrainCfg:
     critic: PolicyModelCfg = field(default_factory=PolicyModelCfg)
     algorithm: AlgorithmCfg = field(default_factory=AlgorithmCfg)
     obs_groups: dict = field(default_factory=lambda: {"actor": ["policy"], "critic": ["policy", "privileged"]})
-    logger: str = "tensorboard"
+    logger: str | dict = "tensorboard"  # or rsl-rl's writer dict, e.g. {"class_name": "WandbLogWriter", ...}
     check_for_nan: bool = True  # rsl-rl stops on NaN observations, rewards or dones
     save_every_min: float = 5.0  # also checkpoint after this much wall time (0: only every save_interval)
 
