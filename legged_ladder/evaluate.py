@@ -95,6 +95,7 @@ def main(argv=None) -> dict:
     if not path.is_file():
         raise FileNotFoundError(f"checkpoint {str(path)!r} does not exist")
     evaluation.prepare_env_cfg(env_cfg, protocol)
+    cli.announce_build(args.task, env_cfg.env.num_envs, args.device)
     env = make_env(args.task, env_cfg, device=args.device)
     policy = load_policy(env, train_cfg, path)
     mode = "noise_free" if protocol.noise_free else "protocol"

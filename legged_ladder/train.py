@@ -79,6 +79,7 @@ def main(argv=None) -> Path:
     resume_path = cli.find_checkpoint(train_cfg.experiment_name, args.load_run, args.checkpoint) if args.resume else None
     if args.resume_from:
         resume_path = Path(args.resume_from)
+    cli.announce_build(args.task, args.num_envs, args.device)
     env = make_env(args.task, env_cfg, num_envs=args.num_envs, device=args.device)
     log_dir = cli.new_run_dir(train_cfg.experiment_name, train_cfg.run_name)
     log_dir.mkdir(parents=True, exist_ok=True)

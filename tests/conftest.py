@@ -1,5 +1,9 @@
 """Shared, session-scoped models and sims: the first mjwarp step compiles kernels (~40 s on CPU)."""
 
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco is imported: headless rendering in the video tests
+
 import pytest
 import torch
 

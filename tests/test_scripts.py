@@ -281,3 +281,39 @@ def test_logger_flag_picks_rsl_rl_writers():
     assert train.parse_args(["--task=ladder_teacher", "--logger", "neptune"]).logger == "neptune"
     with pytest.raises(SystemExit):
         train.parse_args(["--task=ladder_teacher", "--logger", "mlflow"])
+
+
+def test_ladder_video_shows_the_goal_from_the_side(log_root, tmp_path, teacher_env):
+    pytest.importorskip("imageio")
+    from legged_ladder.utils.video import VideoRecorder
+
+    env = teacher_env  # world 0 is a ladder world
+    try:
+        rec = VideoRecorder(env, str(tmp_path / "one.mp4"), width=64, height=48)
+    except RuntimeError as err:
+        pytest.skip(f"no offscreen OpenGL here: {err}")
+    assert rec.on_ladder and rec.camera.azimuth == 90.0  # side view of the ladder
+    rec.capture()
+    marker = rec.renderer.scene.geoms[rec.renderer.scene.ngeom - 1]
+    np.testing.assert_allclose(marker.pos, env.goal_pos_w[0].numpy(), atol=1e-5)
+    rec.close()
+
+    _teacher()
+    video = tmp_path / "climb.mp4"
+    metrics = play.main(["--task=ladder_teacher", "--terrain", "ladder", "--num_envs", "2", "--max_steps", "5",
+                         "--device", "cpu", "--video", str(video)])
+    assert video.is_file() and video.stat().st_size > 0 and metrics["steps"] == 10
+
+
+def test_play_takes_a_checkpoint_file_and_the_viewer_needs_a_display(log_root, monkeypatch, tmp_path):
+    run = _teacher()
+    metrics = play.main(["--task=ladder_teacher", "--policy", str(run / "slim.pt"), "--terrain", "rough",
+                         "--num_envs", "2", "--max_steps", "3", "--device", "cpu"])
+    assert metrics["steps"] == 6
+    with pytest.raises(FileNotFoundError, match="nope.pt"):
+        play.main(["--task=ladder_teacher", "--policy", str(tmp_path / "nope.pt"), "--device", "cpu"])
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    with pytest.raises(RuntimeError, match="--viewer needs a display"):
+        play.main(["--task=ladder_teacher", "--policy", str(run / "slim.pt"), "--num_envs", "1", "--max_steps", "1",
+                   "--device", "cpu", "--viewer"])

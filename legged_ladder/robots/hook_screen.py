@@ -229,8 +229,11 @@ def main(argv=None) -> list[ScreenResult]:
     p.add_argument("--pull_offsets", type=float, nargs="*", default=list(DEFAULT_PULL_OFFSETS_DEG),
                    help="tilts (deg) of the test directions: a fan for passive stability over angles")
     a = p.parse_args(argv)
-    results = [screen(f, max_force_n=a.max_force, device=a.device, pull_offsets_deg=tuple(a.pull_offsets))
-               for f in a.feet]
+    results = []
+    for i, foot in enumerate(a.feet):
+        print(f"screening {foot} ({i + 1}/{len(a.feet)}){'; the first compiles warp kernels' if i == 0 else ''}",
+              flush=True)
+        results.append(screen(foot, max_force_n=a.max_force, device=a.device, pull_offsets_deg=tuple(a.pull_offsets)))
     required = required_tension_n()
     print(table(results, required))
     plot(results, a.out, required)

@@ -92,3 +92,9 @@ def find_checkpoint(experiment: str, load_run: str | None = None, checkpoint: in
     if it not in its:
         raise FileNotFoundError(f"checkpoint model_{checkpoint}.pt not found in {run}; available iterations: {its}")
     return run / f"model_{it}.pt"
+
+
+def announce_build(task: str, num_envs, device) -> None:
+    """One line before the (silent, possibly minutes long) env build and first kernel compile."""
+    print(f"building {task} with {num_envs or 'its default number of'} worlds on {device or 'the default device'} "
+          f"(a first run compiles warp kernels into ~/.cache/warp: minutes on a CPU, once)", flush=True)

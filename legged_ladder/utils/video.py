@@ -28,7 +28,10 @@ class VideoRecorder:
         self.camera = mujoco.MjvCamera()
         self.camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
         self.camera.trackbodyid = env.base_id
-        self.camera.distance, self.camera.elevation, self.camera.azimuth = 3.0, -20.0, 135.0
+        if self.on_ladder:  # a side view: the ladder climbs along +x, the camera looks along +y
+            self.camera.distance, self.camera.elevation, self.camera.azimuth = 3.5, -10.0, 90.0
+        else:
+            self.camera.distance, self.camera.elevation, self.camera.azimuth = 3.0, -20.0, 135.0
         self.writer = imageio.get_writer(path, fps=int(round(1.0 / env.dt)), macro_block_size=1)
 
     def capture(self) -> None:
@@ -39,7 +42,24 @@ class VideoRecorder:
         self.mjd.qpos[:] = sim.qpos[0].cpu().numpy()
         mujoco.mj_forward(self.mjm, self.mjd)
         self.renderer.update_scene(self.mjd, camera=self.camera)
+        self._add_goal_marker()
         self.writer.append_data(np.asarray(self.renderer.render()))
+
+    @property
+    def on_ladder(self) -> bool:
+        terrain = self.env.terrain
+        return bool(terrain.has_ladders and terrain.is_ladder[0])
+
+    def _add_goal_marker(self) -> None:
+        """A green sphere of the goal radius where world 0's base should get to."""
+        scene = self.renderer.scene
+        if scene.ngeom >= scene.maxgeom:
+            return
+        radius = self.env.cfg.commands.goal_radius_m
+        mujoco.mjv_initGeom(scene.geoms[scene.ngeom], mujoco.mjtGeom.mjGEOM_SPHERE, np.array([radius, 0, 0]),
+                            self.env.goal_pos_w[0].cpu().numpy().astype(np.float64), np.eye(3).flatten(),
+                            np.array([0.1, 0.9, 0.2, 0.6], dtype=np.float32))
+        scene.ngeom += 1
 
     def close(self) -> None:
         self.writer.close()
