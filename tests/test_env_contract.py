@@ -117,3 +117,13 @@ def test_train_flags_that_would_do_nothing_are_errors(flags, message, capsys):
     with pytest.raises(SystemExit):
         train.parse_args(["--task=anymal_d_rough", *flags])
     assert message in capsys.readouterr().err
+
+
+def test_a_warning_says_when_worlds_keep_blowing_up():
+    cfg, _ = get_cfgs("anymal_d_rough")
+    apply_overrides(cfg, ["domain_rand.max_push_vel_m_s=1e30", "domain_rand.push_interval_s=0.02"])
+    env = make_env("anymal_d_rough", cfg, num_envs=2, device="cpu")
+    with pytest.warns(RuntimeWarning, match="worlds blew up"):
+        for _ in range(env.BAD_WORLD_CHECK_STEPS):
+            obs, rew, _, _ = env.step(torch.zeros(2, 12))
+    assert torch.isfinite(rew).all() and torch.isfinite(obs["policy"]).all()

@@ -125,6 +125,7 @@ class SimSection:
     nconmax: int = 32
     njmax: int = 128
     use_graph: bool = True
+    bad_world_warn_share: float = 0.001  # warn when more world-steps than this blow up (checked every 50 steps)
 
 
 @dataclass

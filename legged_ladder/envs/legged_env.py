@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import warnings
 
 import torch
 from rsl_rl.env import VecEnv
@@ -142,6 +143,7 @@ class LeggedEnv(TableIRewards, VecEnv):
         self.external_wrench_base = z(n, 6)
         self.external_force_feet = z(n, 4, 3)
         self.bad_world_resets = torch.zeros((), dtype=torch.long, device=dev)
+        self._bad_check = [0, 0]  # steps since the last check, bad_world_resets then
         self.keep_final_observations = False  # also observe finished episodes before auto-reset (costs a pass)
         self.extras: dict = {"log": {}}
 
@@ -204,6 +206,7 @@ class LeggedEnv(TableIRewards, VecEnv):
         self._advance_state()
         self._push_robots()
         self._check_termination(health.bad)
+        self._warn_on_bad_worlds()
         rewards = self._compute_rewards()
         self.extras = {"log": {}}
         env_ids = self.reset_buf.nonzero(as_tuple=False).flatten()
@@ -271,6 +274,23 @@ class LeggedEnv(TableIRewards, VecEnv):
         self.reset_buf = tipped | self.time_out_buf | bad_worlds
         self.time_out_buf &= ~(tipped | bad_worlds)
         self.tipped_buf = tipped
+
+    BAD_WORLD_CHECK_STEPS = 50
+
+    def _warn_on_bad_worlds(self) -> None:
+        """Every 50 steps: a warning when more than sim.bad_world_warn_share of the world-steps blew up
+        (their state overflowed or went NaN; they are reset and earn nothing, but training suffers)."""
+        self._bad_check[0] += 1
+        if self._bad_check[0] < self.BAD_WORLD_CHECK_STEPS:
+            return
+        total = int(self.bad_world_resets)
+        new, steps = total - self._bad_check[1], self._bad_check[0]
+        self._bad_check[:] = [0, total]
+        share = new / (steps * self.num_envs)
+        if share > self.cfg.sim.bad_world_warn_share:
+            warnings.warn(f"{new} worlds blew up (state overflow or NaN) in the last {steps} steps, {share:.2%} of "
+                          f"world-steps: they were reset; check pushes, external forces, gains and sim.njmax/nconmax",
+                          RuntimeWarning, stacklevel=2)
 
     def _spawn_states(self, env_ids: torch.Tensor, yaw: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         s, m = self.cfg.init_state, len(env_ids)

@@ -7,7 +7,6 @@ given states, carries per-world model parameters and reports worlds whose state 
 
 from __future__ import annotations
 
-import logging
 import re
 from dataclasses import dataclass
 from typing import Callable, Sequence
@@ -21,8 +20,6 @@ import warp as wp
 from legged_ladder.actuators import ActuatorModel, PDActuator
 from legged_ladder.utils.math import quat_to_mat
 
-wp.config.log_level = logging.WARNING  # warp logs a line per kernel module otherwise
-wp.init()
 
 # Overflows that lose constraints or contacts: the world's state is wrong and must be reset.
 # ITERATIONS / LS_ITERATIONS only say that the solver stopped early; they are counted, not acted on.
