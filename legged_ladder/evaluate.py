@@ -4,9 +4,12 @@
     python legged_ladder/evaluate.py --task=ladder_teacher --load_run <run> --checkpoint 500 --noise_free
     python legged_ladder/evaluate.py --task=ladder_teacher --policy P.pt --thetas 70 90 --radii 2.5 \\
         --ladders 10 --num_envs 64 --device cpu --out eval_small
+    python legged_ladder/evaluate.py --task=ladder_teacher --compare HOOK.pt ladder_teacher_ball:BALL.pt
+    python legged_ladder/evaluate.py --task=ladder_teacher --policy P.pt --video climb.mp4
 
 Writes ``agents.csv`` (one row per agent), ``summary.json`` (per cell: success rate, failures, climbing
-speed; their means) and ``success.png`` (the grid) to --out (default: ``eval_<mode>`` next to the
+speed; their means) and ``success.png`` (the grid) to --out (with --compare: a/ and b/ of those,
+``compare.png`` with both grids and their difference, ``compare.json``) (default: ``eval_<mode>`` next to the
 checkpoint), prints a progress bar and a one-line summary.
 """
 
@@ -43,6 +46,10 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--time_limit", type=float, default=d.time_limit_s, help="seconds to reach the goal")
     p.add_argument("--noise_free", action="store_true", help="no observation noise and no pushes")
     p.add_argument("--out", help="output folder (default: eval_<protocol|noise_free> next to the checkpoint)")
+    p.add_argument("--compare", nargs=2, metavar="CHECKPOINT", help="evaluate two checkpoints on the same ladders "
+                   "and pushes (e.g. hook vs ball): [TASK:]FILE, the task from the file when it names one")
+    p.add_argument("--video", metavar="PATH.mp4", help="also film agent 0's climb, side view (needs [video]; "
+                   "with --compare PATH_a.mp4 and PATH_b.mp4)")
     a = p.parse_args(argv)
     if a.num_envs is None:
         a.num_envs = d.num_envs
@@ -81,39 +88,83 @@ def write_results(results: dict, summary: dict, p: evaluation.Protocol, out: Pat
                        f"{meta['task']}: success (%), {mode}, mean {100 * summary['mean_success_rate']:.1f}%")
 
 
-def main(argv=None) -> dict:
-    args = parse_args(argv)
-    cfgs = cli.task_cfgs(args)
-    if cfgs is None:
-        return {}
-    env_cfg, train_cfg = cfgs
-    if not hasattr(env_cfg, "ladder_starts"):
-        raise SystemExit(f"--task {args.task}: evaluation needs a ladder task (one with LadderEnv), e.g. ladder_teacher")
-    protocol = protocol_from_args(args)
-    experiment = args.experiment_name or train_cfg.experiment_name
-    path = Path(args.policy) if args.policy else cli.find_checkpoint(experiment, args.load_run, args.checkpoint)
+def checkpoint_task(spec: str, default: str) -> tuple[str, Path]:
+    """(task, file) of a [TASK:]FILE argument: the task given, else the one the checkpoint was trained for
+    (saved by train.py), else its run's config.json, else ``default``."""
+    task, _, name = spec.rpartition(":") if ":" in spec and not Path(spec).is_file() else ("", "", spec)
+    path = Path(name)
     if not path.is_file():
         raise FileNotFoundError(f"checkpoint {str(path)!r} does not exist")
+    if not task:
+        infos = torch.load(path, weights_only=False, map_location="cpu").get("infos") or {}
+        config = path.parent / "config.json"
+        task = infos.get("task") or (json.loads(config.read_text()).get("task") if config.is_file() else None) or default
+    return task, path
+
+
+def evaluate_one(task: str, path: Path, protocol: evaluation.Protocol, args, out: Path, video: str | None) -> dict:
+    """Builds the task's env for the protocol, rolls the checkpoint's policy out (filming agent 0 into
+    ``video``), writes the results."""
+    env_cfg, train_cfg = cli.task_cfgs(argparse.Namespace(**{**vars(args), "task": task, "list_tasks": False}))
+    if not hasattr(env_cfg, "ladder_starts"):
+        raise SystemExit(f"--task {task}: evaluation needs a ladder task (one with LadderEnv), e.g. ladder_teacher")
     evaluation.prepare_env_cfg(env_cfg, protocol)
-    cli.announce_build(args.task, env_cfg.env.num_envs, args.device)
-    env = make_env(args.task, env_cfg, device=args.device)
+    cli.announce_build(task, env_cfg.env.num_envs, args.device)
+    env = make_env(task, env_cfg, device=args.device)
     policy = load_policy(env, train_cfg, path)
     mode = "noise_free" if protocol.noise_free else "protocol"
-    out = Path(args.out) if args.out else path.parent / f"eval_{mode}"
-    print(f"evaluating {path} on {protocol.num_cells} cells x {protocol.agents_per_cell} agents "
+    print(f"evaluating {path} ({task}) on {protocol.num_cells} cells x {protocol.agents_per_cell} agents "
           f"({protocol.ladders_per_cell} ladders per cell, {mode}) on {env.device}")
+    recorder = None
+    if video:
+        from legged_ladder.utils.video import VideoRecorder
+        recorder = VideoRecorder(env, video)
     start = time.time()
-    results = evaluation.run_protocol(env, policy, protocol)
+    try:
+        results = evaluation.run_protocol(env, policy, protocol, on_step=recorder.capture if recorder else None)
+    finally:
+        if recorder is not None:
+            recorder.close()
     wall = time.time() - start
     summary = evaluation.summarize(results, protocol)
-    meta = {"task": args.task, "checkpoint": str(path), "mode": mode, "wall_time_s": round(wall, 1),
+    meta = {"task": task, "checkpoint": str(path), "mode": mode, "wall_time_s": round(wall, 1),
             "device": str(env.device), "command": " ".join(sys.argv)}
     write_results(results, summary, protocol, out, meta)
     best = max(summary["cells"], key=lambda c: c["success_rate"])
     print(f"success {100 * summary['mean_success_rate']:.1f}% ({mode}) over {protocol.num_cells} cells; best "
           f"{best['theta_deg']:g} deg / {best['radius_cm']:g} cm: {100 * best['success_rate']:.0f}%; "
           f"{wall:.0f} s; results in {out}")
-    return summary
+    return {**meta, **summary}
+
+
+def main(argv=None) -> dict:
+    args = parse_args(argv)
+    if args.list_tasks or not args.task:
+        cli.task_cfgs(args)  # lists the tasks (and exits without --task)
+        return {}
+    protocol = protocol_from_args(args)
+    mode = "noise_free" if protocol.noise_free else "protocol"
+    if args.compare:
+        (task_a, a), (task_b, b) = (checkpoint_task(spec, args.task) for spec in args.compare)
+        out = Path(args.out) if args.out else a.parent / f"compare_{mode}"
+        side = lambda tag: str(Path(args.video).with_stem(Path(args.video).stem + f"_{tag}")) if args.video else None
+        sa = evaluate_one(task_a, a, protocol, args, out / "a", side("a"))
+        sb = evaluate_one(task_b, b, protocol, args, out / "b", side("b"))
+        labels = (f"{task_a}: {a.name}", f"{task_b}: {b.name}")
+        evaluation.compare_heatmaps(sa, sb, protocol, out / "compare.png", labels)
+        diff = [ca["success_rate"] - cb["success_rate"] for ca, cb in zip(sa["cells"], sb["cells"])]
+        result = {"a": sa, "b": sb, "difference_per_cell": diff,
+                  "mean_difference": sa["mean_success_rate"] - sb["mean_success_rate"]}
+        (out / "compare.json").write_text(json.dumps(result, indent=2))
+        print(f"{labels[0]} minus {labels[1]}: {100 * result['mean_difference']:+.1f} points; {out / 'compare.png'}")
+        return result
+    _, train_cfg = cli.task_cfgs(args)  # an unknown task is a clear error before anything is built
+    experiment = args.experiment_name or train_cfg.experiment_name
+    path = Path(args.policy) if args.policy else cli.find_checkpoint(experiment, args.load_run, args.checkpoint)
+    if not path.is_file():
+        raise FileNotFoundError(f"checkpoint {str(path)!r} does not exist")
+    out = Path(args.out) if args.out else path.parent / f"eval_{mode}"
+    return evaluate_one(args.task, path, protocol, args, out, args.video)
 
 
 if __name__ == "__main__":

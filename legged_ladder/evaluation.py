@@ -141,8 +141,9 @@ def classify(success: torch.Tensor, terminated: torch.Tensor, rose: torch.Tensor
     return torch.where(success, torch.zeros_like(out), out)
 
 
-def run_protocol(env, policy, p: Protocol, progress: bool = True) -> dict[str, torch.Tensor]:
-    """Rolls every agent out once on its protocol ladder; returns per-agent results (CPU tensors)."""
+def run_protocol(env, policy, p: Protocol, progress: bool = True, on_step=None) -> dict[str, torch.Tensor]:
+    """Rolls every agent out once on its protocol ladder; returns per-agent results (CPU tensors).
+    ``on_step()`` runs after every step (a video recorder's capture)."""
     dev, n = env.device, env.num_envs
     ladders, cell, ladder_idx = sample_protocol_ladders(p, dev)
     env.terrain.fix_ladders(ladders)
@@ -168,6 +169,8 @@ def run_protocol(env, policy, p: Protocol, progress: bool = True) -> dict[str, t
             if t > 0 and t % every == 0 and t // every <= len(pushes):
                 env.sim.qvel[:, :2] += pushes[t // every - 1] * active[:, None]
             obs, _, dones, extras = env.step(policy(obs))
+            if on_step is not None:
+                on_step()
             now = (t + 1) * env.dt
             ended = dones & active
             terminated |= ended & ~extras["time_outs"]
@@ -226,25 +229,54 @@ def summarize(results: dict[str, torch.Tensor], p: Protocol) -> dict:
             "noise_free": p.noise_free}
 
 
-def heatmap(summary: dict, p: Protocol, path, title: str = "") -> None:
-    """Success rate per cell (theta x rung radius), as the paper's Fig. 5."""
+def _grid(summary: dict, p: Protocol) -> torch.Tensor:
+    return torch.tensor([c["success_rate"] for c in summary["cells"]]).reshape(len(p.thetas_deg), len(p.radii_cm))
+
+
+def _draw(ax, grid: torch.Tensor, p: Protocol, title: str, signed: bool = False):
+    """One theta x radius panel in percent (signed: a difference, on a diverging scale)."""
+    vmin, cmap = (-100, "coolwarm") if signed else (0, "viridis")
+    im = ax.imshow(100 * grid.numpy(), vmin=vmin, vmax=100, cmap=cmap, origin="lower", aspect="auto")
+    for i in range(grid.shape[0]):
+        for j in range(grid.shape[1]):
+            dark = abs(grid[i, j]) < 0.6 if not signed else abs(grid[i, j]) > 0.6
+            ax.text(j, i, f"{100 * grid[i, j]:+.0f}" if signed else f"{100 * grid[i, j]:.0f}", ha="center",
+                    va="center", color="w" if dark else "k")
+    ax.set_xticks(range(len(p.radii_cm)), [f"{r:g}" for r in p.radii_cm])
+    ax.set_yticks(range(len(p.thetas_deg)), [f"{t:g}" for t in p.thetas_deg])
+    ax.set_xlabel("rung radius (cm)")
+    ax.set_ylabel("ladder inclination (deg)")
+    ax.set_title(title, fontsize=9)
+    return im
+
+
+def _figure(ncols: int, p: Protocol):
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    grid = torch.tensor([c["success_rate"] for c in summary["cells"]]).reshape(len(p.thetas_deg), len(p.radii_cm))
-    fig, ax = plt.subplots(figsize=(max(5.0, 1.2 * len(p.radii_cm) + 2), 0.8 * len(p.thetas_deg) + 1.5))
-    im = ax.imshow(100 * grid.numpy(), vmin=0, vmax=100, cmap="viridis", origin="lower", aspect="auto")
-    for i in range(grid.shape[0]):
-        for j in range(grid.shape[1]):
-            ax.text(j, i, f"{100 * grid[i, j]:.0f}", ha="center", va="center", color="w" if grid[i, j] < 0.6 else "k")
-    ax.set_xticks(range(len(p.radii_cm)), [f"{r:g}" for r in p.radii_cm])
-    ax.set_yticks(range(len(p.thetas_deg)), [f"{t:g}" for t in p.thetas_deg])
-    ax.set_xlabel("rung radius (cm)")
-    ax.set_ylabel("ladder inclination (deg)")
-    ax.set_title(title or f"success (%), mean {100 * summary['mean_success_rate']:.1f}%", fontsize=9)
-    fig.colorbar(im, ax=ax, label="success (%)")
+    width = max(5.0, 1.2 * len(p.radii_cm) + 2)
+    return plt, plt.subplots(1, ncols, figsize=(width * ncols, 0.8 * len(p.thetas_deg) + 1.5), squeeze=False)
+
+
+def heatmap(summary: dict, p: Protocol, path, title: str = "") -> None:
+    """Success rate per cell (theta x rung radius), as the paper's Fig. 5."""
+    plt, (fig, axes) = _figure(1, p)
+    im = _draw(axes[0, 0], _grid(summary, p), p, title or f"success (%), mean {100 * summary['mean_success_rate']:.1f}%")
+    fig.colorbar(im, ax=axes[0, 0], label="success (%)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def compare_heatmaps(a: dict, b: dict, p: Protocol, path, labels: tuple[str, str]) -> None:
+    """Both grids and their difference (a - b, percentage points) side by side."""
+    plt, (fig, axes) = _figure(3, p)
+    ga, gb = _grid(a, p), _grid(b, p)
+    for ax, grid, label, s in ((axes[0, 0], ga, labels[0], a), (axes[0, 1], gb, labels[1], b)):
+        fig.colorbar(_draw(ax, grid, p, f"{label}: mean {100 * s['mean_success_rate']:.1f}%"), ax=ax)
+    fig.colorbar(_draw(axes[0, 2], ga - gb, p, "difference (points)", signed=True), ax=axes[0, 2])
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)

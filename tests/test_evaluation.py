@@ -132,3 +132,33 @@ def test_bad_inputs_get_clear_errors(tmp_path, log_root):
     with pytest.raises(ValueError, match=r"trained for anymal_d_rough\) takes 52 actor observations; this task.s actor gets 447"):
         evaluate.main(["--task=ladder_teacher", "--policy", str(rough / "slim.pt"), "--thetas", "90", "--radii",
                        "2.5", "--ladders", "1", "--num_envs", "1", "--device", "cpu", "--out", str(tmp_path / "e")])
+
+
+def test_compare_two_checkpoints_on_the_same_ladders_with_a_video(tmp_path, log_root):
+    pytest.importorskip("imageio")
+    from legged_ladder import train
+
+    hook = train.main(["--task=ladder_teacher", "--num_envs", "8", "--max_iterations", "1", "--device", "cpu",
+                       "train.num_steps_per_env=8"])
+    ball = train.main(["--task=ladder_teacher_ball", "--num_envs", "8", "--max_iterations", "1", "--device", "cpu",
+                       "train.num_steps_per_env=8"])
+    out, video = tmp_path / "cmp", tmp_path / "climb.mp4"
+    try:
+        result = evaluate.main(["--task=ladder_teacher", "--compare", str(hook / "slim.pt"), str(ball / "slim.pt"),
+                                "--thetas", "80", "--radii", "2.5", "3.0", "--ladders", "1", "--num_envs", "2",
+                                "--time_limit", "0.1", "--device", "cpu", "--noise_free", "--out", str(out),
+                                "--video", str(video)])
+    except RuntimeError as err:
+        if "offscreen rendering failed" in str(err):
+            pytest.skip(str(err))
+        raise
+    assert result["a"]["task"] == "ladder_teacher" and result["b"]["task"] == "ladder_teacher_ball"  # from the files
+    assert len(result["difference_per_cell"]) == 2
+    assert (out / "compare.png").is_file() and (out / "compare.json").is_file()
+    assert (out / "a" / "summary.json").is_file() and (out / "b" / "agents.csv").is_file()
+    a = [r.split(",")[2:7] for r in (out / "a" / "agents.csv").read_text().splitlines()[1:]]
+    b = [r.split(",")[2:7] for r in (out / "b" / "agents.csv").read_text().splitlines()[1:]]
+    assert a == b  # the same ladders for both
+    for tag in ("a", "b"):
+        clip = tmp_path / f"climb_{tag}.mp4"
+        assert clip.is_file() and clip.stat().st_size > 0
