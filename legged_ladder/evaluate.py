@@ -48,6 +48,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--out", help="output folder (default: eval_<protocol|noise_free> next to the checkpoint)")
     p.add_argument("--compare", nargs=2, metavar="CHECKPOINT", help="evaluate two checkpoints on the same ladders "
                    "and pushes (e.g. hook vs ball): [TASK:]FILE, the task from the file when it names one")
+    p.add_argument("--perturb", action="store_true", help="instead of the grid: rope pulls on the front-left "
+                   "foot, then the base, during an 80 deg climb (Fig. 6-7): perturbation.csv, foot_force.png, base.png")
     p.add_argument("--video", metavar="PATH.mp4", help="also film agent 0's climb, side view (needs [video]; "
                    "with --compare PATH_a.mp4 and PATH_b.mp4)")
     a = p.parse_args(argv)
@@ -163,8 +165,33 @@ def main(argv=None) -> dict:
     path = Path(args.policy) if args.policy else cli.find_checkpoint(experiment, args.load_run, args.checkpoint)
     if not path.is_file():
         raise FileNotFoundError(f"checkpoint {str(path)!r} does not exist")
+    if args.perturb:
+        return perturbation(args, path, Path(args.out) if args.out else path.parent / "perturbation")
     out = Path(args.out) if args.out else path.parent / f"eval_{mode}"
     return evaluate_one(args.task, path, protocol, args, out, args.video)
+
+
+def perturbation(args, path: Path, out: Path) -> dict:
+    """The rope-pull study on one 80 deg ladder (noise-free, agent 0 recorded)."""
+    q = evaluation.Perturbation(duration_s=min(evaluation.Perturbation.duration_s, args.time_limit))
+    p = evaluation.Protocol(thetas_deg=(q.theta_deg,), radii_cm=(q.radius_cm,), ladders_per_cell=1, num_envs=1,
+                            time_limit_s=q.duration_s, noise_free=True)
+    env_cfg, train_cfg = cli.task_cfgs(args)
+    evaluation.prepare_env_cfg(env_cfg, p)
+    env_cfg.domain_rand.external_force_base_n = env_cfg.domain_rand.external_torque_base_nm = 0.0
+    env_cfg.domain_rand.external_force_feet_n = 0.0
+    cli.announce_build(args.task, 1, args.device)
+    env = make_env(args.task, env_cfg, device=args.device)
+    policy = load_policy(env, train_cfg, path)
+    series = evaluation.run_perturbation(env, policy, q)
+    out.mkdir(parents=True, exist_ok=True)
+    with (out / "perturbation.csv").open("w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(evaluation.PERTURB_COLUMNS)
+        w.writerows([[f"{v:.5g}" for v in row.tolist()] for row in series])
+    plots = evaluation.perturbation_plots(series, q, out)
+    print(f"perturbation study of {path}: {len(series)} steps; {', '.join(str(p) for p in plots)}")
+    return {"steps": len(series), "files": [str(out / "perturbation.csv")] + [str(p) for p in plots]}
 
 
 if __name__ == "__main__":

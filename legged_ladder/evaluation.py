@@ -164,7 +164,7 @@ def run_protocol(env, policy, p: Protocol, progress: bool = True, on_step=None) 
     time_to_goal = torch.full((n,), math.nan, device=dev)
     first_contact = torch.full((n,), math.nan, device=dev)
     on_platform = torch.full((n,), math.nan, device=dev)
-    with torch.inference_mode():
+    with torch.no_grad():  # not inference_mode: the env stays usable (in place) afterwards
         for t in range(steps):
             if t > 0 and t % every == 0 and t // every <= len(pushes):
                 env.sim.qvel[:, :2] += pushes[t // every - 1] * active[:, None]
@@ -280,3 +280,94 @@ def compare_heatmaps(a: dict, b: dict, p: Protocol, path, labels: tuple[str, str
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
+
+
+@dataclass
+class Perturbation:
+    """The paper's rope-pull test (Fig. 6-7): during a climb of one ladder, a pull on the front-left foot,
+    then one on the base, each a constant force (world frame, N) over a window of time (s)."""
+
+    theta_deg: float = 80.0
+    radius_cm: float = 2.5
+    length_m: float = 2.0
+    duration_s: float = 12.0
+    foot_force_n: tuple[float, float, float] = (-60.0, 0.0, 0.0)  # away from the ladder
+    foot_window_s: tuple[float, float] = (3.0, 4.0)
+    base_force_n: tuple[float, float, float] = (-150.0, 0.0, 0.0)
+    base_window_s: tuple[float, float] = (7.0, 8.0)
+
+
+PERTURB_COLUMNS = ("t_s", "pull_foot_x_n", "pull_base_x_n", "lf_contact_fx_n", "lf_contact_fy_n", "lf_contact_fz_n",
+                   "base_x_m", "base_y_m", "base_z_m", "roll_rad", "pitch_rad", "yaw_rad")
+
+
+def run_perturbation(env, policy, q: Perturbation, progress: bool = True) -> torch.Tensor:
+    """Rolls out agent 0 (all agents share the ladder) with the two pulls; returns [steps, PERTURB_COLUMNS]."""
+    from legged_ladder.terrain.ladder import LadderParams, stack_params
+    from legged_ladder.utils.math import quat_to_mat
+
+    n, dev = env.num_envs, env.device
+    r = q.radius_cm / 100.0
+    lad = LadderParams(length_m=q.length_m, theta_deg=q.theta_deg, width_m=1.1, spacing_m=0.3, rung_major_m=r,
+                       rung_minor_m=r, platform_gap_m=max(min_platform_clearance_m(q.theta_deg), 0.1))
+    env.terrain.fix_ladders(stack_params([lad] * n, dev))
+    env.reset_worlds(torch.arange(n, device=dev))
+    obs = env.get_observations()
+    foot_f, base_f = torch.tensor(q.foot_force_n, device=dev), torch.tensor(q.base_force_n, device=dev)
+    rows, steps = [], int(math.ceil(q.duration_s / env.dt))
+    with torch.no_grad():  # not inference_mode: the env stays usable (in place) afterwards
+        for t in range(steps):
+            now = t * env.dt
+            on_foot = q.foot_window_s[0] <= now < q.foot_window_s[1]
+            on_base = q.base_window_s[0] <= now < q.base_window_s[1]
+            env.external_force_feet[0, 0] = foot_f if on_foot else 0.0  # LF is the first foot
+            env.external_wrench_base[0, :3] = base_f if on_base else 0.0
+            env.external_wrench_base[0, 3:] = 0.0
+            obs, _, dones, _ = env.step(policy(obs))
+            m = quat_to_mat(env.base_quat[:1])[0]
+            roll, pitch = torch.atan2(m[2, 1], m[2, 2]), torch.asin(-m[2, 0].clamp(-1, 1))
+            yaw = torch.atan2(m[1, 0], m[0, 0])
+            rows.append(torch.stack([torch.tensor(now + env.dt, device=dev), foot_f[0] * on_foot, base_f[0] * on_base,
+                                     *env.foot_contact_force[0, 0], *env.base_pos[0], roll, pitch, yaw]).cpu())
+            if progress and t % max(1, steps // 20) == 0:
+                print(f"\r  perturbation: {t + 1}/{steps} steps", end="", file=sys.stderr)
+            if bool(dones[0]):
+                break
+    if progress:
+        print(file=sys.stderr)
+    env.terrain.fix_ladders(None)
+    return torch.stack(rows)
+
+
+def perturbation_plots(series: torch.Tensor, q: Perturbation, out_dir) -> list:
+    """foot_force.png (the front-left foot's contact force) and base.png (base position and orientation),
+    the pull windows shaded; returns the paths."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from pathlib import Path
+
+    out = Path(out_dir)
+    col = {name: series[:, i].numpy() for i, name in enumerate(PERTURB_COLUMNS)}
+    paths = []
+    for name, groups in (("foot_force.png", [("force on the LF foot (N)", ("lf_contact_fx_n", "lf_contact_fy_n",
+                                                                              "lf_contact_fz_n"))]),
+                         ("base.png", [("base position (m)", ("base_x_m", "base_y_m", "base_z_m")),
+                                       ("base orientation (rad)", ("roll_rad", "pitch_rad", "yaw_rad"))])):
+        fig, axes = plt.subplots(len(groups), 1, figsize=(8, 2.6 * len(groups)), squeeze=False)
+        for ax, (label, names) in zip(axes[:, 0], groups):
+            for key in names:
+                ax.plot(col["t_s"], col[key], label=key)
+            for lo, hi, what in ((*q.foot_window_s, "foot pull"), (*q.base_window_s, "base pull")):
+                ax.axvspan(lo, hi, color="0.85", zorder=0)
+                ax.text(lo, ax.get_ylim()[1], what, fontsize=7, va="top")
+            ax.set_ylabel(label)
+            ax.legend(fontsize=7, loc="lower right")
+        axes[-1, 0].set_xlabel("time (s)")
+        fig.suptitle(f"rope pulls during a {q.theta_deg:g} deg climb", fontsize=9)
+        fig.tight_layout()
+        fig.savefig(out / name, dpi=110)
+        plt.close(fig)
+        paths.append(out / name)
+    return paths

@@ -162,3 +162,35 @@ def test_compare_two_checkpoints_on_the_same_ladders_with_a_video(tmp_path, log_
     for tag in ("a", "b"):
         clip = tmp_path / f"climb_{tag}.mp4"
         assert clip.is_file() and clip.stat().st_size > 0
+
+
+def test_rope_pulls_are_applied_in_their_windows_and_plotted(eval_env, tmp_path):
+    env, _ = eval_env
+    q = evaluation.Perturbation(duration_s=0.2, foot_window_s=(0.04, 0.1), base_window_s=(0.1, 0.16))
+    zero = torch.zeros(env.num_envs, 12)
+    series = evaluation.run_perturbation(env, lambda obs: zero, q, progress=False)
+    col = {name: series[:, i] for i, name in enumerate(evaluation.PERTURB_COLUMNS)}
+    t = col["t_s"] - env.dt  # the pull acts during the step that ends at t_s
+    in_foot = (t >= 0.04 - 1e-6) & (t < 0.1 - 1e-6)
+    assert (col["pull_foot_x_n"][in_foot] == -60).all() and (col["pull_foot_x_n"][~in_foot] == 0).all()
+    in_base = (t >= 0.1 - 1e-6) & (t < 0.16 - 1e-6)
+    assert (col["pull_base_x_n"][in_base] == -150).all() and (col["pull_base_x_n"][~in_base] == 0).all()
+    assert len(series) == 10 and torch.isfinite(series).all()
+    paths = evaluation.perturbation_plots(series, q, tmp_path)
+    assert [p.name for p in paths] == ["foot_force.png", "base.png"] and all(p.is_file() for p in paths)
+    assert env.terrain.fixed_ladders is None
+    env.reset_worlds(torch.arange(env.num_envs))
+
+
+def test_perturb_flag_writes_its_series(tmp_path, log_root):
+    from legged_ladder import train
+
+    run = train.main(["--task=ladder_teacher", "--num_envs", "8", "--max_iterations", "1", "--device", "cpu",
+                      "train.num_steps_per_env=8"])
+    out = tmp_path / "pull"
+    result = evaluate.main(["--task=ladder_teacher", "--policy", str(run / "slim.pt"), "--perturb", "--time_limit",
+                            "0.1", "--device", "cpu", "--out", str(out)])
+    assert result["steps"] == 5
+    header = (out / "perturbation.csv").read_text().splitlines()[0].split(",")
+    assert header == list(evaluation.PERTURB_COLUMNS)
+    assert (out / "foot_force.png").is_file() and (out / "base.png").is_file()
