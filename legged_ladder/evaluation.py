@@ -206,27 +206,32 @@ def run_protocol(env, policy, p: Protocol, progress: bool = True, on_step=None) 
     return {k: v.detach().cpu() for k, v in out.items()}
 
 
+def _speed_stats(speed: torch.Tensor) -> dict:
+    """Mean and std of climbing speeds (m/s, NaN = no climb) in m/s and in body lengths per second."""
+    from legged_ladder.robots.anymal_d import BODY_LENGTH_M
+
+    speed = speed[~speed.isnan()]
+    mean = float(speed.mean()) if len(speed) else None
+    std = float(speed.std()) if len(speed) > 1 else None
+    per_body = lambda v: None if v is None else v / BODY_LENGTH_M
+    return {"mean": mean, "std": std, "n": int(len(speed)), "mean_body_lengths_s": per_body(mean),
+            "std_body_lengths_s": per_body(std)}
+
+
 def summarize(results: dict[str, torch.Tensor], p: Protocol) -> dict:
     """Per-cell success rate, failure counts and climbing speed, and their means."""
     cells = []
     for c, (theta, radius) in enumerate(p.cells):
         mask = results["cell"] == c
         outcome = results["outcome"][mask]
-        speed = results["climb_speed_m_s"][mask]
-        speed = speed[~speed.isnan()]
         cells.append({
             "theta_deg": theta, "radius_cm": radius, "agents": int(mask.sum()),
             "success_rate": float((outcome == 0).float().mean()),
             "failures": {name: int((outcome == k + 1).sum()) for k, name in enumerate(FAILURES)},
-            "climb_speed_m_s": {"mean": float(speed.mean()) if len(speed) else None,
-                                "std": float(speed.std()) if len(speed) > 1 else None, "n": int(len(speed))},
+            "climb_speed_m_s": _speed_stats(results["climb_speed_m_s"][mask]),
         })
-    speed = results["climb_speed_m_s"]
-    speed = speed[~speed.isnan()]
     return {"mean_success_rate": sum(c["success_rate"] for c in cells) / len(cells), "cells": cells,
-            "climb_speed_m_s": {"mean": float(speed.mean()) if len(speed) else None,
-                                "std": float(speed.std()) if len(speed) > 1 else None, "n": int(len(speed))},
-            "noise_free": p.noise_free}
+            "climb_speed_m_s": _speed_stats(results["climb_speed_m_s"]), "noise_free": p.noise_free}
 
 
 def _grid(summary: dict, p: Protocol) -> torch.Tensor:

@@ -194,3 +194,12 @@ def test_perturb_flag_writes_its_series(tmp_path, log_root):
     header = (out / "perturbation.csv").read_text().splitlines()[0].split(",")
     assert header == list(evaluation.PERTURB_COLUMNS)
     assert (out / "foot_force.png").is_file() and (out / "base.png").is_file()
+
+
+def test_climbing_speed_in_meters_and_body_lengths():
+    p = Protocol(thetas_deg=(90.0,), radii_cm=(2.5,), ladders_per_cell=1, num_envs=3)
+    res = {"cell": torch.zeros(3, dtype=torch.long), "outcome": torch.tensor([0, 0, 1]),
+           "climb_speed_m_s": torch.tensor([0.43, 0.43, math.nan])}
+    speed = evaluation.summarize(res, p)["climb_speed_m_s"]
+    assert speed["n"] == 2 and speed["mean"] == pytest.approx(0.43)
+    assert speed["mean_body_lengths_s"] == pytest.approx(0.5)  # 0.43 m/s on a 0.86 m body

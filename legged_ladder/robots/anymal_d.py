@@ -29,6 +29,7 @@ VELOCITY_LIMIT_RAD_S = 8.5
 # Default standing pose (rad), ANYmal C/D convention: HAA 0, HFE +-0.4, KFE -+0.8 (front / hind).
 DEFAULT_JOINT_POS = {"HAA": (0.0, 0.0), "HFE": (0.4, -0.4), "KFE": (-0.8, 0.8)}
 SPAWN_BASE_HEIGHT_M = 0.62
+BODY_LENGTH_M = 0.86  # implied by the paper: 0.44 m/s climbing = 0.51 body lengths/s (shared/docs/anymal_d.md)
 # Soft joint position ranges (rad) of the left legs (HAA, HFE, KFE); right legs mirror HAA. HFE/KFE are
 # +-3 pi in the URDF: these are our assumption of what keeps the legs clear of the torso and of their
 # hard stops (HAA: the URDF's range). IPO's joint-position constraint and the gym action bounds use them.
