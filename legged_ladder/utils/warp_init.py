@@ -30,12 +30,12 @@ def init_warp() -> None:
             for fd in saved:
                 os.dup2(capture.fileno(), fd)
             wp.init()
-        finally:
+        finally:  # also when init fails: restore the fds and show what warp said
             for fd, copy in saved.items():
                 os.dup2(copy, fd)
                 os.close(copy)
-        capture.seek(0)
-        text = capture.read().decode(errors="replace")
-    kept = "".join(line for line in text.splitlines(keepends=True) if NO_DRIVER_LINE not in line)
-    if kept:
-        sys.stderr.write(kept)
+            capture.seek(0)
+            text = capture.read().decode(errors="replace")
+            kept = "".join(line for line in text.splitlines(keepends=True) if NO_DRIVER_LINE not in line)
+            if kept:
+                sys.stderr.write(kept)
