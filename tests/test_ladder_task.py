@@ -160,6 +160,17 @@ def test_violation_rates_count_the_steps_beyond_each_limit(teacher_env):
     log = env.extras["log"]
     assert (log["Metrics/violation_joint_position"].item(), log["Metrics/violation_joint_velocity"].item(),
             log["Metrics/violation_joint_torque"].item()) == (0.0, 0.25, 0.5)
+    assert log["Metrics/violation_joint_torque_ladder"].item() == 0.5  # world 0 is a ladder world
+    env.violation_steps[2] = torch.tensor([12.0, 0.0, 0.0])  # a rough world
+    env.episode_length_buf[2] = 12
+    env.extras = {"log": {}}
+    env._log_episodes(torch.tensor([0, 2]))
+    log = env.extras["log"]
+    assert log["Metrics/violation_joint_position"].item() == 0.5  # both worlds
+    assert log["Metrics/violation_joint_position_ladder"].item() == 0.0  # the ladder world alone
+    env.extras = {"log": {}}
+    env._log_episodes(torch.tensor([2]))
+    assert "Metrics/violation_joint_position_ladder" not in env.extras["log"]
     env.reset_idx(torch.arange(4))
     assert (env.violation_steps == 0).all()
 

@@ -317,3 +317,18 @@ def test_play_takes_a_checkpoint_file_and_the_viewer_needs_a_display(log_root, m
     with pytest.raises(RuntimeError, match="--viewer needs a display"):
         play.main(["--task=ladder_teacher", "--policy", str(run / "slim.pt"), "--num_envs", "1", "--max_steps", "1",
                    "--device", "cpu", "--viewer"])
+
+
+def test_curves_csv_gains_new_columns_without_losing_rows(tmp_path):
+    from legged_ladder.utils import curves
+
+    out = tmp_path / "old.csv"
+    old_header = curves.HEADER[:3]
+    out.write_text(",".join(old_header) + "\n0,0.1,0.2\n1,0.3,0.4\n")
+    assert curves.append_csv({1: {"goal_reached_rough": 9.0}, 2: {"goal_reached_rough": 0.5}}, out) == 1
+    lines = out.read_text().splitlines()
+    assert lines[0].split(",") == curves.HEADER and len(lines) == 4
+    assert lines[1].split(",")[:3] == ["0", "0.1", "0.2"] and lines[3].startswith("2,0.5")
+    (tmp_path / "alien.csv").write_text("step,loss\n0,1\n")
+    with pytest.raises(ValueError, match="has columns"):
+        curves.append_csv({}, tmp_path / "alien.csv")

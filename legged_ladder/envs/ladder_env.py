@@ -191,10 +191,14 @@ class LadderEnv(LeggedEnv):
         """Adds Metrics/violation_<cost>: the share of the ended episodes' steps that violate each limit."""
         super()._log_episodes(env_ids)
         steps = self.episode_length_buf[env_ids].clamp(min=1).float()[:, None]
-        rate = (self.violation_steps[env_ids] / steps).mean(0)
+        share = self.violation_steps[env_ids] / steps  # [m, costs]
         log = self.extras["log"]
-        for name, r in zip(COST_NAMES, rate):
+        for name, r in zip(COST_NAMES, share.mean(0)):
             log[f"Metrics/violation_{name}"] = r
+        on_ladder = self.terrain.is_ladder[env_ids] if self.terrain.has_ladders else None
+        if on_ladder is not None and on_ladder.any():  # do the soft joint ranges bind the climbing stances?
+            for name, r in zip(COST_NAMES, share[on_ladder].mean(0)):
+                log[f"Metrics/violation_{name}_ladder"] = r
         started = self.started_on_ladder[env_ids]
         if started.any():  # the reverse-curriculum starts, apart from the full climbs
             log["Metrics/goal_reached_ladder_start"] = self.goal_reached_ever[env_ids][started].float().mean()

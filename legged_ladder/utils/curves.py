@@ -25,6 +25,7 @@ COLUMNS = (
     ("violation_joint_position", "Metrics/violation_joint_position"),
     ("violation_joint_velocity", "Metrics/violation_joint_velocity"),
     ("violation_joint_torque", "Metrics/violation_joint_torque"),
+    ("violation_joint_position_ladder", "Metrics/violation_joint_position_ladder"),
     ("noise_std", "Policy/mean_std"),
     ("episode_length", "Train/mean_episode_length"),
     ("steps_per_s", "Perf/total_fps"),
@@ -59,11 +60,18 @@ def append_csv(rows: dict[int, dict[str, float]], path: str | Path) -> int:
         with path.open() as f:
             reader = csv.reader(f)
             header = next(reader)
-            if header != HEADER:
-                raise ValueError(f"{path} has columns {header}, expected {HEADER}")
-            for line in reader:
-                if line:
-                    last = max(last, int(line[0]))
+            lines = [line for line in reader if line]
+        if header != HEADER:
+            if not set(header) <= set(HEADER):
+                raise ValueError(f"{path} has columns {header}; this version writes {HEADER}")
+            # columns were added since the file was written: rewrite it with them (empty in old rows)
+            with path.open("w", newline="") as f:
+                writer = csv.writer(f)
+                writer.writerow(HEADER)
+                for line in lines:
+                    old = dict(zip(header, line))
+                    writer.writerow([old.get(name, "") for name in HEADER])
+        last = max((int(line[0]) for line in lines), default=-1)
     new = [it for it in sorted(rows) if it > last]
     path.parent.mkdir(parents=True, exist_ok=True)
     with path.open("a", newline="") as f:
