@@ -111,7 +111,8 @@ def sample_protocol_ladders(p: Protocol, device) -> tuple[LadderBatch, torch.Ten
 def prepare_env_cfg(env_cfg, p: Protocol) -> None:
     """The task's env config for the protocol: ladder worlds only, no curriculum, no starts from earlier
     states or on the ladder, episodes longer than the time limit, the protocol's pushes instead of the
-    task's, the task's observation noise unless noise-free."""
+    task's and no constant random forces, the task's observation noise model (none for the teacher)
+    unless noise-free."""
     env_cfg.env.num_envs = p.agents_per_cell * p.num_cells
     env_cfg.env.seed = p.seed
     env_cfg.env.episode_length_s = p.time_limit_s + 1.0
@@ -122,7 +123,9 @@ def prepare_env_cfg(env_cfg, p: Protocol) -> None:
         env_cfg.domain_rand.resume_previous_state_prob = 0.0
     if hasattr(env_cfg, "ladder_starts"):
         env_cfg.ladder_starts.prob = 0.0
-    env_cfg.noise.add_noise = not p.noise_free
+    env_cfg.noise.add_noise = env_cfg.noise.add_noise and not p.noise_free  # the teacher's is off
+    dr = env_cfg.domain_rand  # the protocol perturbs by pushes alone: no constant random forces
+    dr.external_force_base_n = dr.external_torque_base_nm = dr.external_force_feet_n = 0.0
 
 
 def push_schedule(p: Protocol, num_agents: int, dt: float) -> tuple[int, torch.Tensor]:
@@ -163,6 +166,8 @@ def run_protocol(env, policy, p: Protocol, progress: bool = True, on_step=None) 
     rose = torch.zeros(n, dtype=torch.bool, device=dev)
     time_to_goal = torch.full((n,), math.nan, device=dev)
     first_contact = torch.full((n,), math.nan, device=dev)
+    foot_on = torch.full((n, 4), math.nan, device=dev)  # each foot's first landing on the platform (s)
+    ended_ever = torch.zeros(n, dtype=torch.bool, device=dev)
     on_platform = torch.full((n,), math.nan, device=dev)
     with torch.no_grad():  # not inference_mode: the env stays usable (in place) afterwards
         for t in range(steps):
@@ -179,20 +184,24 @@ def run_protocol(env, policy, p: Protocol, progress: bool = True, on_step=None) 
             feet = env.sim.xpos[:, env.foot_ids]
             sole_z = feet[..., 2] - env.sole_offset_m if hasattr(env, "sole_offset_m") else feet[..., 2]
             up = env.foot_contact & (sole_z > FLOOR_CLEARANCE_M)
-            first_contact = torch.where(alive & up.any(-1) & first_contact.isnan(), now, first_contact)
-            all_on = (env.foot_contact & (feet[..., 0] > plat_edge[:, None])
-                      & (sole_z > plat_top[:, None] - FLOOR_CLEARANCE_M)).all(-1)
-            on_platform = torch.where(alive & all_on & on_platform.isnan(), now, on_platform)
+            ended_ever |= dones
+            watch = alive | (success & ~ended_ever)  # successes are watched on until their feet land
+            first_contact = torch.where(watch & up.any(-1) & first_contact.isnan(), now, first_contact)
+            landed = env.foot_contact & (feet[..., 0] > plat_edge[:, None]) & \
+                (sole_z > plat_top[:, None] - FLOOR_CLEARANCE_M)
+            foot_on = torch.where(watch[:, None] & landed & foot_on.isnan(), now, foot_on)
+            on_platform = foot_on.amax(-1)  # the last foot's first landing (NaN until all four landed)
             rose |= alive & (env.base_pos[:, 2] - start_z >= first_rung)
             reached = alive & env.at_goal
             time_to_goal = torch.where(reached, now, time_to_goal)
             success |= reached
             active &= ~(ended | reached)
+            watching = success & on_platform.isnan() & ~ended_ever
             if progress and (t % max(1, steps // 20) == 0 or t == steps - 1):
                 done = n - int(active.sum())
                 bar = "#" * int(20 * (t + 1) / steps)
                 print(f"\r  [{bar:<20}] {t + 1}/{steps} steps, {done}/{n} agents resolved", end="", file=sys.stderr)
-            if not active.any():
+            if not (active.any() or watching.any()):
                 break
     if progress:
         print(file=sys.stderr)

@@ -61,7 +61,9 @@ class EnvStateOnPolicyRunner(OnPolicyRunner):
         saved["iter"] = self.current_learning_iteration
         saved["learning_rate"] = float(self.alg.learning_rate)
         saved["infos"] = self._infos(None) if infos is None else infos
-        torch.save(_to_cpu(saved), path)  # loads on any machine, also without map_location
+        tmp = f"{path}.tmp"
+        torch.save(_to_cpu(saved), tmp)  # CPU tensors: loads on any machine, also without map_location
+        os.replace(tmp, path)  # atomic: an interrupted save never leaves a truncated slim.pt
 
     def load(self, path: str, load_cfg: dict | None = None, strict: bool = True,
              map_location: str | None = None, weights_only: bool = False) -> dict:

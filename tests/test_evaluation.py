@@ -93,6 +93,7 @@ def test_success_rule_on_scripted_rollouts(eval_env):
     names = [evaluation.OUTCOMES[i] for i in res["outcome"]]
     assert names == ["tipped_over", "success", "timed_out_below_first_rung", "timed_out_below_first_rung"]
     assert res["time_to_goal_s"][1].item() == pytest.approx(3 * env.dt)
+    assert math.isfinite(res["climb_speed_m_s"][1].item())  # its feet landed on the platform after the goal
     assert res["time_to_goal_s"][[0, 2, 3]].isnan().all()
     summary = evaluation.summarize(res, p)
     assert [c["success_rate"] for c in summary["cells"]] == [0.5, 0.0]

@@ -236,3 +236,52 @@ def test_ladder_starts_are_drawn_on_riser_worlds_and_logged_apart(staircase_env)
         cur.level[:] = saved_levels
         env.reset_idx(torch.arange(8))
     assert not env.started_on_ladder.any()
+
+
+def test_risers_only_where_a_board_fits_under_every_rung():
+    r = LadderRanges(risers_until_progress=1.0, riser_rungs=3)
+    b = _sample(0.9, ranges=r)
+    assert b.risers.any() and (b.num_rungs[b.risers] <= 3).all()
+    with pytest.raises(ValueError, match="riser_rungs=12 in"):
+        LadderRanges(riser_rungs=12)
+
+
+def test_overrides_are_checked_by_the_ladder_ranges():
+    from legged_ladder.utils.config import apply_overrides
+    from legged_ladder.utils.registry import get_cfgs
+
+    cfg, _ = get_cfgs("ladder_teacher")
+    with pytest.raises(ValueError, match="must lie in"):
+        apply_overrides(cfg, ["terrain.ladder.theta_deg=(0.0, 90.0)"])
+    cfg, _ = get_cfgs("ladder_teacher")
+    with pytest.raises(ValueError, match="expected 3 values"):
+        apply_overrides(cfg, ["constraints.joint_pos_lower_rad=(-0.7, -1.6)"])
+
+
+def test_a_resumed_episode_measures_its_climb_from_the_original_start(staircase_env):
+    env = staircase_env
+    env.reset_worlds(torch.arange(8))
+    start = env.start_base_z[0].item()
+    env.snapshot_qpos[0] = env.sim.qpos[0]
+    env.snapshot_qpos[0, 2] = start + 0.5  # the snapshot is half a metre up the ladder
+    env.snapshot_valid[0] = True
+    env.episode_length_buf[0] = env.episode_steps[0] = 5
+    prob = env.cfg.domain_rand.resume_previous_state_prob
+    env.cfg.domain_rand.resume_previous_state_prob = 1.0
+    try:
+        env.reset_idx(torch.tensor([0]))
+    finally:
+        env.cfg.domain_rand.resume_previous_state_prob = prob
+    assert env.start_base_z[0].item() == pytest.approx(start)
+    assert env.height_gained(torch.tensor([0])).item() == pytest.approx(0.5, abs=1e-5)
+    env.reset_worlds(torch.arange(8))
+
+
+def test_blown_up_worlds_are_not_scored(staircase_env):
+    env = staircase_env
+    env.episode_length_buf[:] = env.episode_steps[:] = 10
+    env.bad_buf[:] = False
+    env.bad_buf[3] = True
+    assert env._scored(torch.arange(8)).tolist() == [True] * 3 + [False] + [True] * 4
+    env.bad_buf[:] = False
+    env.reset_worlds(torch.arange(8))

@@ -155,14 +155,14 @@ def test_violation_rates_count_the_steps_beyond_each_limit(teacher_env):
     ended = env.episode_length_buf == 0  # worlds that reset in this step start a new count
     assert (steps[~ended, 2] == 1).all()
     env.violation_steps[0] = torch.tensor([0.0, 3.0, 6.0])
-    env.episode_length_buf[0] = 12
+    env.episode_steps[0] = env.episode_length_buf[0] = 12
     env._log_episodes(torch.tensor([0]))
     log = env.extras["log"]
     assert (log["Metrics/violation_joint_position"].item(), log["Metrics/violation_joint_velocity"].item(),
             log["Metrics/violation_joint_torque"].item()) == (0.0, 0.25, 0.5)
     assert log["Metrics/violation_joint_torque_ladder"].item() == 0.5  # world 0 is a ladder world
     env.violation_steps[2] = torch.tensor([12.0, 0.0, 0.0])  # a rough world
-    env.episode_length_buf[2] = 12
+    env.episode_steps[2] = env.episode_length_buf[2] = 12
     env.extras = {"log": {}}
     env._log_episodes(torch.tensor([0, 2]))
     log = env.extras["log"]

@@ -190,7 +190,7 @@ class LadderEnv(LeggedEnv):
     def _log_episodes(self, env_ids: torch.Tensor) -> None:
         """Adds Metrics/violation_<cost>: the share of the ended episodes' steps that violate each limit."""
         super()._log_episodes(env_ids)
-        steps = self.episode_length_buf[env_ids].clamp(min=1).float()[:, None]
+        steps = self.episode_steps[env_ids].clamp(min=1).float()[:, None]  # simulated steps (violations counted)
         share = self.violation_steps[env_ids] / steps  # [m, costs]
         log = self.extras["log"]
         for name, r in zip(COST_NAMES, share.mean(0)):
@@ -217,9 +217,10 @@ class LadderEnv(LeggedEnv):
         if not first and dr.resume_previous_state_prob > 0:
             resume = (torch.rand(len(env_ids), device=self.device, generator=self.gen) < dr.resume_previous_state_prob)
             resume &= self.snapshot_valid[env_ids]
+        self._end_episodes(env_ids)  # once for all (logging the two groups apart overwrote the first's metrics)
         fresh, cont = env_ids[~resume], env_ids[resume]
         if len(fresh):
-            super().reset_idx(fresh)
+            self._begin_episodes(fresh)
         if len(cont):
             self._resume_previous_state(cont)
         self.snapshot_valid[env_ids] = False
@@ -296,14 +297,17 @@ class LadderEnv(LeggedEnv):
 
     def _resume_previous_state(self, env_ids: torch.Tensor) -> None:
         """Same terrain and goal; the robot restarts from its snapshot with randomized base and joint
-        velocities. The curriculum still scores the episode that ended."""
+        velocities (its episode was ended and scored already). The climb is still measured from where the
+        original episode started, so a robot resumed high on a ladder is not taken for one that climbed
+        nothing."""
         dr, m = self.cfg.domain_rand, len(env_ids)
-        self._end_episodes(env_ids)
         rand = lambda *s: torch.rand(*s, device=self.device, generator=self.gen) * 2 - 1
         qpos, qvel = self.snapshot_qpos[env_ids].clone(), self.snapshot_qvel[env_ids].clone()
         qvel[:, :3] += dr.resume_lin_vel_noise_m_s * rand(m, 3)
         qvel[:, 6:] += dr.resume_joint_vel_noise_rad_s * rand(m, 12)
+        start_z = self.start_base_z[env_ids].clone()
         self._start_episodes(env_ids, qpos, qvel)
+        self.start_base_z[env_ids] = start_z
 
     # ---------------------------------------------------------------------------- observations
     def _obs_joint_vel_history(self):

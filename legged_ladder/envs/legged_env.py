@@ -265,7 +265,9 @@ class LeggedEnv(TableIRewards, VecEnv):
         ids = slice(None) if env_ids is None else env_ids
         self.joint_acc[ids] = (self.joint_vel[ids] - self.last_joint_vel[ids]) / self.dt
         self.last_joint_vel[ids] = self.joint_vel[ids]
-        self.max_base_z[ids] = torch.fmax(self.max_base_z[ids], self.base_pos[ids, 2])  # fmax: NaN of a bad world
+        higher = torch.fmax(self.max_base_z[ids], self.base_pos[ids, 2])
+        self.max_base_z[ids] = torch.where(self.bad_buf[ids], self.max_base_z[ids], higher)  # a blown-up world's
+        # state is garbage (or NaN): it must not count as climbing
 
     def _check_termination(self, bad_worlds: torch.Tensor) -> None:
         tipped = self.inclination > TERMINATION_ANGLE_RAD  # beyond 100 deg of pitch or roll
@@ -311,6 +313,10 @@ class LeggedEnv(TableIRewards, VecEnv):
         if len(env_ids) == 0:
             return
         self._end_episodes(env_ids)
+        self._begin_episodes(env_ids)
+
+    def _begin_episodes(self, env_ids: torch.Tensor) -> None:
+        """New goals, terrain and spawn states for ``env_ids`` (their episodes were ended already)."""
         c = self.cfg.commands
         spawn_yaw, self.goal_pos_w[env_ids], self.goal_yaw[env_ids] = self.terrain.reset(
             env_ids, c.goal_distance_m, c.goal_base_height_m)
@@ -341,7 +347,7 @@ class LeggedEnv(TableIRewards, VecEnv):
     def _scored(self, env_ids: torch.Tensor) -> torch.Tensor:
         """Which ending episodes the curriculum scores: those simulated from their start."""
         steps = self.episode_steps[env_ids]
-        return (steps > 0) & (steps == self.episode_length_buf[env_ids])
+        return (steps > 0) & (steps == self.episode_length_buf[env_ids]) & ~self.bad_buf[env_ids]
 
     def height_gained(self, env_ids: torch.Tensor) -> torch.Tensor:
         """The most the base rose above its start height in the current episode of ``env_ids`` (m)."""

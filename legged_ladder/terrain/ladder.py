@@ -143,9 +143,9 @@ class LadderRanges:
                              f"{self.spacing_m}")
         if min(self.spacing_m) <= 2 * max(self.rung_major_m[1], self.rung_minor_m):
             raise ValueError(f"ladder.spacing_m={self.spacing_m} must exceed the rung diameter")
-        if self.risers_until_progress < 0 or self.riser_rungs < 0:
-            raise ValueError(f"ladder.risers_until_progress={self.risers_until_progress} and riser_rungs="
-                             f"{self.riser_rungs} must be >= 0")
+        if self.risers_until_progress < 0 or not 0 <= self.riser_rungs < self.max_rungs:
+            raise ValueError(f"ladder.risers_until_progress={self.risers_until_progress} must be >= 0 and "
+                             f"riser_rungs={self.riser_rungs} in [0, max_rungs={self.max_rungs})")
 
     @property
     def has_risers(self) -> bool:
@@ -247,12 +247,13 @@ def sample_ladders(ranges: LadderRanges, progress: torch.Tensor, gen: torch.Gene
     spacing_hi = lerp((ranges.spacing_easy_max_m, ranges.spacing_m[1]), p)
     spacing = ranges.spacing_m[0] + (spacing_hi - ranges.spacing_m[0]) * u()
     gap_lo = min_platform_clearance_m(theta, ranges.clearance_at_90_m)
-    if ranges.has_risers:
-        risers = u() < 1.0 - p / ranges.risers_until_progress
+    length = torch.maximum(length, spacing * 1.01 + 1e-3)
+    if ranges.has_risers:  # and only where a board fits under every rung
+        risers = (u() < 1.0 - p / ranges.risers_until_progress) & (num_rungs(length, spacing) <= ranges.riser_rungs)
     else:
         risers = torch.zeros(m, dtype=torch.bool, device=dev)
     return LadderBatch(
-        length_m=torch.maximum(length, spacing * 1.01 + 1e-3), theta_deg=theta, width_m=lerp(ranges.width_m, u()),
+        length_m=length, theta_deg=theta, width_m=lerp(ranges.width_m, u()),
         spacing_m=spacing, rung_major_m=lerp(ranges.rung_major_m, p),
         rung_minor_m=torch.full((m,), ranges.rung_minor_m, device=dev),
         platform_gap_m=gap_lo + (MAX_PLATFORM_GAP_M - gap_lo) * u(), foot_x_m=lerp(ranges.foot_x_m, u()),

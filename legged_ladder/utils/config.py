@@ -51,6 +51,18 @@ def apply_override(cfg: Any, path: str, value: Any) -> None:
             raise KeyError(f"unknown config key {path!r}: {where} is a value, not a section")
 
 
+UNIT_SUFFIXES = ("_m", "_rad", "_deg", "_n", "_nm", "_kg", "_s", "_m_s", "_rad_s", "_cm")
+
+
+def revalidate(cfg: Any) -> None:
+    """Runs the ``__post_init__`` checks of every dataclass in ``cfg`` again (after overrides changed it)."""
+    if dataclasses.is_dataclass(cfg):
+        for f in dataclasses.fields(cfg):
+            revalidate(getattr(cfg, f.name))
+        if hasattr(cfg, "__post_init__"):
+            cfg.__post_init__()
+
+
 def _checked(path: str, old: Any, value: Any) -> Any:
     """``value`` for a field whose default is ``old``, converted where that is lossless (int -> float,
     list -> tuple); a value of another type, or a tuple of another length, is an error naming the key."""
@@ -78,7 +90,8 @@ def _checked(path: str, old: Any, value: Any) -> Any:
     if isinstance(old, (tuple, list)):
         if not isinstance(value, (tuple, list)):
             fail(f"expected a sequence like {tuple(old)!r}")
-        if isinstance(old, tuple) and len(old) == 2 and len(value) != 2:
+        unit = path.rsplit(".", 1)[-1].endswith(UNIT_SUFFIXES)  # a physical tuple: (lo, hi), (x, y, z), ...
+        if isinstance(old, tuple) and (len(old) == 2 or unit) and len(value) != len(old):
             fail(f"expected {len(old)} values like {tuple(old)!r}")
         if old and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in old):
             if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
@@ -116,3 +129,5 @@ def apply_overrides(cfg: Any, overrides: list[str]) -> None:
             raise ValueError(f"config override {item!r} must look like section.key=value")
         path, text = item.split("=", 1)
         apply_override(cfg, path.strip(), _parse_value(text.strip()))
+    if overrides:
+        revalidate(cfg)  # e.g. LadderRanges checks its ranges
