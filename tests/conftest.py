@@ -66,3 +66,19 @@ def teacher_env():
     cfg, _ = get_cfgs("ladder_teacher")
     cfg.terrain.ladder_fraction = 0.5
     return make_env("ladder_teacher", cfg, num_envs=4, device="cpu")
+
+
+@pytest.fixture
+def resume_world():
+    """resume_world(env, world): ends that world's episode and restarts it from its snapshot (the paper's
+    "start from the previous episode"), whatever resume_previous_state_prob says."""
+    def resume(env, world: int) -> None:
+        prob = env.cfg.domain_rand.resume_previous_state_prob
+        env.snapshot_valid[world] = True
+        env.cfg.domain_rand.resume_previous_state_prob = 1.0
+        try:
+            env.reset_idx(torch.tensor([world]))
+        finally:
+            env.cfg.domain_rand.resume_previous_state_prob = prob
+
+    return resume

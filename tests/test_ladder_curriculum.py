@@ -258,20 +258,14 @@ def test_overrides_are_checked_by_the_ladder_ranges():
         apply_overrides(cfg, ["constraints.joint_pos_lower_rad=(-0.7, -1.6)"])
 
 
-def test_a_resumed_episode_measures_its_climb_from_the_original_start(staircase_env):
+def test_a_resumed_episode_measures_its_climb_from_the_original_start(staircase_env, resume_world):
     env = staircase_env
     env.reset_worlds(torch.arange(8))
     start = env.start_base_z[0].item()
     env.snapshot_qpos[0] = env.sim.qpos[0]
     env.snapshot_qpos[0, 2] = start + 0.5  # the snapshot is half a metre up the ladder
-    env.snapshot_valid[0] = True
     env.episode_length_buf[0] = env.episode_steps[0] = 5
-    prob = env.cfg.domain_rand.resume_previous_state_prob
-    env.cfg.domain_rand.resume_previous_state_prob = 1.0
-    try:
-        env.reset_idx(torch.tensor([0]))
-    finally:
-        env.cfg.domain_rand.resume_previous_state_prob = prob
+    resume_world(env, 0)
     assert env.start_base_z[0].item() == pytest.approx(start)
     assert env.height_gained(torch.tensor([0])).item() == pytest.approx(0.5, abs=1e-5)
     env.reset_worlds(torch.arange(8))

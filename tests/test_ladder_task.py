@@ -232,19 +232,13 @@ def test_randomization_stays_in_its_ranges(teacher_env):
     assert (env.external_force_feet.abs() <= dr.external_force_feet_n).all()
 
 
-def test_resets_can_resume_the_previous_episode(teacher_env):
+def test_resets_can_resume_the_previous_episode(teacher_env, resume_world):
     env = teacher_env
     env.snapshot_qpos[0] = env.sim.qpos[0]
     env.snapshot_qpos[0, 0] += 0.3  # a recognizable snapshot
-    env.snapshot_valid[0] = True
     env.episode_length_buf[0] = 5
     goal = env.goal_pos_w[0].clone()
-    prob = env.cfg.domain_rand.resume_previous_state_prob
-    env.cfg.domain_rand.resume_previous_state_prob = 1.0
-    try:
-        env.reset_idx(torch.tensor([0]))
-    finally:
-        env.cfg.domain_rand.resume_previous_state_prob = prob
+    resume_world(env, 0)
     torch.testing.assert_close(env.sim.qpos[0], env.snapshot_qpos[0])
     torch.testing.assert_close(env.goal_pos_w[0], goal)  # same terrain and goal
     assert env.episode_length_buf[0] == 0 and not env.snapshot_valid[0]
