@@ -25,11 +25,10 @@ from pathlib import Path
 if __package__ in (None, ""):  # run as a file path: make the repository importable
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-import torch
-
 from legged_ladder import evaluation
 from legged_ladder.utils import cli
 from legged_ladder.utils.registry import make_env, make_runner
+from rsl_rl_ext.runners import read_checkpoint
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -95,25 +94,28 @@ def checkpoint_task(spec: str, default: str) -> tuple[str, Path]:
     (saved by train.py), else its run's config.json, else ``default``."""
     task, _, name = spec.rpartition(":") if ":" in spec and not Path(spec).is_file() else ("", "", spec)
     path = Path(name)
-    if not path.is_file():
-        raise FileNotFoundError(f"checkpoint {str(path)!r} does not exist")
+    infos = read_checkpoint(path, "cpu").get("infos") or {}  # a missing or broken file: an error naming it
     if not task:
-        infos = torch.load(path, weights_only=False, map_location="cpu").get("infos") or {}
         config = path.parent / "config.json"
         task = infos.get("task") or (json.loads(config.read_text()).get("task") if config.is_file() else None) or default
     return task, path
 
 
-def evaluate_one(task: str, path: Path, protocol: evaluation.Protocol, args, out: Path, video: str | None) -> dict:
-    """Builds the task's env for the protocol, rolls the checkpoint's policy out (filming agent 0 into
-    ``video``), writes the results."""
+def protocol_env(task: str, path: Path, protocol: evaluation.Protocol, args):
+    """(env, policy): the task's env prepared for ``protocol`` and the checkpoint's inference policy."""
     env_cfg, train_cfg = cli.task_cfgs(argparse.Namespace(**{**vars(args), "task": task, "list_tasks": False}))
     if not hasattr(env_cfg, "ladder_starts"):
         raise SystemExit(f"--task {task}: evaluation needs a ladder task (one with LadderEnv), e.g. ladder_teacher")
     evaluation.prepare_env_cfg(env_cfg, protocol)
     cli.announce_build(task, env_cfg.env.num_envs, args.device)
     env = make_env(task, env_cfg, device=args.device)
-    policy = load_policy(env, train_cfg, path)
+    return env, load_policy(env, train_cfg, path)
+
+
+def evaluate_one(task: str, path: Path, protocol: evaluation.Protocol, args, out: Path, video: str | None) -> dict:
+    """Builds the task's env for the protocol, rolls the checkpoint's policy out (filming agent 0 into
+    ``video``), writes the results."""
+    env, policy = protocol_env(task, path, protocol, args)
     mode = "noise_free" if protocol.noise_free else "protocol"
     print(f"evaluating {path} ({task}) on {protocol.num_cells} cells x {protocol.agents_per_cell} agents "
           f"({protocol.ladders_per_cell} ladders per cell, {mode}) on {env.device}")
@@ -176,13 +178,7 @@ def perturbation(args, path: Path, out: Path) -> dict:
     q = evaluation.Perturbation(duration_s=min(evaluation.Perturbation.duration_s, args.time_limit))
     p = evaluation.Protocol(thetas_deg=(q.theta_deg,), radii_cm=(q.radius_cm,), ladders_per_cell=1, num_envs=1,
                             time_limit_s=q.duration_s, noise_free=True)
-    env_cfg, train_cfg = cli.task_cfgs(args)
-    evaluation.prepare_env_cfg(env_cfg, p)
-    env_cfg.domain_rand.external_force_base_n = env_cfg.domain_rand.external_torque_base_nm = 0.0
-    env_cfg.domain_rand.external_force_feet_n = 0.0
-    cli.announce_build(args.task, 1, args.device)
-    env = make_env(args.task, env_cfg, device=args.device)
-    policy = load_policy(env, train_cfg, path)
+    env, policy = protocol_env(args.task, path, p, args)
     series = evaluation.run_perturbation(env, policy, q)
     out.mkdir(parents=True, exist_ok=True)
     with (out / "perturbation.csv").open("w", newline="") as f:

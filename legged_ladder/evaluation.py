@@ -5,12 +5,13 @@ Per cell, ``ladders_per_cell`` ladders with L_len U(1, 3) m, L_width U(1.0, 1.25
 and cylindrical rungs; the agents of a cell share its ladders round-robin. An agent succeeds when its base
 reaches the goal on the platform (within the task's goal radius) before it tips over and within
 ``time_limit_s`` (15 s). The protocol adds pushes, planar base velocity offsets drawn from N(0, 1 m/s) every
-5 s, and the task's observation noise; ``noise_free`` removes both. Same seed, same ladders and pushes.
+5 s, and keeps the task's observation noise model (none for the noiseless teacher); ``noise_free`` removes
+both. Same seed, same ladders and pushes.
 
 Failures: ``tipped_over`` (terminated without having risen above the first rung), ``fell_off_ladder``
 (terminated after rising above it), ``timed_out_below_first_rung`` and ``timed_out_on_ladder``.
 Climbing speed of a success: ladder length over the time from the first foot contact above the floor to
-all four feet on the platform.
+the last foot's first landing on the platform.
 """
 
 from __future__ import annotations

@@ -7,7 +7,6 @@ terms, sizes and scales; action scale, default joint positions, joint order, con
 
 from __future__ import annotations
 
-import dataclasses
 import json
 from pathlib import Path
 

@@ -103,21 +103,25 @@ def main(argv=None) -> Path:
         # theirs in step every 10 s from then on; the cut first episodes move no level (LeggedEnv._end_episodes)
         runner.learn(num_learning_iterations=train_cfg.max_iterations, init_at_random_ep_len=True)
     except (KeyboardInterrupt, Terminated) as stop:
-        signal.signal(signal.SIGTERM, signal.SIG_IGN)  # schedulers often send a second one: finish the save
-        path = log_dir / f"model_{runner.current_learning_iteration}.pt"
-        runner.save(str(path))
+        path = _save_on_stop(runner, log_dir)
         print(f"\n{'terminated (SIGTERM)' if isinstance(stop, Terminated) else 'interrupted'}: saved {path}")
     except Exception:
-        signal.signal(signal.SIGTERM, signal.SIG_IGN)
-        path = log_dir / f"model_{runner.current_learning_iteration}.pt"
         runner.write_slim = False  # keep slim.pt, the last good state, from weights an error may have spoilt
-        runner.save(str(path))  # training cannot go on: keep what it learned, then show the error
+        path = _save_on_stop(runner, log_dir)  # training cannot go on: keep what it learned, then show the error
         print(f"\ntraining stopped by an error: saved {path} (slim.pt kept from the last regular save)",
               file=sys.stderr)
         raise
     finally:
         signal.signal(signal.SIGTERM, previous)
     return log_dir
+
+
+def _save_on_stop(runner, log_dir: Path) -> Path:
+    """The checkpoint of the iteration reached; a second SIGTERM (schedulers often send one) waits."""
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    path = log_dir / f"model_{runner.current_learning_iteration}.pt"
+    runner.save(str(path))
+    return path
 
 
 def logger_cfg(name: str, project: str):

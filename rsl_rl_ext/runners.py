@@ -89,7 +89,6 @@ class EnvStateOnPolicyRunner(OnPolicyRunner):
             self.env.load_state_dict(infos["env_state"])
         return infos
 
-
     def check_observation_size(self, loaded: dict, path: str) -> None:
         """A checkpoint whose actor takes another number of observations than this env's actor gets is an
         error naming the file, the task it was trained for and both layouts."""

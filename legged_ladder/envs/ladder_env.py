@@ -251,9 +251,10 @@ class LadderEnv(LeggedEnv):
         s, ik, m, dev = self.cfg.ladder_starts, self.leg_ik, len(env_ids), self.device
         rand = lambda: torch.rand(m, device=dev, generator=self.gen)
         lad = self.terrain.ladder
-        front, _, plat_edge = lad.tread_edges(env_ids)
+        treads = lad.tread_edges(env_ids)
+        front, _, plat_edge = treads
         edges = torch.cat([front, plat_edge[:, None]], -1)  # [m, r + 1]
-        default = torch.tensor(anymal_d.default_joint_pos(), dtype=torch.float32, device=dev).reshape(4, 3)
+        default = self.default_joint_pos.reshape(4, 3)
         stance = ik.forward(default[:, 1], default[:, 2])  # [4, 2] default foot centres (base x, z)
         reach = stance[:, 0].max()
         lo = front[:, 0] - reach + s.edge_margin_m  # front feet on the first tread
@@ -268,7 +269,7 @@ class LadderEnv(LeggedEnv):
             close = (near > -s.riser_gap_m) & (near < s.edge_margin_m)  # on the edge or the shank at the riser
             shift = torch.where(close, s.edge_margin_m - near, torch.zeros_like(near)).sum(-1)
             foot_x = foot_x + shift  # onto the upper tread, clear of the edge
-            h = lad.staircase_height(env_ids, foot_x)
+            h = lad.staircase_height(env_ids, foot_x, treads)
             rise = h[:, :2].mean(-1) - h[:, 2:].mean(-1)
             run = foot_x[:, :2].mean(-1) - foot_x[:, 2:].mean(-1)
             pitch = (s.pitch_fraction * torch.atan2(rise, run)).clamp(-max_pitch, max_pitch)

@@ -110,8 +110,9 @@ class LadderRanges:
     major semi-axis is lerp(easy, hard, p) (a cylinder at p = 1).
 
     The easy end is ours (the paper trains on 1-3 m, 60-90 deg ladders but gives no curriculum): at p = 0 a
-    30 deg, 0.4 m ladder has one rung 0.13-0.14 m up and a 0.2 m platform, a step that rough-terrain
-    walking already masters; the 60-90 deg / 1-3 m ladders of the paper come from p = 0.5 on. Risers
+    30 deg, 0.4 m ladder has one rung (its top 0.15-0.17 m up) and a 0.2 m platform, meant as a step up
+    like the highest rough boxes (510 GPU iterations did not learn it: README Status); the 60-90 deg /
+    1-3 m ladders of the paper come from p = 0.5 on. Risers
     (boards that close the space under each tread, so that the rungs become a staircase and the front
     shanks cannot catch under rung 1: LADDER_LEARNING.md, "the trap at the foot") are present with
     probability 1 - p / risers_until_progress; 0 disables them."""
@@ -372,11 +373,11 @@ class LadderTerrain:
         front = torch.where(used, centres[..., 0] - sub.rung_major_m[:, None], torch.full_like(centres[..., 0], math.inf))
         return front, centres[..., 2] + sub.rung_minor_m[:, None], sub.top()[:, 0] + sub.platform_gap_m
 
-    def staircase_height(self, env_ids: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
+    def staircase_height(self, env_ids: torch.Tensor, x: torch.Tensor, edges=None) -> torch.Tensor:
         """Ground height [m, K] at world x [m, K] along the centre line of riser ladders ``env_ids``: the
         floor (0) before the first tread, the highest tread whose near edge lies behind x, the platform top
-        past its edge."""
-        front, top, plat_edge = self.tread_edges(env_ids)
+        past its edge. ``edges``: their ``tread_edges``, when the caller has them already."""
+        front, top, plat_edge = self.tread_edges(env_ids) if edges is None else edges
         on = front[:, None, :] <= x[..., None]
         h = torch.where(on, top[:, None, :], torch.zeros_like(top[:, None, :])).amax(-1)
         plat_top = (self.params.top()[env_ids, 2])[:, None].expand_as(x)

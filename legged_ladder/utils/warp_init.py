@@ -1,5 +1,6 @@
-"""Initializes warp once, quietly (warnings only), and without its "Could not find or load the NVIDIA CUDA driver" line on machines
-that have no NVIDIA driver (where the CPU device is expected); anything else warp prints is kept."""
+"""Initializes warp once, quietly (warnings only), and without its "Could not find or load the NVIDIA CUDA
+driver" line on machines that have no NVIDIA driver (where the CPU device is expected); anything else warp
+prints is kept."""
 
 from __future__ import annotations
 
