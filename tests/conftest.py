@@ -27,7 +27,7 @@ def sim4(ball_model):
 @pytest.fixture
 def stand(sim4):
     """Resets all four worlds to the standing spawn pose and returns that qpos."""
-    qpos = standing_qpos(sim4.nq)
+    qpos = standing_qpos(sim4.mjm)
     sim4.reset(torch.arange(4), qpos)
     sim4.q_target[:] = qpos[7:]
     return qpos

@@ -18,7 +18,7 @@ def test_shipped_net_reproduces_the_reference_drive_on_held_out_data():
 
 def test_warp_kernel_matches_the_torch_net(ball_model):
     sim = Simulator(ball_model, SimConfig(num_envs=2, device="cpu", use_graph=False), actuator=NetActuator())
-    qpos = standing_qpos(sim.nq)
+    qpos = standing_qpos(sim.mjm)
     sim.reset(torch.arange(2), qpos)
     gen = torch.Generator().manual_seed(0)
     for _ in range(3):
@@ -35,7 +35,7 @@ def test_net_and_pd_stand_alike(ball_model):
     heights = {}
     for name, actuator in (("pd", None), ("net", NetActuator())):
         sim = Simulator(ball_model, SimConfig(num_envs=2, device="cpu"), actuator=actuator)
-        qpos = standing_qpos(sim.nq)
+        qpos = standing_qpos(sim.mjm)
         sim.reset(torch.arange(2), qpos)
         sim.q_target[:] = qpos[7:]
         for _ in range(75):
@@ -46,7 +46,7 @@ def test_net_and_pd_stand_alike(ball_model):
 
 def test_history_is_cleared_on_reset(ball_model):
     sim = Simulator(ball_model, SimConfig(num_envs=3, device="cpu"), actuator=NetActuator())
-    qpos = standing_qpos(sim.nq)
+    qpos = standing_qpos(sim.mjm)
     sim.reset(torch.arange(3), qpos)
     sim.q_target[:] = qpos[7:] + 0.1
     for _ in range(2):

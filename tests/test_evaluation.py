@@ -83,7 +83,7 @@ def test_success_rule_on_scripted_rollouts(eval_env):
             q[2] = 1.0
             env.sim.reset(torch.tensor([0]), q)
             q = env.sim.qpos[1].clone()
-            q[:3] = env.goal_pos_w[1] + torch.tensor([0.0, 0.0, 0.1])  # the base by its goal on the platform
+            q[:3] = env.goal_pos_w[1] + torch.tensor([0.0, 0.0, 0.02])  # the base at its goal, standing on the platform
             q[3:7] = torch.tensor([1.0, 0.0, 0.0, 0.0])
             q[7:] = env.default_joint_pos
             env.sim.reset(torch.tensor([1]), q)

@@ -58,7 +58,7 @@ def test_hook_robot_stands_like_the_ball_robot(ball_model):
     heights = {}
     for foot, model in (("ball", ball_model), ("hook", build_model("hook"))):
         sim = Simulator(model, SimConfig(num_envs=2, device="cpu"))
-        qpos = standing_qpos(sim.nq)
+        qpos = standing_qpos(sim.mjm)
         sim.reset(torch.arange(2), qpos)
         sim.q_target[:] = qpos[7:]
         for _ in range(75):  # 1.5 s

@@ -145,7 +145,7 @@ def test_ladder_goal_lies_on_the_platform_past_its_edge(ladder_env):
     edge = lad.top()[:, 0] + lad.platform_gap_m
     past = env.cfg.terrain.ladder_goal_past_edge_m
     torch.testing.assert_close(env.goal_pos_w[:2, 0], edge[:2] + past)
-    torch.testing.assert_close(env.goal_pos_w[:2, 2], lad.top()[:2, 2] + env.cfg.commands.goal_base_height_m)
+    torch.testing.assert_close(env.goal_pos_w[:2, 2], lad.top()[:2, 2] + env.goal_base_height_m)
 
 
 def test_climb_metrics_are_logged_for_ladder_worlds(ladder_env):

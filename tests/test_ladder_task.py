@@ -115,7 +115,8 @@ def test_observation_groups_sizes_and_documented_order(teacher_env):
 def test_imu_history_holds_eight_400hz_samples(teacher_env):
     env = teacher_env
     env.reset_idx(torch.arange(4))
-    env.step(0.3 * torch.randn(4, 12))
+    for _ in range(25):  # the robot spawns 1 cm above the ground: let it land (free fall reads no gravity)
+        env.step(0.05 * torch.randn(4, 12))
     h = env.imu_history  # [N, 8, 6]: acc, gyro per substep, oldest first
     assert h.shape == (4, 8, 6)
     for w in range(4):

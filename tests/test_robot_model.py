@@ -78,3 +78,40 @@ def test_sagittal_leg_ik_matches_mujoco_and_inverts():
         torch.testing.assert_close(ik.forward(q[:, 1], q[:, 2]), feet, atol=1e-5, rtol=0)
         hfe, kfe = ik.inverse(feet, margin_m=0.0)
         torch.testing.assert_close(torch.stack([hfe, kfe], -1), q[:, 1:], atol=1e-4, rtol=0)
+
+
+@pytest.mark.parametrize("foot", ["ball", "hook"])
+def test_every_foot_spawns_clear_of_the_ground(foot, ball_model):
+    """The spawn height comes from the foot in use: the default pose touches the ground at the standing
+    height, starts 1 cm above it without contact, and lands softly (the hook used to start 12.7 mm deep)."""
+    from legged_ladder.robots.anymal_d import lowest_robot_point_z, standing_base_height_m
+    from legged_ladder.sim.bench import standing_qpos
+
+    model = ball_model if foot == "ball" else build_model(foot)
+    h = standing_base_height_m(model)
+    assert 0.55 < h < 0.7
+    qpos = standing_qpos(model).numpy().astype(np.float64)
+    assert abs(lowest_robot_point_z(model, np.r_[qpos[:2], h, qpos[3:]])) < 1e-6
+    data = mujoco.MjData(model)
+    data.qpos[:] = qpos
+    mujoco.mj_forward(model, data)
+    assert data.ncon == 0  # clear of the ground at spawn
+    weight = model.body_subtreemass[0] * 9.81
+    peak = 0.0
+    for _ in range(200):  # 0.5 s of falling 1 cm and standing, joints held by stiff position servos
+        data.ctrl[:] = 0.0
+        data.qfrc_applied[6:] = 80.0 * (qpos[7:] - data.qpos[7:]) - 2.0 * data.qvel[6:]
+        mujoco.mj_step(model, data)
+        force = np.zeros(6)
+        total = 0.0
+        for i in range(data.ncon):
+            mujoco.mj_contactForce(model, data, i, force)
+            total += force[0]
+        peak = max(peak, total)
+    assert peak < 4 * weight
+
+
+def test_the_hook_robot_stands_taller_than_the_ball_robot(ball_model):
+    from legged_ladder.robots.anymal_d import standing_base_height_m
+
+    assert standing_base_height_m(build_model("hook")) > standing_base_height_m(ball_model) + 0.01

@@ -29,7 +29,7 @@ def test_masked_reset_touches_only_selected_worlds(sim4, stand):
     for _ in range(5):
         sim4.step()
     before_qpos, before_qvel = sim4.qpos.clone(), sim4.qvel.clone()
-    new = standing_qpos(sim4.nq)
+    new = standing_qpos(sim4.mjm)
     new[0] = 3.0
     sim4.reset(torch.tensor([False, True, False, True]), new, torch.full((sim4.nv,), 0.5))
     for w in (0, 2):
@@ -81,7 +81,7 @@ def test_nonfinite_state_is_reported_and_resettable(sim4, stand):
 def test_constraint_overflow_is_reported_per_world(ball_model):
     # 4 foot contacts need 12 rows (elliptic, condim 3); 8 rows overflow on the ground but not in the air
     sim = Simulator(ball_model, SimConfig(num_envs=3, device="cpu", njmax=8))
-    on_ground, in_air = standing_qpos(sim.nq), standing_qpos(sim.nq)
+    on_ground, in_air = standing_qpos(sim.mjm), standing_qpos(sim.mjm)
     on_ground[2], in_air[2] = 0.58, 5.0  # feet 1 cm into the ground / far above it
     sim.reset(torch.arange(3), on_ground)
     sim.reset(torch.tensor([0]), in_air)
@@ -104,7 +104,7 @@ def test_bad_input_errors(ball_model, sim4):
     with pytest.raises(ValueError, match="qpos must have 19 columns"):
         sim4.reset(torch.tensor([0]), torch.zeros(5))
     with pytest.raises(ValueError, match=r"env ids must lie in \[0, 4\)"):
-        sim4.reset(torch.tensor([7]), standing_qpos(sim4.nq))
+        sim4.reset(torch.tensor([7]), standing_qpos(sim4.mjm))
     if not torch.cuda.is_available():
         with pytest.raises(ValueError, match="CUDA device"):
             resolve_device("cuda:0")

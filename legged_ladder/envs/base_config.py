@@ -25,13 +25,18 @@ class CommandsSection:
     """Goal reaching: a goal position and heading, no command time (paper, Teacher Policy Training)."""
 
     goal_distance_m: tuple[float, float] = (1.0, 5.0)  # from the spawn point
-    goal_base_height_m: float = 0.55  # goal for the base: this high above the ground at the goal
+    # goal for the base: this high above the ground at the goal; None: the standing base height of the foot
+    # in use (anymal_d.standing_base_height_m: hook 0.633 m). The paper's delta_goal is a 3D distance < 0.15 m:
+    # a goal 0.1 m below the walking base (0.55 m, 510 iterations) left ~0.11 m of horizontal slack and
+    # the rough policy stopped 0.14-0.2 m short of it, unscored
+    goal_base_height_m: float | None = None
     goal_radius_m: float = 0.15  # delta_goal: within this distance of the goal (also "standing mode")
 
 
 @dataclass
 class InitStateSection:
-    base_height_m: float = 0.62
+    base_height_m: float | None = None  # spawn base height; None: the foot's standing height + spawn_clearance_m
+    spawn_clearance_m: float = 0.01  # the default pose starts this far above flat ground (no contact at spawn)
     random_yaw: bool = True
     joint_pos_noise_rad: float = 0.1
     base_lin_vel_noise_m_s: float = 0.3

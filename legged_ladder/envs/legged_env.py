@@ -100,6 +100,11 @@ class LeggedEnv(TableIRewards, VecEnv):
         self.terrain = TerrainGenerator(self.cfg.terrain, self.num_envs, int(self.cfg.env.seed))
         self.mjm = self._build_spec().compile()
         self.sim = Simulator(self.mjm, self._sim_config(), actuator=actuator)
+        init, cmd = self.cfg.init_state, self.cfg.commands
+        self.standing_base_height_m = anymal_d.standing_base_height_m(self.mjm)
+        self.spawn_base_height_m = (self.standing_base_height_m + init.spawn_clearance_m
+                                    if init.base_height_m is None else init.base_height_m)
+        self.goal_base_height_m = self.standing_base_height_m if cmd.goal_base_height_m is None else cmd.goal_base_height_m
         sim = self.sim
         self.base_id = sim.body_id("base")
         self.foot_ids = torch.tensor([sim.body_id(b) for b in anymal_d.FOOT_BODIES], device=sim.device)
@@ -298,7 +303,7 @@ class LeggedEnv(TableIRewards, VecEnv):
         s, m = self.cfg.init_state, len(env_ids)
         rand = lambda *sh: torch.rand(*sh, device=self.device, generator=self.gen) * 2 - 1
         qpos = torch.zeros(m, self.sim.nq, device=self.device)
-        qpos[:, 2] = s.base_height_m
+        qpos[:, 2] = self.spawn_base_height_m
         if not s.random_yaw:
             yaw = torch.zeros(m, device=self.device)
         qpos[:, 3:7] = quat_from_yaw(yaw)
@@ -319,7 +324,7 @@ class LeggedEnv(TableIRewards, VecEnv):
         """New goals, terrain and spawn states for ``env_ids`` (their episodes were ended already)."""
         c = self.cfg.commands
         spawn_yaw, self.goal_pos_w[env_ids], self.goal_yaw[env_ids] = self.terrain.reset(
-            env_ids, c.goal_distance_m, c.goal_base_height_m)
+            env_ids, c.goal_distance_m, self.goal_base_height_m)
         qpos, qvel = self._spawn_states(env_ids, spawn_yaw)
         self._start_episodes(env_ids, qpos, qvel)
 

@@ -10,6 +10,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
+import math
+
 import mujoco
 import numpy as np
 
@@ -28,7 +30,6 @@ TORQUE_LIMIT_NM = 80.0
 VELOCITY_LIMIT_RAD_S = 8.5
 # Default standing pose (rad), ANYmal C/D convention: HAA 0, HFE +-0.4, KFE -+0.8 (front / hind).
 DEFAULT_JOINT_POS = {"HAA": (0.0, 0.0), "HFE": (0.4, -0.4), "KFE": (-0.8, 0.8)}
-SPAWN_BASE_HEIGHT_M = 0.62
 BODY_LENGTH_M = 0.86  # implied by the paper: 0.44 m/s climbing = 0.51 body lengths/s (shared/docs/anymal_d.md)
 # Soft joint position ranges (rad) of the left legs (HAA, HFE, KFE); right legs mirror HAA. HFE/KFE are
 # +-3 pi in the URDF: these are our assumption of what keeps the legs clear of the torso and of their
@@ -113,3 +114,41 @@ def build_spec(foot: str = "ball", ground: bool = True) -> mujoco.MjSpec:
 def build_model(foot: str = "ball", ground: bool = True) -> mujoco.MjModel:
     """Compiles the ANYmal D model with the given foot (see ``FOOTS``)."""
     return build_spec(foot, ground).compile()
+
+
+def lowest_robot_point_z(mjm: mujoco.MjModel, qpos: np.ndarray) -> float:
+    """World z of the lowest point of the robot's collision geoms (contype != 0) at ``qpos``: spheres,
+    capsules and mesh hulls exactly, other shapes by their bounding box."""
+    d = mujoco.MjData(mjm)
+    d.qpos[:] = qpos
+    mujoco.mj_kinematics(mjm, d)
+    lowest = math.inf
+    for g in range(mjm.ngeom):
+        if mjm.geom_contype[g] == 0:
+            continue  # terrain and visual geoms (robot collision geoms have contype 1)
+        kind, size, pos, rot = mjm.geom_type[g], mjm.geom_size[g], d.geom_xpos[g], d.geom_xmat[g].reshape(3, 3)
+        if kind == mujoco.mjtGeom.mjGEOM_PLANE:
+            continue
+        if kind == mujoco.mjtGeom.mjGEOM_SPHERE:
+            z = pos[2] - size[0]
+        elif kind == mujoco.mjtGeom.mjGEOM_CAPSULE:
+            z = pos[2] - abs(rot[2, 2]) * size[1] - size[0]
+        elif kind == mujoco.mjtGeom.mjGEOM_MESH:
+            m = mjm.geom_dataid[g]
+            verts = mjm.mesh_vert[mjm.mesh_vertadr[m]:mjm.mesh_vertadr[m] + mjm.mesh_vertnum[m]]
+            z = float((verts @ rot.T)[:, 2].min() + pos[2])
+        else:
+            center, half = mjm.geom_aabb[g, :3], mjm.geom_aabb[g, 3:]
+            corners = center + half * np.array([[i, j, k] for i in (-1, 1) for j in (-1, 1) for k in (-1, 1)])
+            z = float((corners @ rot.T)[:, 2].min() + pos[2])
+        lowest = min(lowest, float(z))
+    return lowest
+
+
+def standing_base_height_m(mjm: mujoco.MjModel) -> float:
+    """Base height at which the robot of ``mjm`` (its first 7 qpos the free base) in its default joint pose
+    touches flat ground with its lowest point: the foot in use sets it (hook 0.633 m, ball 0.616 m)."""
+    qpos = np.zeros(mjm.nq)
+    qpos[3] = 1.0
+    qpos[7:] = default_joint_pos()
+    return -lowest_robot_point_z(mjm, qpos)

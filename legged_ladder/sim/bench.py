@@ -17,13 +17,14 @@ import time
 import torch
 
 from legged_ladder.robots import build_model, default_joint_pos
-from legged_ladder.robots.anymal_d import SPAWN_BASE_HEIGHT_M
+from legged_ladder.robots.anymal_d import standing_base_height_m
 from legged_ladder.sim.simulator import SimConfig, Simulator
 
 
-def standing_qpos(nq: int) -> torch.Tensor:
-    qpos = torch.zeros(nq)
-    qpos[2], qpos[3] = SPAWN_BASE_HEIGHT_M, 1.0
+def standing_qpos(mjm) -> torch.Tensor:
+    """The default pose 1 cm above flat ground."""
+    qpos = torch.zeros(mjm.nq)
+    qpos[2], qpos[3] = standing_base_height_m(mjm) + 0.01, 1.0
     qpos[7:] = torch.as_tensor(default_joint_pos())
     return qpos
 
@@ -31,7 +32,7 @@ def standing_qpos(nq: int) -> torch.Tensor:
 def run(num_envs: int, device: str | None, steps: int, warmup: int, foot: str, target_noise: float,
         use_graph: bool = True) -> dict:
     sim = Simulator(build_model(foot), SimConfig(num_envs=num_envs, device=device, use_graph=use_graph))
-    qpos0 = standing_qpos(sim.nq).to(sim.device)
+    qpos0 = standing_qpos(sim.mjm).to(sim.device)
     q_default = qpos0[7:]
     sim.reset(torch.arange(num_envs, device=sim.device), qpos0)
     gen = torch.Generator(device=sim.device).manual_seed(0)
