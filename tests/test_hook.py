@@ -1,3 +1,4 @@
+import numpy as np
 import pytest
 import torch
 import trimesh
@@ -94,3 +95,37 @@ def test_cached_hook_builds_without_the_boolean_engine(monkeypatch):
     assert (hook.MESH_CACHE / f"hook_{hook.HOOK_VARIANTS['hook'].key()}" / "visual.obj").is_file()
     model = build_model(foot="hook")
     assert 52.0 < model.body_subtreemass[0] < 52.7  # 51.75 kg ball robot + 4 x 144 g hooks
+
+
+@pytest.mark.parametrize("trim", [True, False])
+def test_a_seated_rung_loads_the_hook_not_the_shank(trim, monkeypatch):
+    """A 2.5 cm rung pressed 0.5 mm into the pocket's roof touches the hook's hulls only. Without the
+    shank trim (free_the_pocket) the ball-foot capsule reaches into the pocket and takes the rung."""
+    import mujoco
+
+    from legged_ladder.robots import anymal_d, hook
+
+    if not trim:
+        monkeypatch.setattr(hook, "free_the_pocket", lambda *a, **k: 0.0)
+    spec = anymal_d.build_spec("hook", ground=False)
+    m = spec.compile()
+    d = mujoco.MjData(m)
+    d.qpos[3], d.qpos[2] = 1.0, 1.0
+    d.qpos[7:] = anymal_d.default_joint_pos()
+    mujoco.mj_kinematics(m, d)
+    foot = m.body("LF_FOOT").id
+    rot, p = d.xmat[foot].reshape(3, 3), hook.HookParams()
+    centre = d.xpos[foot] + rot @ np.array([p.pocket_offset_m[0], 0, p.pocket_offset_m[1]])
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, (rot @ np.array([[1, 0, 0], [0, 0, 1], [0, -1, 0]])).flatten())  # axis: foot y
+    spec.worldbody.add_geom(name="rung", type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[0.025, 0.1, 0],
+                            pos=centre + rot[:, 2] * (p.opening_radius_m - 0.025 + 0.0005), quat=quat,
+                            contype=anymal_d.TERRAIN_CONTYPE, conaffinity=anymal_d.TERRAIN_CONAFFINITY)
+    m = spec.compile()
+    rung = m.geom("rung").id
+    mujoco.mj_forward(m, d)
+    touched = {m.geom(int(g)).name for c in d.contact[:d.ncon] for g in (c.geom1, c.geom2) if g != rung}
+    if trim:
+        assert touched and all(name.startswith("LF_foot") for name in touched)
+    else:
+        assert "LF_SHANK" in touched

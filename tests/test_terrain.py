@@ -86,12 +86,18 @@ def test_placed_rungs_have_requested_semi_axes_and_positions(ladder_env):
     torch.testing.assert_close(state, torch.tensor([1.0, math.radians(80), 1.1, 0.05, 0.3, 5.0]))
 
 
-def test_cylinder_rung_has_no_box(ladder_env):
+def test_round_rung_is_one_cylinder(ladder_env):
+    """A cylindrical rung (a = b) is cyl_a alone: a coincident second cylinder and a zero box would
+    double every rung contact (and split its force)."""
     env, lad = ladder_env, ladder_env.terrain.ladder
     _place(env, LadderParams(rung_major_m=0.025, rung_minor_m=0.025))
     xpos = env.sim.geom_xpos[0]
-    torch.testing.assert_close(xpos[lad.cyl_a[0]], xpos[lad.cyl_b[0]])
-    assert xpos[lad.box[0], 2] < -10
+    n = LadderParams().num_rungs
+    assert (xpos[lad.cyl_a[:n], 2] > 0).all()
+    assert (xpos[lad.cyl_b, 2] < -10).all() and (xpos[lad.box, 2] < -10).all()
+    _place(env, LadderParams(rung_major_m=0.05, rung_minor_m=0.025))  # an elliptic rung keeps all three parts
+    xpos = env.sim.geom_xpos[0]
+    assert (xpos[lad.cyl_b[:n], 2] > 0).all() and (xpos[lad.box[:n], 2] > 0).all()
 
 
 def test_height_scan_reads_a_known_box(ladder_env):

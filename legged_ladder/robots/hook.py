@@ -28,6 +28,7 @@ MESH_CACHE = RESOURCES / "robots" / "anymal_d" / "meshes"
 # Aluminium core + 3D-printed shell (paper): we assume ~30% aluminium (2700 kg/m^3) by volume in PLA-like
 # plastic (1240 kg/m^3): 0.3 * 2700 + 0.7 * 1240 = 1680 kg/m^3.
 HOOK_DENSITY_KG_M3 = 1680.0
+POCKET_CLEARANCE_M = 0.003  # the shank capsule keeps this far outside the pocket (free_the_pocket)
 
 
 @dataclass(frozen=True)
@@ -197,12 +198,35 @@ def add_hook_foot(spec, p: HookParams, legs=("LF", "RF", "LH", "RH"), cache_dir:
                       userface=hull.faces.flatten().tolist())
     mass = float(full.volume * HOOK_DENSITY_KG_M3)
     for leg in legs:
+        free_the_pocket(spec, leg, p)
         body = spec.body(f"{leg}_FOOT")
         for i in range(len(hulls)):
             body.add_geom(name=f"{leg}_foot" if i == 0 else f"{leg}_foot_hull{i}", type=mujoco.mjtGeom.mjGEOM_MESH,
                           meshname=f"{tag}_hull{i}", density=0, rgba=[0.2, 0.2, 0.25, 1])
         body.add_geom(name=f"{leg}_hook_visual", type=mujoco.mjtGeom.mjGEOM_MESH, meshname=f"{tag}_visual",
                       contype=0, conaffinity=0, group=1, mass=mass, rgba=[0.3, 0.3, 0.35, 1])
+
+
+def free_the_pocket(spec, leg: str, p: HookParams, clearance_m: float = POCKET_CLEARANCE_M) -> float:
+    """Shortens the ``<leg>_SHANK`` capsule (at its foot end, along its axis) until its surface stays
+    ``clearance_m`` outside the hook's pocket: the base MJCF's capsule, sized for the ball foot, reached
+    1.5 mm into the pocket and carried the whole rung load instead of the hook. Returns the trim (m)."""
+    geom, foot = spec.geom(f"{leg}_SHANK"), spec.body(f"{leg}_FOOT")
+    if geom is None:  # a foot-only model (hook_screen)
+        return 0.0
+    start, end = np.array(geom.fromto[:3]), np.array(geom.fromto[3:])
+    axis = (end - start) / np.linalg.norm(end - start)
+    centre = np.array(foot.pos) + np.array([p.pocket_offset_m[0], 0.0, p.pocket_offset_m[1]])
+    need = p.opening_radius_m + clearance_m + geom.size[0]  # capsule axis end to pocket centre
+    gap = lambda t: np.linalg.norm(end - t * axis - centre) - need
+    lo, hi = 0.0, 0.5 * np.linalg.norm(end - start)
+    if gap(lo) >= 0:
+        return 0.0
+    for _ in range(50):  # bisection: the end point moves away from the pocket as t grows
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if gap(mid) >= 0 else (mid, hi)
+    geom.fromto = np.concatenate([start, end - hi * axis])
+    return hi
 
 
 def _register_variants() -> None:

@@ -308,13 +308,14 @@ class LadderTerrain:
         ex[..., 0] = offset
         rows = env_ids[:, None].expand(m, r)
         park = lambda pos, keep: torch.where(keep[..., None], pos, pos.new_tensor([0.0, 0.0, PARKED_Z_M]))
-        for ids, sign in ((self.cyl_a, 1.0), (self.cyl_b, -1.0)):
+        stadium = offset > 1e-4  # a round rung (a = b) is cyl_a alone: a second cylinder would double its contacts
+        for ids, sign, keep in ((self.cyl_a, 1.0, used), (self.cyl_b, -1.0, used & stadium)):
             cols = ids[None].expand(m, r)
-            self.geom_pos[rows, cols] = park(centers + sign * ex, used)
+            self.geom_pos[rows, cols] = park(centers + sign * ex, keep)
             self.geom_size[rows, cols, 0] = b.expand(m, r)
             self.geom_size[rows, cols, 1] = half_w.expand(m, r)
         cols = self.box[None].expand(m, r)
-        self.geom_pos[rows, cols] = park(centers, used & (offset > 1e-4))
+        self.geom_pos[rows, cols] = park(centers, used & stadium)
         self.geom_size[rows, cols, 0] = offset.clamp(min=1e-4)
         self.geom_size[rows, cols, 1] = half_w.expand(m, r)
         self.geom_size[rows, cols, 2] = b.expand(m, r)
