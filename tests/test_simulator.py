@@ -108,3 +108,17 @@ def test_bad_input_errors(ball_model, sim4):
     if not torch.cuda.is_available():
         with pytest.raises(ValueError, match="CUDA device"):
             resolve_device("cuda:0")
+
+
+def test_a_batch_with_all_hooks_on_rungs_fits_the_contact_pool():
+    """Four hooks seated on two round rungs in every world: the env's pool (SimSection) holds that batch
+    with half again as much room for pairs, and no world loses contacts or constraints."""
+    from legged_ladder.envs.base_config import SimSection
+    from legged_ladder.sim.bench import contact_demand
+
+    demand = contact_demand(4, "cpu", 5, SimSection.nconmax, SimSection.njmax)
+    assert demand["lost_state_world_steps"] == 0
+    assert demand["max_contacts_per_world"] >= 8  # the hooks are on their rungs (>= 2 contacts each)
+    assert demand["base_height_m"] > 0.9  # hanging from them, not fallen through
+    assert 1.5 * demand["max_pairs_per_world"] <= SimSection.nconmax
+    assert 1.5 * demand["max_constraint_rows"] <= SimSection.njmax

@@ -127,7 +127,10 @@ class NoiseSection:
 @dataclass
 class SimSection:
     device: str | None = None  # None: CUDA when present
-    nconmax: int = 32
+    # contact pool per world (shared by the batch: nconmax x num_envs). Four hooks seated on two round rungs
+    # make 32 broadphase pairs, 20 contacts, 60 constraint rows per world (sim.bench --hooks_on_rungs):
+    # 48 keeps half again as much room, so that a batch of climbing worlds never overflows and resets
+    nconmax: int = 48
     njmax: int = 128
     use_graph: bool = True
     bad_world_warn_share: float = 0.001  # warn when more world-steps than this blow up (checked every 50 steps)
