@@ -122,3 +122,42 @@ def test_a_batch_with_all_hooks_on_rungs_fits_the_contact_pool():
     assert demand["base_height_m"] > 0.9  # hanging from them, not fallen through
     assert 1.5 * demand["max_pairs_per_world"] <= SimSection.nconmax
     assert 1.5 * demand["max_constraint_rows"] <= SimSection.njmax
+
+
+def _c_and_warp(model, qpos, targets):
+    """qpos [nq] after the policy steps ``targets`` [steps, 12] (8 substeps each, the sim's PD law) in
+    classic MuJoCo (float64) and in mujoco_warp on warp's CPU device (float32), from the same state."""
+    import mujoco
+    import numpy as np
+
+    sim = Simulator(model, SimConfig(num_envs=1, device="cpu", nconmax=64, njmax=256, use_graph=False))
+    sim.reset(torch.arange(1), qpos[None])
+    d = mujoco.MjData(model)
+    d.qpos[:] = qpos.numpy()
+    for target in targets:
+        sim.q_target[:] = target
+        sim.step()
+        for _ in range(sim.decimation):
+            d.ctrl[:] = np.clip(80.0 * (target.numpy() - d.qpos[7:]) - 2.0 * d.qvel[6:], -80.0, 80.0)
+            mujoco.mj_step(model, d)
+    return torch.as_tensor(d.qpos, dtype=torch.float32), sim.qpos[0].clone()
+
+
+@pytest.mark.parametrize("case", ["standing", "walking", "hooks_on_rungs"])
+def test_mujoco_warp_matches_the_c_engine_for_0_1_s(case, ball_model):
+    """Sim-to-sim on the same compiled model: flat ground (ball foot) to float32 precision; the hook
+    robot hanging on two round rungs by its four hooks to 0.1 mm (contact-heavy, not bitwise)."""
+    from legged_ladder.sim.bench import hooks_on_rungs_model
+
+    if case == "hooks_on_rungs":
+        model, qpos = hooks_on_rungs_model()
+    else:
+        model, qpos = ball_model, standing_qpos(ball_model)
+    steps = 5  # 0.1 s
+    phase = torch.arange(steps, dtype=torch.float32)[:, None] * 0.6 + torch.arange(12)[None]
+    swing = 0.3 * torch.sin(phase) if case == "walking" else torch.zeros(steps, 12)
+    c, w = _c_and_warp(model, qpos, qpos[7:] + swing)
+    # measured: standing 1e-9 m / 1.2e-7 rad, walking 2.4e-7 m / 2.5e-6 rad, hooks on rungs 1.2e-5 m / 5.7e-4 rad
+    tol_base, tol_joint = (1e-4, 2e-3) if case == "hooks_on_rungs" else (1e-6, 2e-5)
+    assert (c[:3] - w[:3]).abs().max() < tol_base
+    assert (c[7:] - w[7:]).abs().max() < tol_joint
