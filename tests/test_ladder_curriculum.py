@@ -17,13 +17,13 @@ def _sample(p: float, n: int = 4000, ranges: LadderRanges | None = None):
 
 def test_level_zero_is_a_low_one_rung_ladder_with_risers():
     b = _sample(0.0)
-    assert torch.allclose(b.theta_deg, torch.tensor(30.0)) and torch.allclose(b.length_m, torch.tensor(0.4))
+    assert torch.allclose(b.theta_deg, torch.tensor(5.0)) and torch.allclose(b.length_m, torch.tensor(0.4))
     assert ((b.spacing_m >= 0.25) & (b.spacing_m <= 0.28)).all()
     assert (b.num_rungs == 1).all() and b.risers.all()
     platform = b.top()[:, 2]
-    assert torch.allclose(platform, torch.tensor(0.2), atol=1e-5)  # a 0.2 m step up
+    assert torch.allclose(platform, torch.tensor(0.4 * math.sin(math.radians(5.0))), atol=1e-5)  # 3.5 cm
     rung_top = b.first_rung_top_z()
-    assert ((rung_top > 0.145) & (rung_top < 0.17)).all()
+    assert ((rung_top > 0.045) & (rung_top < 0.05)).all()  # a 5 cm first step
 
 
 @pytest.mark.parametrize("p", [0.25, 0.6, 1.0])

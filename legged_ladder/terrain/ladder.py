@@ -110,14 +110,14 @@ class LadderRanges:
     major semi-axis is lerp(easy, hard, p) (a cylinder at p = 1).
 
     The easy end is ours (the paper trains on 1-3 m, 60-90 deg ladders but gives no curriculum): at p = 0 a
-    30 deg, 0.4 m ladder has one rung (its top 0.15-0.17 m up) and a 0.2 m platform, meant as a step up
-    like the highest rough boxes (510 GPU iterations did not learn it: README Status); the 60-90 deg /
-    1-3 m ladders of the paper come from p = 0.5 on. Risers
+    5 deg, 0.4 m ladder has one rung (its top 5 cm up, legged_gym's first stair) and a 3.5 cm platform;
+    with the earlier 30 deg end (a 0.15 m first step) the ladder level stayed 0 for 550 iterations, from 5 deg
+    it rose (README Status). The 60-90 deg / 1-3 m ladders of the paper come from p = 0.65 on. Risers
     (boards that close the space under each tread, so that the rungs become a staircase and the front
     shanks cannot catch under rung 1: LADDER_LEARNING.md, "the trap at the foot") are present with
     probability 1 - p / risers_until_progress; 0 disables them."""
 
-    theta_deg: tuple[float, float] = (30.0, 90.0)
+    theta_deg: tuple[float, float] = (5.0, 90.0)
     length_m: tuple[float, float] = (0.4, 3.0)
     rung_major_m: tuple[float, float] = (0.06, 0.025)
     rung_minor_m: float = 0.025
