@@ -199,7 +199,7 @@ def test_height_scan_bvh_matches_brute_force_over_ladders_and_boxes(teacher_env)
         return highest
 
     highest = compare()
-    assert (highest[env.terrain.is_ladder] > 0.19).all()  # rungs / platform (>= 0.2 m) seen on every ladder world
+    assert (highest[env.terrain.is_ladder] > 0.03).all()  # rungs / platform (level 0: 3.5 cm up) seen on every ladder world
     assert highest[world] == pytest.approx(0.12, abs=0.01)  # the placed box
     env.reset_idx(torch.arange(env.num_envs))  # new terrain everywhere: the BVH must follow
     compare()
