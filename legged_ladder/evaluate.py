@@ -163,10 +163,7 @@ def main(argv=None) -> dict:
         print(f"{labels[0]} minus {labels[1]}: {100 * result['mean_difference']:+.1f} points; {out / 'compare.png'}")
         return result
     _, train_cfg = cli.task_cfgs(args)  # an unknown task is a clear error before anything is built
-    experiment = args.experiment_name or train_cfg.experiment_name
-    path = Path(args.policy) if args.policy else cli.find_checkpoint(experiment, args.load_run, args.checkpoint)
-    if not path.is_file():
-        raise FileNotFoundError(f"checkpoint {str(path)!r} does not exist")
+    path = cli.policy_path(args, train_cfg)
     if args.perturb:
         return perturbation(args, path, Path(args.out) if args.out else path.parent / "perturbation")
     out = Path(args.out) if args.out else path.parent / f"eval_{mode}"

@@ -51,10 +51,7 @@ def main(argv=None) -> dict:
     if cfgs is None:
         return {}
     env_cfg, train_cfg = cfgs
-    experiment = args.experiment_name or train_cfg.experiment_name
-    path = Path(args.policy) if args.policy else cli.find_checkpoint(experiment, args.load_run, args.checkpoint)
-    if not path.is_file():
-        raise FileNotFoundError(f"checkpoint {str(path)!r} does not exist")
+    path = cli.policy_path(args, train_cfg)
     env_cfg.domain_rand.push_robots = False
     if args.terrain:
         env_cfg.terrain.ladder_fraction = 1.0 if args.terrain == "ladder" else 0.0

@@ -1,4 +1,3 @@
-import numpy as np
 import pytest
 import torch
 import trimesh
@@ -99,33 +98,22 @@ def test_cached_hook_builds_without_the_boolean_engine(monkeypatch):
 
 @pytest.mark.parametrize("trim", [True, False])
 def test_a_seated_rung_loads_the_hook_not_the_shank(trim, monkeypatch):
-    """A 2.5 cm rung pressed 0.5 mm into the pocket's roof touches the hook's hulls only. Without the
+    """Rungs of 2.5 cm pressed 0.5 mm into the pockets' roofs touch the hooks' hulls only. Without the
     shank trim (free_the_pocket) the ball-foot capsule reaches into the pocket and takes the rung."""
     import mujoco
 
-    from legged_ladder.robots import anymal_d, hook
+    from legged_ladder.sim.bench import hooks_on_rungs_model
 
     if not trim:
-        monkeypatch.setattr(hook, "free_the_pocket", lambda *a, **k: 0.0)
-    spec = anymal_d.build_spec("hook", ground=False)
-    m = spec.compile()
+        monkeypatch.setattr(H, "free_the_pocket", lambda *a, **k: 0.0)
+    m, qpos = hooks_on_rungs_model(press_m=0.0005)
     d = mujoco.MjData(m)
-    d.qpos[3], d.qpos[2] = 1.0, 1.0
-    d.qpos[7:] = anymal_d.default_joint_pos()
-    mujoco.mj_kinematics(m, d)
-    foot = m.body("LF_FOOT").id
-    rot, p = d.xmat[foot].reshape(3, 3), hook.HookParams()
-    centre = d.xpos[foot] + rot @ np.array([p.pocket_offset_m[0], 0, p.pocket_offset_m[1]])
-    quat = np.zeros(4)
-    mujoco.mju_mat2Quat(quat, (rot @ np.array([[1, 0, 0], [0, 0, 1], [0, -1, 0]])).flatten())  # axis: foot y
-    spec.worldbody.add_geom(name="rung", type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[0.025, 0.1, 0],
-                            pos=centre + rot[:, 2] * (p.opening_radius_m - 0.025 + 0.0005), quat=quat,
-                            contype=anymal_d.TERRAIN_CONTYPE, conaffinity=anymal_d.TERRAIN_CONAFFINITY)
-    m = spec.compile()
-    rung = m.geom("rung").id
+    d.qpos[:] = qpos.numpy()
     mujoco.mj_forward(m, d)
-    touched = {m.geom(int(g)).name for c in d.contact[:d.ncon] for g in (c.geom1, c.geom2) if g != rung}
+    rungs = {m.geom("rung_LF").id, m.geom("rung_LH").id}
+    touched = {m.geom(int(g)).name for c in d.contact[:d.ncon] for g in (c.geom1, c.geom2) if g not in rungs}
     if trim:
-        assert touched and all(name.startswith("LF_foot") for name in touched)
+        assert {name[:2] for name in touched} == {"LF", "RF", "LH", "RH"}  # every hook on its rung
+        assert all("_foot" in name for name in touched)
     else:
-        assert "LF_SHANK" in touched
+        assert {"LF_SHANK", "RF_SHANK", "LH_SHANK", "RH_SHANK"} <= touched

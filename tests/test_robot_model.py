@@ -84,9 +84,11 @@ def test_sagittal_leg_ik_matches_mujoco_and_inverts():
 def test_every_foot_spawns_clear_of_the_ground(foot, ball_model):
     """The spawn height comes from the foot in use: the default pose touches the ground at the standing
     height, starts 1 cm above it without contact, and lands softly (the hook used to start 12.7 mm deep)."""
+    from legged_ladder.actuators.pd import PDConfig
     from legged_ladder.robots.anymal_d import lowest_robot_point_z, standing_base_height_m
     from legged_ladder.sim.bench import standing_qpos
 
+    pd = PDConfig()
     model = ball_model if foot == "ball" else build_model(foot)
     h = standing_base_height_m(model)
     assert 0.55 < h < 0.7
@@ -98,9 +100,9 @@ def test_every_foot_spawns_clear_of_the_ground(foot, ball_model):
     assert data.ncon == 0  # clear of the ground at spawn
     weight = model.body_subtreemass[0] * 9.81
     peak = 0.0
-    for _ in range(200):  # 0.5 s of falling 1 cm and standing, joints held by stiff position servos
+    for _ in range(200):  # 0.5 s of falling 1 cm and standing, joints held by the PD law
         data.ctrl[:] = 0.0
-        data.qfrc_applied[6:] = 80.0 * (qpos[7:] - data.qpos[7:]) - 2.0 * data.qvel[6:]
+        data.qfrc_applied[6:] = pd.stiffness_nm_per_rad * (qpos[7:] - data.qpos[7:]) - pd.damping_nms_per_rad * data.qvel[6:]
         mujoco.mj_step(model, data)
         force = np.zeros(6)
         total = 0.0

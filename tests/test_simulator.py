@@ -130,6 +130,9 @@ def _c_and_warp(model, qpos, targets):
     import mujoco
     import numpy as np
 
+    from legged_ladder.actuators.pd import PDConfig
+
+    pd = PDConfig()  # the simulator's default actuator
     sim = Simulator(model, SimConfig(num_envs=1, device="cpu", nconmax=64, njmax=256, use_graph=False))
     sim.reset(torch.arange(1), qpos[None])
     d = mujoco.MjData(model)
@@ -138,7 +141,8 @@ def _c_and_warp(model, qpos, targets):
         sim.q_target[:] = target
         sim.step()
         for _ in range(sim.decimation):
-            d.ctrl[:] = np.clip(80.0 * (target.numpy() - d.qpos[7:]) - 2.0 * d.qvel[6:], -80.0, 80.0)
+            tau = pd.stiffness_nm_per_rad * (target.numpy() - d.qpos[7:]) - pd.damping_nms_per_rad * d.qvel[6:]
+            d.ctrl[:] = np.clip(tau, -pd.torque_limit_nm, pd.torque_limit_nm)
             mujoco.mj_step(model, d)
     return torch.as_tensor(d.qpos, dtype=torch.float32), sim.qpos[0].clone()
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from legged_ladder.robots import anymal_d
 from legged_ladder.terrain.generator import TerrainSection
 from legged_ladder.utils.config import to_dict
 
@@ -36,7 +37,7 @@ class CommandsSection:
 @dataclass
 class InitStateSection:
     base_height_m: float | None = None  # spawn base height; None: the foot's standing height + spawn_clearance_m
-    spawn_clearance_m: float = 0.01  # the default pose starts this far above flat ground (no contact at spawn)
+    spawn_clearance_m: float = anymal_d.SPAWN_CLEARANCE_M  # the default pose starts this far above flat ground
     random_yaw: bool = True
     joint_pos_noise_rad: float = 0.1
     base_lin_vel_noise_m_s: float = 0.3

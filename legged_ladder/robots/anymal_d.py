@@ -30,6 +30,7 @@ TORQUE_LIMIT_NM = 80.0
 VELOCITY_LIMIT_RAD_S = 8.5
 # Default standing pose (rad), ANYmal C/D convention: HAA 0, HFE +-0.4, KFE -+0.8 (front / hind).
 DEFAULT_JOINT_POS = {"HAA": (0.0, 0.0), "HFE": (0.4, -0.4), "KFE": (-0.8, 0.8)}
+SPAWN_CLEARANCE_M = 0.01  # spawns put the default pose this far above flat ground (no contact at spawn)
 BODY_LENGTH_M = 0.86  # implied by the paper: 0.44 m/s climbing = 0.51 body lengths/s (shared/docs/anymal_d.md)
 # Soft joint position ranges (rad) of the left legs (HAA, HFE, KFE); right legs mirror HAA. HFE/KFE are
 # +-3 pi in the URDF: these are our assumption of what keeps the legs clear of the torso and of their
@@ -127,8 +128,6 @@ def lowest_robot_point_z(mjm: mujoco.MjModel, qpos: np.ndarray) -> float:
         if mjm.geom_contype[g] == 0:
             continue  # terrain and visual geoms (robot collision geoms have contype 1)
         kind, size, pos, rot = mjm.geom_type[g], mjm.geom_size[g], d.geom_xpos[g], d.geom_xmat[g].reshape(3, 3)
-        if kind == mujoco.mjtGeom.mjGEOM_PLANE:
-            continue
         if kind == mujoco.mjtGeom.mjGEOM_SPHERE:
             z = pos[2] - size[0]
         elif kind == mujoco.mjtGeom.mjGEOM_CAPSULE:

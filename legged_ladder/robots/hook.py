@@ -56,6 +56,11 @@ class HookParams:
         if errors:
             raise ValueError("invalid hook: " + "; ".join(errors))
 
+    @property
+    def pocket_centre_m(self) -> np.ndarray:
+        """The pocket's centre in the foot body's frame (x, y, z)."""
+        return np.array([self.pocket_offset_m[0], 0.0, self.pocket_offset_m[1]])
+
     def key(self) -> str:
         """Hash of the parameters: the cache folder of this design's hulls."""
         return hashlib.sha256(json.dumps(asdict(self), sort_keys=True).encode()).hexdigest()[:12]
@@ -216,17 +221,15 @@ def free_the_pocket(spec, leg: str, p: HookParams, clearance_m: float = POCKET_C
         return 0.0
     start, end = np.array(geom.fromto[:3]), np.array(geom.fromto[3:])
     axis = (end - start) / np.linalg.norm(end - start)
-    centre = np.array(foot.pos) + np.array([p.pocket_offset_m[0], 0.0, p.pocket_offset_m[1]])
-    need = p.opening_radius_m + clearance_m + geom.size[0]  # capsule axis end to pocket centre
-    gap = lambda t: np.linalg.norm(end - t * axis - centre) - need
-    lo, hi = 0.0, 0.5 * np.linalg.norm(end - start)
-    if gap(lo) >= 0:
+    w = end - (np.array(foot.pos) + p.pocket_centre_m)  # pocket centre -> capsule axis end
+    need = p.opening_radius_m + clearance_m + geom.size[0]  # least distance of the axis end from the centre
+    if np.linalg.norm(w) >= need:
         return 0.0
-    for _ in range(50):  # bisection: the end point moves away from the pocket as t grows
-        mid = 0.5 * (lo + hi)
-        lo, hi = (lo, mid) if gap(mid) >= 0 else (mid, hi)
-    geom.fromto = np.concatenate([start, end - hi * axis])
-    return hi
+    # |w - t axis| = need for the trim t >= 0 (the larger root: the end moves back up the axis)
+    along = float(w @ axis)
+    trim = along + math.sqrt(along ** 2 - float(w @ w) + need ** 2)
+    geom.fromto = np.concatenate([start, end - trim * axis])
+    return trim
 
 
 def _register_variants() -> None:

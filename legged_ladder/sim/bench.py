@@ -20,14 +20,14 @@ import time
 import torch
 
 from legged_ladder.robots import build_model, default_joint_pos
-from legged_ladder.robots.anymal_d import standing_base_height_m
+from legged_ladder.robots.anymal_d import SPAWN_CLEARANCE_M, standing_base_height_m
 from legged_ladder.sim.simulator import SimConfig, Simulator
 
 
 def standing_qpos(mjm) -> torch.Tensor:
-    """The default pose 1 cm above flat ground."""
+    """The default pose SPAWN_CLEARANCE_M above flat ground."""
     qpos = torch.zeros(mjm.nq)
-    qpos[2], qpos[3] = standing_base_height_m(mjm) + 0.01, 1.0
+    qpos[2], qpos[3] = standing_base_height_m(mjm) + SPAWN_CLEARANCE_M, 1.0
     qpos[7:] = torch.as_tensor(default_joint_pos())
     return qpos
 
@@ -86,7 +86,7 @@ def hooks_on_rungs_model(press_m: float = 0.0005, foot: str = "hook"):
         for leg in pair:
             body = m.body(f"{leg}_FOOT").id
             rot = d.xmat[body].reshape(3, 3)
-            pocket = d.xpos[body] + rot @ np.array([p.pocket_offset_m[0], 0.0, p.pocket_offset_m[1]])
+            pocket = d.xpos[body] + rot @ p.pocket_centre_m
             seats.append(pocket + rot[:, 2] * (p.opening_radius_m - 0.025 + press_m))
         spec.worldbody.add_geom(name=f"rung_{pair[0]}", type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[0.025, 0.5, 0],
                                 pos=np.mean(seats, 0), quat=[np.sqrt(0.5), np.sqrt(0.5), 0, 0],
@@ -108,10 +108,9 @@ def contact_demand(num_envs: int, device: str | None, steps: int, nconmax: int, 
     for _ in range(steps):
         health = sim.step()
         lost += int(health.lost_state.sum())
-        d = sim.data
-        peak["pairs"] = max(peak["pairs"], int(d.ncollision.numpy()[0]) / num_envs)
-        peak["contacts"] = max(peak["contacts"], int(d.nacon.numpy()[0]) / num_envs)
-        peak["rows"] = max(peak["rows"], int(wp.to_torch(d.nefc).max()))
+        peak["pairs"] = max(peak["pairs"], int(sim.data.ncollision.numpy()[0]) / num_envs)
+        peak["contacts"] = max(peak["contacts"], int(sim.nacon[0]) / num_envs)
+        peak["rows"] = max(peak["rows"], int(wp.to_torch(sim.data.nefc).max()))
     return {"device": str(sim.device), "num_envs": num_envs, "nconmax": nconmax, "njmax": njmax,
             "max_pairs_per_world": peak["pairs"], "max_contacts_per_world": peak["contacts"],
             "max_constraint_rows": peak["rows"], "lost_state_world_steps": lost,

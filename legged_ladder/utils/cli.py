@@ -94,6 +94,16 @@ def find_checkpoint(experiment: str, load_run: str | None = None, checkpoint: in
     return run / f"model_{it}.pt"
 
 
+def policy_path(args: argparse.Namespace, train_cfg) -> Path:
+    """The checkpoint a play/evaluate command names: ``--policy FILE``, else ``--load_run/--checkpoint``
+    of the experiment (``--experiment_name`` or the task's); a missing file is an error naming it."""
+    experiment = args.experiment_name or train_cfg.experiment_name
+    path = Path(args.policy) if args.policy else find_checkpoint(experiment, args.load_run, args.checkpoint)
+    if not path.is_file():
+        raise FileNotFoundError(f"checkpoint {str(path)!r} does not exist")
+    return path
+
+
 def announce_build(task: str, num_envs, device) -> None:
     """One line before the (silent, possibly minutes long) env build and first kernel compile."""
     print(f"building {task} with {num_envs or 'its default number of'} worlds on {device or 'the default device'} "
