@@ -145,6 +145,13 @@ def classify(success: torch.Tensor, terminated: torch.Tensor, rose: torch.Tensor
     return torch.where(success, torch.zeros_like(out), out)
 
 
+def reset_ended(policy, dones: torch.Tensor) -> None:
+    """A recurrent student forgets the episodes that ended; MLPs and plain callables have nothing to reset."""
+    reset = getattr(policy, "reset", None)
+    if reset is not None:
+        reset(dones)
+
+
 def run_protocol(env, policy, p: Protocol, progress: bool = True, on_step=None) -> dict[str, torch.Tensor]:
     """Rolls every agent out once on its protocol ladder; returns per-agent results (CPU tensors).
     ``on_step()`` runs after every step (a video recorder's capture)."""
@@ -175,6 +182,7 @@ def run_protocol(env, policy, p: Protocol, progress: bool = True, on_step=None) 
             if t > 0 and t % every == 0 and t // every <= len(pushes):
                 env.sim.qvel[:, :2] += pushes[t // every - 1] * active[:, None]
             obs, _, dones, extras = env.step(policy(obs))
+            reset_ended(policy, dones)
             if on_step is not None:
                 on_step()
             now = (t + 1) * env.dt
@@ -339,6 +347,7 @@ def run_perturbation(env, policy, q: Perturbation, progress: bool = True) -> tor
             env.external_wrench_base[0, :3] = base_f if on_base else 0.0
             env.external_wrench_base[0, 3:] = 0.0
             obs, _, dones, _ = env.step(policy(obs))
+            reset_ended(policy, dones)
             m = quat_to_mat(env.base_quat[:1])[0]
             roll, pitch = torch.atan2(m[2, 1], m[2, 2]), torch.asin(-m[2, 0].clamp(-1, 1))
             yaw = torch.atan2(m[1, 0], m[0, 0])

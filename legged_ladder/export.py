@@ -20,7 +20,7 @@ def policy_layout(env, train_cfg) -> dict:
     """What the exported network takes and gives: the actor's observation groups concatenated in this
     order (terms with their [start, size] inside the group), then the action convention."""
     layout = env.observation_layout()
-    groups = train_cfg.obs_groups["actor"]
+    groups = train_cfg.obs_groups["student" if "student" in train_cfg.obs_groups else "actor"]
     obs = env.get_observations()
     start, entries = 0, []
     for g in groups:
@@ -29,6 +29,14 @@ def policy_layout(env, train_cfg) -> dict:
                         "terms": [{"name": n, "start": s, "size": k} for n, s, k in layout[g]]})
         start += size
     c = env.cfg.control
+    recurrent = {}
+    model_cfg = getattr(train_cfg, "student", None)
+    if model_cfg is not None:
+        recurrent = {"recurrent": {
+            "rnn_type": model_cfg.rnn_type, "num_layers": model_cfg.rnn_num_layers, "hidden_size": model_cfg.rnn_hidden_dim,
+            "onnx": "inputs obs, h_in [layers, batch, hidden] (and c_in for an LSTM), outputs actions, h_out "
+                    "(c_out): feed h_out back as the next h_in; zeros at the start of a climb",
+            "torchscript": "one robot per call, the hidden state kept inside; call reset() at the start of a climb"}}
     return {
         "input": {"name": "obs", "size": start, "groups": entries,
                   "normalization": to_dict(env.cfg.normalization),
@@ -40,6 +48,7 @@ def policy_layout(env, train_cfg) -> dict:
                    "default_joint_pos_rad": [float(v) for v in anymal_d.default_joint_pos()]},
         "control": {"policy_dt_s": float(env.dt), "decimation": c.decimation, "actuator": c.actuator,
                     "stiffness_nm_per_rad": c.stiffness_nm_per_rad, "damping_nms_per_rad": c.damping_nms_per_rad},
+        **recurrent,
     }
 
 
@@ -54,8 +63,14 @@ def export_policy(runner, env, train_cfg, out_dir: str | Path) -> dict[str, Path
     onnx_path = out / "policy.onnx"
     for stale in (onnx_path, out / "policy.onnx.data"):
         stale.unlink(missing_ok=True)
-    torch.onnx.export(model, (torch.zeros(1, size),), str(onnx_path), input_names=["obs"], output_names=["actions"],
-                      dynamic_axes={"obs": {0: "batch"}, "actions": {0: "batch"}}, opset_version=18, dynamo=False)
+    if getattr(model, "is_recurrent", False):  # the student: hidden state in and out, batch on its axis 1
+        inputs, names_in, names_out = model.get_dummy_inputs(), model.input_names, model.output_names
+        axes = {n: {1: "batch"} if n[0] in "hc" else {0: "batch"} for n in names_in + names_out}
+    else:
+        inputs, names_in, names_out = (torch.zeros(1, size),), ["obs"], ["actions"]
+        axes = {"obs": {0: "batch"}, "actions": {0: "batch"}}
+    torch.onnx.export(model, inputs, str(onnx_path), input_names=names_in, output_names=names_out,
+                      dynamic_axes=axes, opset_version=18, dynamo=False)
     json_path = out / "policy.json"
     json_path.write_text(json.dumps(policy_layout(env, train_cfg), indent=2))
     return {"jit": out / "policy.pt", "onnx": onnx_path, "layout": json_path}

@@ -73,6 +73,7 @@ def main(argv=None) -> dict:
         recorder = VideoRecorder(env, args.video)
     if args.viewer:
         viewer = open_viewer(env)
+    from legged_ladder.evaluation import reset_ended
     obs = env.get_observations()
     ep_return = torch.zeros(env.num_envs, device=env.device)
     returns, lengths, reached = [], [], []
@@ -83,6 +84,7 @@ def main(argv=None) -> dict:
             # episode facts before the step's auto-reset clears them
             steps_before, reached_before = env.episode_length_buf.clone(), env.goal_reached_ever.clone()
             obs, rew, dones, _ = env.step(policy(obs))
+            reset_ended(policy, dones)
             ep_return += rew
             if recorder is not None:
                 recorder.capture()

@@ -6,6 +6,8 @@
     python legged_ladder/train.py --task=ladder_teacher --resume_from resources/policies/ladder_teacher/latest.pt
     python legged_ladder/train.py --task=ladder_teacher --init_from resources/policies/ladder_teacher/latest.pt
     python legged_ladder/train.py --task=anymal_d_rough rewards.scales.joints=-0.002 train.algorithm.learning_rate=3e-4
+    python legged_ladder/train.py --task=ladder_student                      # distils the committed teacher
+    python legged_ladder/train.py --task=ladder_student --teacher logs/ladder_teacher/<run>   # or a run's teacher
 
 Runs land in logs/<experiment>/<YYYY-mm-dd_HH-MM-SS>_<run_name>/ (LEGGED_LADDER_LOG_ROOT moves the root)
 with tensorboard events, model_<it>.pt, slim.pt (the latest checkpoint without optimizer state) and the
@@ -42,7 +44,12 @@ def parse_args(argv=None) -> argparse.Namespace:
                    "iteration, curriculum, IPO thresholds; a slim one starts a fresh optimizer)")
     p.add_argument("--init_from", metavar="FILE", help="start from this checkpoint's network weights only (new "
                    "iteration count, curriculum and thresholds: env or reward changes take effect)")
+    p.add_argument("--teacher", metavar="FILE_OR_RUN_DIR", help="student tasks: the teacher checkpoint to distil "
+                   "(a file, or a run folder: its slim.pt, else its newest model_*.pt); default: the task's "
+                   "committed teacher under resources/policies/")
     args = p.parse_args(argv)
+    if args.teacher and (args.resume or args.resume_from):
+        p.error("--teacher with --resume/--resume_from: a student checkpoint carries its teacher")
     if args.max_iterations is not None and args.max_iterations < 1:
         p.error(f"--max_iterations {args.max_iterations}: train at least one iteration")
     if (args.load_run is not None or args.checkpoint is not None) and not args.resume:
@@ -76,6 +83,12 @@ def main(argv=None) -> Path:
     torch.manual_seed(train_cfg.seed)
     np.random.seed(train_cfg.seed)
 
+    from legged_ladder.utils.registry import is_student
+    if args.teacher and not is_student(train_cfg):
+        raise SystemExit(f"--teacher is for student tasks (ladder_student, ladder_student_ball); {args.task} is not one")
+    teacher = None
+    if is_student(train_cfg) and not (args.resume or args.resume_from or args.init_from):
+        teacher = cli.teacher_path(args.teacher or train_cfg.teacher_checkpoint, args.task)
     resume_path = cli.find_checkpoint(train_cfg.experiment_name, args.load_run, args.checkpoint) if args.resume else None
     if args.resume_from:
         resume_path = Path(args.resume_from)
@@ -85,6 +98,7 @@ def main(argv=None) -> Path:
     log_dir.mkdir(parents=True, exist_ok=True)
     (log_dir / "config.json").write_text(json.dumps(
         {"task": args.task, "env": to_dict(env_cfg), "train": to_dict(train_cfg),
+         "teacher": str(teacher) if teacher else None,
          "resumed_from": str(resume_path) if resume_path else None, "init_from": args.init_from}, indent=2))
     runner = make_runner(env, train_cfg, str(log_dir))
     runner.checkpoint_info = {"task": args.task}
@@ -96,6 +110,9 @@ def main(argv=None) -> Path:
     elif args.init_from:
         runner.load(args.init_from, map_location=str(env.device), weights_only=True)
         print(f"initialized the networks from {args.init_from}")
+    if teacher is not None:
+        runner.load_teacher(str(teacher), map_location=str(env.device))
+        print(f"distilling the teacher {teacher} (and starting on its terrain curriculum)")
     print(f"training {args.task} with {env.num_envs} envs on {env.device}; logging to {log_dir}")
     previous = signal.signal(signal.SIGTERM, _raise_terminated)  # kill, timeout, schedulers: save as on Ctrl-C
     try:

@@ -7,7 +7,7 @@ import time
 from pathlib import Path
 
 import torch
-from rsl_rl.runners import OnPolicyRunner
+from rsl_rl.runners import DistillationRunner, OnPolicyRunner
 
 SLIM_NAME = "slim.pt"  # written next to every full checkpoint
 
@@ -130,3 +130,67 @@ def _to_cpu(obj):
     if isinstance(obj, (list, tuple)):
         return type(obj)(_to_cpu(v) for v in obj)
     return obj
+
+
+class EnvStateDistillationRunner(EnvStateOnPolicyRunner, DistillationRunner):
+    """rsl-rl's DistillationRunner with the env-state and slim checkpoints of ``EnvStateOnPolicyRunner``.
+
+    ``load_teacher`` takes a teacher checkpoint (full or slim, from ``EnvStateOnPolicyRunner``): its actor and
+    its terrain curriculum (the student starts where its teacher is competent). ``load`` resumes a student
+    checkpoint (student, teacher, iteration, curriculum; the optimizer too from a full one).
+    """
+
+    def __init__(self, env, train_cfg: dict, log_dir: str | None = None, device: str = "cpu") -> None:
+        alg = train_cfg["algorithm"]
+        student = train_cfg["student"]
+        if "reconstruction_terms" not in alg and hasattr(env, "observation_layout"):
+            group = student.get("reconstruction_group", "privileged")
+            alg["reconstruction_terms"] = [(n, k) for n, _, k in env.observation_layout().get(group, [])]
+        super().__init__(env, train_cfg, log_dir, device)
+
+    def load_teacher(self, path: str, map_location: str | None = None) -> dict:
+        loaded = read_checkpoint(path, map_location)
+        if "actor_state_dict" not in loaded:
+            raise ValueError(f"checkpoint {str(path)!r} holds no teacher (no actor_state_dict; keys: "
+                             f"{sorted(loaded)}): pass a teacher task's checkpoint")
+        self.check_observation_size(loaded, path)
+        self.alg.load({"actor_state_dict": loaded["actor_state_dict"]}, {"teacher": True}, strict=True)
+        infos = loaded.get("infos") or {}
+        if "env_state" in infos and hasattr(self.env, "load_state_dict"):
+            self.env.load_state_dict(infos["env_state"])
+        return infos
+
+    def load(self, path: str, load_cfg: dict | None = None, strict: bool = True,
+             map_location: str | None = None, weights_only: bool = False) -> dict:
+        loaded = read_checkpoint(path, map_location)
+        if "student_state_dict" not in loaded:
+            raise ValueError(f"checkpoint {str(path)!r} holds no student (keys: {sorted(loaded)}); a teacher "
+                             f"checkpoint is the distillation's --teacher")
+        self.check_observation_size(loaded, path)
+        has_opt = "optimizer_state_dict" in loaded
+        load_cfg = load_cfg or {"student": True, "teacher": True, "optimizer": has_opt and not weights_only,
+                                "iteration": not weights_only}
+        if self.alg.load(loaded, load_cfg, strict):
+            self.current_learning_iteration = loaded["iter"]
+        if "learning_rate" in loaded and not load_cfg.get("optimizer"):
+            for group in self.alg.optimizer.param_groups:
+                group["lr"] = loaded["learning_rate"]
+        infos = loaded.get("infos") or {}
+        if not weights_only and "env_state" in infos and hasattr(self.env, "load_state_dict"):
+            self.env.load_state_dict(infos["env_state"])
+        return infos
+
+    def check_observation_size(self, loaded: dict, path: str) -> None:
+        """Each network in the checkpoint must take as many observations as its set gets here."""
+        obs = self.env.get_observations()
+        for key, obs_set in (("actor_state_dict", "teacher"), ("teacher_state_dict", "teacher"),
+                             ("student_state_dict", "student")):
+            mean = loaded.get(key, {}).get("obs_normalizer._mean")
+            groups = self.cfg["obs_groups"][obs_set]
+            expected = sum(obs[g].shape[-1] for g in groups)
+            if mean is not None and mean.shape[-1] != expected:
+                task = (loaded.get("infos") or {}).get("task", "another task")
+                layout = ", ".join(f"{g} ({obs[g].shape[-1]})" for g in groups)
+                raise ValueError(f"checkpoint {str(path)!r} (trained for {task}): its {key[:-len('_state_dict')]} "
+                                 f"takes {mean.shape[-1]} observations; this task's {obs_set} gets {expected}: "
+                                 f"{layout}")

@@ -104,6 +104,22 @@ def policy_path(args: argparse.Namespace, train_cfg) -> Path:
     return path
 
 
+def teacher_path(given: str, task: str) -> Path:
+    """The teacher checkpoint of a student task: ``given`` (a file, or a run folder: its slim.pt, else its
+    newest model_*.pt; relative paths from the working directory, else from the repository)."""
+    path = Path(given)
+    if not path.is_absolute() and not path.exists():
+        path = REPO_ROOT / path
+    if path.is_dir():
+        models = sorted(path.glob("model_*.pt"), key=lambda f: int(f.stem.split("_")[-1]) if f.stem.split("_")[-1].isdigit() else -1)
+        path = path / "slim.pt" if (path / "slim.pt").is_file() else (models[-1] if models else path / "slim.pt")
+    if not path.is_file():
+        raise FileNotFoundError(f"teacher checkpoint {str(path)!r} of {task} does not exist: train the teacher first "
+                                f"(python legged_ladder/train.py --task={task.replace('student', 'teacher')}) or pass "
+                                f"--teacher FILE_OR_RUN_DIR")
+    return path
+
+
 def announce_build(task: str, num_envs, device) -> None:
     """One line before the (silent, possibly minutes long) env build and first kernel compile."""
     print(f"building {task} with {num_envs or 'its default number of'} worlds on {device or 'the default device'} "

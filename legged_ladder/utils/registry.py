@@ -56,12 +56,18 @@ def make_env(name: str, env_cfg=None, **overrides):
 
 
 def make_runner(env, train_cfg, log_dir: str | None):
-    """An rsl-rl OnPolicyRunner (that also checkpoints the env's curriculum state) for ``env``."""
-    from rsl_rl_ext.runners import EnvStateOnPolicyRunner
+    """The rsl-rl runner of ``train_cfg`` for ``env`` (both checkpoint the env's curriculum state): an
+    OnPolicyRunner, or for a student config (one with a ``student`` model) a DistillationRunner."""
+    from rsl_rl_ext.runners import EnvStateDistillationRunner, EnvStateOnPolicyRunner
     from legged_ladder.utils.config import to_dict
 
-    return EnvStateOnPolicyRunner(env, train_cfg.to_rsl_rl() if hasattr(train_cfg, "to_rsl_rl") else to_dict(train_cfg),
-                                  log_dir=log_dir, device=str(env.device))
+    cfg = train_cfg.to_rsl_rl() if hasattr(train_cfg, "to_rsl_rl") else to_dict(train_cfg)
+    runner = EnvStateDistillationRunner if "student" in cfg else EnvStateOnPolicyRunner
+    return runner(env, cfg, log_dir=log_dir, device=str(env.device))
+
+
+def is_student(train_cfg) -> bool:
+    return hasattr(train_cfg, "teacher_checkpoint")
 
 
 def _load_builtin_tasks() -> None:

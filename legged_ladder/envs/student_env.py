@@ -1,0 +1,79 @@
+"""The student's env: the teacher's ladder env plus the student's noisy onboard observation groups.
+
+The teacher groups (policy, imu, height_scan, privileged) stay noiseless: the frozen teacher labels the
+student's states from them, and the belief decoder's reconstruction target is the privileged group.
+Student groups (sizes in ``observation_layout()``):
+  student_policy  o_p with noise (the same terms as ``policy``)
+  student_imu     o_i^H with noise
+  student_ladder  s_l and p_l with a per-episode offset and per-step noise (``StudentNoiseSection``)
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+
+from legged_ladder.envs.ladder_env import LadderEnv
+
+
+class StudentLadderEnv(LadderEnv):
+    STUDENT_LADDER_OBS = (("ladder_state", 6), ("ladder_pose", 4))
+    GROUPS = LadderEnv.GROUPS + (("student_policy", "POLICY_OBS"), ("student_imu", "IMU_OBS"),
+                                 ("student_ladder", "STUDENT_LADDER_OBS"))
+    TEACHER_GROUPS = tuple(g for g, _ in LadderEnv.GROUPS)
+
+    def _init_buffers(self) -> None:
+        super()._init_buffers()
+        self.ladder_offset = torch.zeros(self.num_envs, 10, device=self.device)  # per-episode s_l, p_l error
+        self._student_noise = self._student_noise_vectors()
+
+    def _student_noise_vectors(self) -> dict[str, torch.Tensor]:
+        """Per-entry uniform amplitudes (observation units) of each student group, and of the ladder
+        channel's per-episode offset."""
+        nz, nm = self.cfg.student_noise, self.cfg.normalization
+        deg = math.radians(1.0)
+        per_term = {
+            "goal_direction": nz.goal_direction_step, "goal_distance": nz.goal_distance_m_step,
+            "heading_error": nz.heading_error_step, "projected_gravity": nz.projected_gravity_step,
+            "joint_pos": nz.joint_pos_rad_step * nm.joint_pos,
+            "joint_vel_history": nz.joint_vel_rad_s_step * nm.joint_vel,
+            "tracking_error_history": nz.joint_pos_rad_step,
+        }
+        policy = torch.cat([torch.full((size,), per_term.get(name, 0.0)) for name, size in self.POLICY_OBS])
+        samples = self.cfg.imu_history
+        imu = torch.tensor([nz.imu_acc_m_s2_step / 10.0] * 3 + [nz.imu_gyro_rad_s_step * nm.ang_vel] * 3).repeat(samples)
+        # s_l: present, theta (rad), width, radius, spacing, rungs / 10 (presence and count are known exactly)
+        pos, yaw = nz.ladder_position_m_step, nz.ladder_yaw_deg_step * deg
+        ladder_step = torch.tensor([0.0] * 6 + [pos, pos, pos, yaw])
+        pos, yaw = nz.ladder_position_m_episode, nz.ladder_yaw_deg_episode * deg
+        ladder_episode = torch.tensor([0.0, nz.ladder_theta_deg_episode * deg, nz.ladder_width_m_episode,
+                                       nz.ladder_radius_m_episode, nz.ladder_spacing_m_episode, 0.0,
+                                       pos, pos, pos, yaw])
+        scaled = {"student_policy": policy, "student_imu": imu, "student_ladder": ladder_step,
+                  "ladder_episode": ladder_episode}
+        return {k: v.to(self.device) * nz.noise_level for k, v in scaled.items()}
+
+    def _begin_episodes(self, env_ids: torch.Tensor) -> None:
+        super()._begin_episodes(env_ids)
+        self._draw_ladder_offsets(env_ids)
+
+    def _resume_previous_state(self, env_ids: torch.Tensor) -> None:
+        super()._resume_previous_state(env_ids)
+        self._draw_ladder_offsets(env_ids)
+
+    def _draw_ladder_offsets(self, env_ids: torch.Tensor) -> None:
+        u = torch.rand(len(env_ids), 10, device=self.device, generator=self.gen) * 2 - 1
+        self.ladder_offset[env_ids] = u * self._student_noise["ladder_episode"]
+
+    def _compute_observations(self) -> None:
+        super()._compute_observations()  # every group, noiseless (teacher tasks: add_noise=False)
+        obs, clip = self.obs, self.cfg.normalization.clip_observations
+        on = self.terrain.ladder_state()[:, :1] > 0  # no ladder: the channel stays zero, as for the teacher
+        for group in ("student_policy", "student_imu", "student_ladder"):
+            value = obs[group]
+            u = torch.rand(value.shape, device=self.device, generator=self.gen) * 2 - 1
+            noisy = value + u * self._student_noise[group]
+            if group == "student_ladder":
+                noisy = torch.where(on, noisy + self.ladder_offset, value)
+            obs[group] = noisy.clamp(-clip, clip)
