@@ -125,6 +125,8 @@ def prepare_env_cfg(env_cfg, p: Protocol) -> None:
     if hasattr(env_cfg, "ladder_starts"):
         env_cfg.ladder_starts.prob = 0.0
     env_cfg.noise.add_noise = env_cfg.noise.add_noise and not p.noise_free  # the teacher's is off
+    if p.noise_free and hasattr(env_cfg, "student_noise"):  # the student's own observation noise
+        env_cfg.student_noise.noise_level = 0.0
     dr = env_cfg.domain_rand  # the protocol perturbs by pushes alone: no constant random forces
     dr.external_force_base_n = dr.external_torque_base_nm = dr.external_force_feet_n = 0.0
 

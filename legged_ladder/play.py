@@ -53,6 +53,8 @@ def main(argv=None) -> dict:
     env_cfg, train_cfg = cfgs
     path = cli.policy_path(args, train_cfg)
     env_cfg.domain_rand.push_robots = False
+    if hasattr(env_cfg, "ladder_starts"):
+        env_cfg.ladder_starts.prob = 0.0  # every climb from the ground (training also starts some on the ladder)
     if args.terrain:
         env_cfg.terrain.ladder_fraction = 1.0 if args.terrain == "ladder" else 0.0
     cli.announce_build(args.task, args.num_envs, args.device)

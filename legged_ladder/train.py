@@ -48,8 +48,8 @@ def parse_args(argv=None) -> argparse.Namespace:
                    "(a file, or a run folder: its slim.pt, else its newest model_*.pt); default: the task's "
                    "committed teacher under resources/policies/")
     args = p.parse_args(argv)
-    if args.teacher and (args.resume or args.resume_from):
-        p.error("--teacher with --resume/--resume_from: a student checkpoint carries its teacher")
+    if args.teacher and (args.resume or args.resume_from or args.init_from):
+        p.error("--teacher with --resume/--resume_from/--init_from: a student checkpoint carries its teacher")
     if args.max_iterations is not None and args.max_iterations < 1:
         p.error(f"--max_iterations {args.max_iterations}: train at least one iteration")
     if (args.load_run is not None or args.checkpoint is not None) and not args.resume:

@@ -172,9 +172,9 @@ class EnvStateDistillationRunner(EnvStateOnPolicyRunner, DistillationRunner):
                                 "iteration": not weights_only}
         if self.alg.load(loaded, load_cfg, strict):
             self.current_learning_iteration = loaded["iter"]
-        if "learning_rate" in loaded and not load_cfg.get("optimizer"):
-            for group in self.alg.optimizer.param_groups:
-                group["lr"] = loaded["learning_rate"]
+        # distillation has no learning-rate schedule: the config's rate applies (also after a full checkpoint)
+        for group in self.alg.optimizer.param_groups:
+            group["lr"] = self.alg.learning_rate
         infos = loaded.get("infos") or {}
         if not weights_only and "env_state" in infos and hasattr(self.env, "load_state_dict"):
             self.env.load_state_dict(infos["env_state"])

@@ -7,6 +7,8 @@ os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco is imported: headless
 import pytest
 import torch
 
+torch.set_num_threads(1)  # small MLPs on 2 cores ran ~10x slower with the default threads
+
 from legged_ladder.robots import build_model
 from legged_ladder.sim import SimConfig, Simulator
 from legged_ladder.sim.bench import standing_qpos

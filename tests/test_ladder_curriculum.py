@@ -170,6 +170,7 @@ def staircase_env():
 
     cfg, _ = get_cfgs("ladder_teacher")
     cfg.terrain.ladder_fraction = 1.0
+    cfg.ladder_starts.prob = 0.0  # episodes start before the ladder unless a test asks for ladder starts
     dr = cfg.domain_rand
     dr.push_robots, dr.external_force_base_n, dr.external_torque_base_nm, dr.external_force_feet_n = False, 0, 0, 0
     env = make_env("ladder_teacher", cfg, num_envs=8, device="cpu")

@@ -248,3 +248,25 @@ def test_ladder_student_trains_resumes_and_exports_end_to_end(log_root):
     assert [g["group"] for g in layout["input"]["groups"]] == ["student_policy", "student_imu", "student_ladder"]
     assert layout["recurrent"]["hidden_size"] == 256
     assert math.isclose(layout["control"]["policy_dt_s"], 0.02)
+
+
+def test_noise_free_evaluation_turns_the_student_noise_off():
+    from legged_ladder import evaluation
+    from legged_ladder.utils.registry import get_cfgs, make_env
+
+    cfg, _ = get_cfgs("ladder_student")
+    evaluation.prepare_env_cfg(cfg, evaluation.Protocol(noise_free=True, num_envs=2, ladders_per_cell=1,
+                                                        thetas_deg=(60.0,), radii_cm=(2.5,)))
+    assert cfg.student_noise.noise_level == 0.0
+    env = make_env("ladder_student", cfg, num_envs=2, device="cpu")
+    obs, *_ = env.step(torch.zeros(2, 12))
+    assert torch.equal(obs["student_policy"], obs["policy"]) and torch.equal(obs["student_imu"], obs["imu"])
+    assert torch.equal(obs["student_ladder"], obs["privileged"][:, -10:])
+
+
+def test_teacher_flag_conflicts_with_a_student_checkpoint(tmp_path):
+    ckpt = tmp_path / "student.pt"
+    ckpt.write_bytes(b"x")
+    for flag in ("--resume_from", "--init_from"):
+        with pytest.raises(SystemExit):
+            train.parse_args(["--task=ladder_student", "--teacher", TEACHER, flag, str(ckpt)])

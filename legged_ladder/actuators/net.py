@@ -16,6 +16,7 @@ import torch.nn as nn
 import warp as wp
 
 from legged_ladder.actuators.base import ActuatorModel
+from legged_ladder.robots import anymal_d
 
 HISTORY_OFFSETS = (0, 4, 8)  # samples back at 400 Hz: t, t - 0.01 s, t - 0.02 s
 HISTORY_LEN = HISTORY_OFFSETS[-1] + 1
@@ -115,7 +116,7 @@ def _reset_history_kernel(mask: wp.array[bool], err_hist: wp.array3d[float], vel
 class NetActuator(ActuatorModel):
     """Joint torques from the actuator network, computed in a warp kernel inside the substep graph."""
 
-    def __init__(self, path: str | Path = DEFAULT_NET, torque_limit_nm: float = 80.0):
+    def __init__(self, path: str | Path = DEFAULT_NET, torque_limit_nm: float = anymal_d.TORQUE_LIMIT_NM):
         self.net = load_net(path)
         self.torque_limit = float(torque_limit_nm)
 

@@ -8,6 +8,7 @@ import numpy as np
 import warp as wp
 
 from legged_ladder.actuators.base import ActuatorModel
+from legged_ladder.robots import anymal_d
 
 
 @wp.kernel
@@ -25,7 +26,7 @@ def _pd_torque_kernel(
 class PDConfig:
     stiffness_nm_per_rad: float = 80.0  # legged_gym's ANYmal gains (shared/docs/anymal_d.md)
     damping_nms_per_rad: float = 2.0
-    torque_limit_nm: float = 80.0
+    torque_limit_nm: float = anymal_d.TORQUE_LIMIT_NM
 
 
 class PDActuator(ActuatorModel):

@@ -25,13 +25,15 @@ from dataclasses import dataclass
 
 import torch
 
+from legged_ladder.robots import anymal_d
+
 
 @dataclass
 class ReferenceDriveParams:
     kp_nm_per_rad: float = 80.0
     kd_nms_per_rad: float = 2.0
-    torque_limit_nm: float = 80.0
-    velocity_limit_rad_s: float = 8.5
+    torque_limit_nm: float = anymal_d.TORQUE_LIMIT_NM
+    velocity_limit_rad_s: float = anymal_d.VELOCITY_LIMIT_RAD_S
     knee_speed_rad_s: float = 6.0
     motor_bandwidth_hz: float = 60.0
     spring_hz: float = 35.0

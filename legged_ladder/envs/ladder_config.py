@@ -22,8 +22,8 @@ class ConstraintsSection:
 
     joint_pos_lower_rad: tuple[float, float, float] = anymal_d.SOFT_JOINT_POS_LOWER_RAD
     joint_pos_upper_rad: tuple[float, float, float] = anymal_d.SOFT_JOINT_POS_UPPER_RAD
-    joint_vel_limit_rad_s: float = 8.5  # ANYdrive
-    joint_torque_limit_nm: float = 80.0  # commanded PD torque beyond the drive's peak
+    joint_vel_limit_rad_s: float = anymal_d.VELOCITY_LIMIT_RAD_S  # the drive's
+    joint_torque_limit_nm: float = anymal_d.TORQUE_LIMIT_NM  # commanded PD torque beyond the drive's peak
 
 
 @dataclass
@@ -48,10 +48,11 @@ class LadderStartSection:
     fresh resets of ladder worlds with risers put the robot on the staircase instead of before it, at a
     uniform point between "front feet on the first tread" and "hind feet on the platform", base pitched
     along the steps and each foot on its tread (sagittal leg IK). Their episodes move no curriculum level
-    and log their goal rate apart (Metrics/goal_reached_ladder_start). prob = 0: every episode starts
-    before the ladder, as in the paper."""
+    and log their goal rate apart (Metrics/goal_reached_ladder_start). Every run since iteration 509 of the
+    committed teacher used prob 0.3, and its first ladder goals came with it (README, Status; not ablated).
+    prob = 0: every episode starts before the ladder, as in the paper."""
 
-    prob: float = 0.0
+    prob: float = 0.3
     yaw_deg: float = 5.0  # heading +- this about the climbing direction
     pitch_fraction: float = 0.6  # base pitch: this share of the slope between hind and front footholds
     max_pitch_deg: float = 35.0

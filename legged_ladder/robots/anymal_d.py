@@ -26,6 +26,7 @@ THIGH_BODIES = tuple(f"{leg}_THIGH" for leg in LEGS)
 SHANK_BODIES = tuple(f"{leg}_SHANK" for leg in LEGS)
 
 BALL_FOOT_RADIUS_M = 0.031455
+# the drive's peak torque and speed (ANYdrive, shared/docs/anymal_d.md): the one home of both limits
 TORQUE_LIMIT_NM = 80.0
 VELOCITY_LIMIT_RAD_S = 8.5
 # Default standing pose (rad), ANYmal C/D convention: HAA 0, HFE +-0.4, KFE -+0.8 (front / hind).

@@ -22,6 +22,8 @@ class BeliefDistillation(Distillation):
     def __init__(self, student, teacher, storage, reconstruction_coef: float = 0.5,
                  reconstruction_terms: list | tuple | None = None, **kwargs) -> None:
         super().__init__(student, teacher, storage, **kwargs)
+        if kwargs.get("use_mixed_precision"):
+            raise ValueError("BeliefDistillation does not support use_mixed_precision (its update runs in float32)")
         if not hasattr(student, "reconstruction_target"):
             raise TypeError(f"BeliefDistillation needs a student with a decoder (BeliefStudentModel), got "
                             f"{type(student).__name__}")
@@ -41,6 +43,8 @@ class BeliefDistillation(Distillation):
         for _, k in self.reconstruction_terms:
             bounds.append(bounds[-1] + k)
         loss, cnt = 0.0, 0
+        # targets normalized with this batch included (else the first update regresses raw forces)
+        self.student.update_target_normalization(self.storage.observations.flatten(0, 1))
         for _ in range(self.num_learning_epochs):
             self.student.reset(hidden_state=self.last_hidden_states[0])
             self.student.detach_hidden_state()

@@ -103,6 +103,9 @@ class BeliefStudentModel(MLPModel):
 
     def get_latent(self, obs: TensorDict, masks: torch.Tensor | None = None,
                    hidden_state: HiddenState = None) -> torch.Tensor:
+        if masks is not None:
+            raise NotImplementedError("BeliefStudentModel runs step by step (distillation); padded trajectory "
+                                      "batches (recurrent PPO) are not supported")
         x = self.obs_normalizer(torch.cat([obs[g] for g in self.obs_groups], dim=-1))
         z, pi, e = self.parts.rnn_input(x)
         h = self.rnn(z, masks, hidden_state).squeeze(0)
@@ -122,8 +125,8 @@ class BeliefStudentModel(MLPModel):
     def detach_hidden_state(self, dones: torch.Tensor | None = None) -> None:
         self.rnn.detach_hidden_state(dones)
 
-    def update_normalization(self, obs: TensorDict) -> None:
-        super().update_normalization(obs)
+    def update_target_normalization(self, obs: TensorDict) -> None:
+        """Running statistics of the reconstruction target (BeliefDistillation: before each update)."""
         if self.obs_normalization:
             self.target_normalizer.update(obs[self.reconstruction_group])
 
