@@ -44,6 +44,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--spacings", type=float, nargs=2, default=list(d.spacings_m), metavar=("LO", "HI"))
     p.add_argument("--time_limit", type=float, default=d.time_limit_s, help="seconds to reach the goal")
     p.add_argument("--noise_free", action="store_true", help="no observation noise and no pushes")
+    p.add_argument("--risers", action="store_true", help="diagnostics, not the paper's ladders: boards under the "
+                   "treads (a staircase) as on the first curriculum levels")
     p.add_argument("--out", help="output folder (default: eval_<protocol|noise_free> next to the checkpoint)")
     p.add_argument("--compare", nargs=2, metavar="CHECKPOINT", help="evaluate two checkpoints on the same ladders "
                    "and pushes (e.g. hook vs ball): [TASK:]FILE, the task from the file when it names one")
@@ -61,7 +63,8 @@ def protocol_from_args(a: argparse.Namespace) -> evaluation.Protocol:
     return evaluation.Protocol(
         thetas_deg=tuple(a.thetas), radii_cm=tuple(a.radii), ladders_per_cell=a.ladders, num_envs=a.num_envs,
         lengths_m=tuple(a.lengths), widths_m=tuple(a.widths), spacings_m=tuple(a.spacings),
-        time_limit_s=a.time_limit, noise_free=a.noise_free, seed=0 if a.seed is None else a.seed)
+        time_limit_s=a.time_limit, noise_free=a.noise_free, seed=0 if a.seed is None else a.seed,
+        risers=a.risers)
 
 
 def load_policy(env, train_cfg, path: Path):

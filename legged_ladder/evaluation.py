@@ -46,6 +46,7 @@ class Protocol:
     push_std_m_s: float = 1.0
     noise_free: bool = False
     seed: int = 0
+    risers: bool = False  # not the paper's: boards under the treads, as on the curriculum's first levels
 
     def __post_init__(self):
         errors = []
@@ -103,7 +104,7 @@ def sample_protocol_ladders(p: Protocol, device) -> tuple[LadderBatch, torch.Ten
     pick = lambda t: t[cell, ladder].float().contiguous().to(device)
     batch = LadderBatch(length_m=pick(length), theta_deg=pick(theta), width_m=pick(width), spacing_m=pick(spacing),
                         rung_major_m=pick(radius), rung_minor_m=pick(radius), platform_gap_m=pick(gap),
-                        foot_x_m=pick(foot_x), risers=torch.zeros(len(cell), dtype=torch.bool, device=device))
+                        foot_x_m=pick(foot_x), risers=torch.full((len(cell),), p.risers, dtype=torch.bool, device=device))
     if (num_rungs(batch.length_m, batch.spacing_m) < 1).any():
         raise ValueError("a protocol ladder has no rung")
     return batch, cell.to(device), ladder.to(device)

@@ -67,6 +67,7 @@ def teacher_env():
 
     cfg, _ = get_cfgs("ladder_teacher")
     cfg.terrain.ladder_fraction = 0.5
+    cfg.ladder_starts.prob = 0.0  # episodes start before the ladder unless a test asks for ladder starts
     return make_env("ladder_teacher", cfg, num_envs=4, device="cpu")
 
 

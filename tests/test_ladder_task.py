@@ -187,6 +187,21 @@ def test_goal_reached_is_also_logged_per_world_type(teacher_env):
         log = env.extras["log"]
         assert log["Metrics/goal_reached_ladder"].item() == 1.0
         assert log["Metrics/goal_reached_rough"].item() == 0.0
+        risers = env.terrain.ladder.params.risers
+        saved_risers = risers.clone()
+        risers[:] = False
+        risers[0] = True  # world 0 has risers, world 1 is open: only world 1 counts
+        env.goal_reached_ever[:] = False
+        env.goal_reached_ever[1] = True
+        env.extras = {"log": {}}
+        env._log_episodes(torch.arange(4))
+        assert env.extras["log"]["Metrics/goal_reached_ladder_open"].item() == 1.0
+        risers[:] = True
+        env.extras = {"log": {}}
+        env._log_episodes(torch.arange(4))
+        assert "Metrics/goal_reached_ladder_open" not in env.extras["log"]
+        risers[:] = saved_risers
+        env.goal_reached_ever[:] = ladder
         assert log["Metrics/goal_reached"].item() == pytest.approx(ladder.float().mean().item())
         env.extras = {"log": {}}
         env._log_episodes(torch.nonzero(~ladder).flatten())  # only rough worlds ended: no ladder key

@@ -396,6 +396,11 @@ class LeggedEnv(TableIRewards, VecEnv):
                 ids = ended[lad]
                 for key, value in self.terrain.climb_metrics(ids, self.height_gained(ids)).items():
                     log[f"Metrics/{key}_ladder"] = value
+                # ladders without riser boards (open under the treads, as the paper's): the curriculum
+                # fades the risers out, so this is the rate that must rise for climbing to carry over
+                open_ = ~self.terrain.ladder.params.risers[ids]
+                if open_.any():
+                    log["Metrics/goal_reached_ladder_open"] = reached[lad][open_].mean()
         log["Metrics/final_goal_distance_m"] = self.goal_dist[env_ids].mean()
         log.update(self.terrain.stats())
         log["Sim/bad_world_resets"] = self.bad_world_resets.float()

@@ -27,6 +27,7 @@ COLUMNS = (
     ("violation_joint_torque", "Metrics/violation_joint_torque"),
     ("violation_joint_position_ladder", "Metrics/violation_joint_position_ladder"),
     ("goal_reached_ladder_start", "Metrics/goal_reached_ladder_start"),
+    ("goal_reached_ladder_open", "Metrics/goal_reached_ladder_open"),
     ("noise_std", "Policy/mean_std"),
     ("episode_length", "Train/mean_episode_length"),
     ("steps_per_s", "Perf/total_fps"),
