@@ -43,13 +43,15 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--resume_from", metavar="FILE", help="continue from this checkpoint file, full or slim (its "
                    "iteration, curriculum, IPO thresholds; a slim one starts a fresh optimizer)")
     p.add_argument("--init_from", metavar="FILE", help="start from this checkpoint's network weights only (new "
-                   "iteration count, curriculum and thresholds: env or reward changes take effect)")
+                   "iteration count, curriculum and thresholds: env or reward changes take effect; student tasks: "
+                   "the student's weights, distilling --teacher or the default teacher)")
     p.add_argument("--teacher", metavar="FILE_OR_RUN_DIR", help="student tasks: the teacher checkpoint to distil "
                    "(a file, or a run folder: its slim.pt, else its newest model_*.pt); default: the task's "
                    "committed teacher under resources/policies/")
     args = p.parse_args(argv)
-    if args.teacher and (args.resume or args.resume_from or args.init_from):
-        p.error("--teacher with --resume/--resume_from/--init_from: a student checkpoint carries its teacher")
+    if args.teacher and (args.resume or args.resume_from):
+        p.error("--teacher with --resume/--resume_from: a student checkpoint carries its teacher (--init_from "
+                "takes a student's weights and distils the --teacher)")
     if args.max_iterations is not None and args.max_iterations < 1:
         p.error(f"--max_iterations {args.max_iterations}: train at least one iteration")
     if (args.load_run is not None or args.checkpoint is not None) and not args.resume:
@@ -87,7 +89,7 @@ def main(argv=None) -> Path:
     if args.teacher and not is_student(train_cfg):
         raise SystemExit(f"--teacher is for student tasks (ladder_student, ladder_student_ball); {args.task} is not one")
     teacher = None
-    if is_student(train_cfg) and not (args.resume or args.resume_from or args.init_from):
+    if is_student(train_cfg) and not (args.resume or args.resume_from):  # --init_from: a student's weights
         teacher = cli.teacher_path(args.teacher or train_cfg.teacher_checkpoint, args.task)
     resume_path = cli.find_checkpoint(train_cfg.experiment_name, args.load_run, args.checkpoint) if args.resume else None
     if args.resume_from:

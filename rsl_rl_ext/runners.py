@@ -137,7 +137,8 @@ class EnvStateDistillationRunner(EnvStateOnPolicyRunner, DistillationRunner):
 
     ``load_teacher`` takes a teacher checkpoint (full or slim, from ``EnvStateOnPolicyRunner``): its actor and
     its terrain curriculum (the student starts where its teacher is competent). ``load`` resumes a student
-    checkpoint (student, teacher, iteration, curriculum; the optimizer too from a full one).
+    checkpoint (student, teacher, iteration, curriculum; the optimizer too from a full one); with
+    ``weights_only`` the student's weights alone (a new teacher follows by ``load_teacher``).
     """
 
     def __init__(self, env, train_cfg: dict, log_dir: str | None = None, device: str = "cpu") -> None:
@@ -168,7 +169,8 @@ class EnvStateDistillationRunner(EnvStateOnPolicyRunner, DistillationRunner):
                              f"checkpoint is the distillation's --teacher")
         self.check_observation_size(loaded, path)
         has_opt = "optimizer_state_dict" in loaded
-        load_cfg = load_cfg or {"student": True, "teacher": True, "optimizer": has_opt and not weights_only,
+        # weights_only (--init_from, evaluation): the student alone; the teacher comes from load_teacher
+        load_cfg = load_cfg or {"student": True, "teacher": not weights_only, "optimizer": has_opt and not weights_only,
                                 "iteration": not weights_only}
         if self.alg.load(loaded, load_cfg, strict):
             self.current_learning_iteration = loaded["iter"]

@@ -241,6 +241,9 @@ def test_ladder_student_trains_resumes_and_exports_end_to_end(log_root):
         assert torch.equal(slim["teacher_state_dict"][k], v), k
     run2 = train.main(args + ["--resume_from", str(run / "slim.pt")])
     assert torch.load(run2 / "slim.pt", weights_only=False)["iter"] == 3
+    run3 = train.main(args + ["--init_from", str(run2 / "slim.pt"), "--max_iterations", "1"])
+    third = torch.load(run3 / "slim.pt", weights_only=False)
+    assert third["iter"] == 0 and json.loads((run3 / "config.json").read_text())["teacher"].endswith("latest.pt")
     metrics = play.main(["--task=ladder_student", "--num_envs", "2", "--max_steps", "10", "--device", "cpu",
                          "--policy", str(run2 / "slim.pt"), "--export"])
     assert metrics["steps"] == 20
@@ -267,6 +270,7 @@ def test_noise_free_evaluation_turns_the_student_noise_off():
 def test_teacher_flag_conflicts_with_a_student_checkpoint(tmp_path):
     ckpt = tmp_path / "student.pt"
     ckpt.write_bytes(b"x")
-    for flag in ("--resume_from", "--init_from"):
-        with pytest.raises(SystemExit):
-            train.parse_args(["--task=ladder_student", "--teacher", TEACHER, flag, str(ckpt)])
+    with pytest.raises(SystemExit):
+        train.parse_args(["--task=ladder_student", "--teacher", TEACHER, "--resume_from", str(ckpt)])
+    args = train.parse_args(["--task=ladder_student", "--teacher", TEACHER, "--init_from", str(ckpt)])
+    assert args.teacher == TEACHER  # a student's weights, a (newer) teacher to distil
