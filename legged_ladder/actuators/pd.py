@@ -24,8 +24,8 @@ def _pd_torque_kernel(
 
 @dataclass
 class PDConfig:
-    stiffness_nm_per_rad: float = 80.0  # legged_gym's ANYmal gains (shared/docs/anymal_d.md)
-    damping_nms_per_rad: float = 2.0
+    stiffness_nm_per_rad: float = anymal_d.PD_STIFFNESS_NM_PER_RAD
+    damping_nms_per_rad: float = anymal_d.PD_DAMPING_NMS_PER_RAD
     torque_limit_nm: float = anymal_d.TORQUE_LIMIT_NM
 
 

@@ -30,8 +30,8 @@ from legged_ladder.robots import anymal_d
 
 @dataclass
 class ReferenceDriveParams:
-    kp_nm_per_rad: float = 80.0
-    kd_nms_per_rad: float = 2.0
+    kp_nm_per_rad: float = anymal_d.PD_STIFFNESS_NM_PER_RAD
+    kd_nms_per_rad: float = anymal_d.PD_DAMPING_NMS_PER_RAD
     torque_limit_nm: float = anymal_d.TORQUE_LIMIT_NM
     velocity_limit_rad_s: float = anymal_d.VELOCITY_LIMIT_RAD_S
     knee_speed_rad_s: float = 6.0

@@ -48,8 +48,8 @@ class InitStateSection:
 class ControlSection:
     actuator: str = "pd"  # "pd" or "net" (the actuator network, Hwangbo et al. 2019)
     actuator_net_path: str | None = None  # None: resources/actuator_nets/anymal_d_sea.pt
-    stiffness_nm_per_rad: float = 80.0
-    damping_nms_per_rad: float = 2.0
+    stiffness_nm_per_rad: float = anymal_d.PD_STIFFNESS_NM_PER_RAD
+    damping_nms_per_rad: float = anymal_d.PD_DAMPING_NMS_PER_RAD
     action_scale: float = 0.5  # q* = q_default + action_scale * action (rad)
     decimation: int = 8  # 400 Hz PD / 50 Hz policy
 

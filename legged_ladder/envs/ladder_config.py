@@ -71,7 +71,6 @@ class LadderEnvCfg(LeggedEnvCfg):
     constraints: ConstraintsSection = field(default_factory=ConstraintsSection)
     noise: NoiseSection = field(default_factory=lambda: NoiseSection(add_noise=False))  # paper: noiseless teacher
     ladder_starts: LadderStartSection = field(default_factory=LadderStartSection)
-    imu_history: int = 8  # IMU samples at 400 Hz (one per physics substep)
     height_scan_bvh: bool = True  # rays through a terrain BVH; False: test every geom (same heights, slower)
     # delta_f (flat terrain) is local: the height-scan points within this half size (x, y) around the base
     # (the feet of the standing robot) spread in height by less than flat_max_spread_m

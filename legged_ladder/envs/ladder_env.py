@@ -75,10 +75,8 @@ class LadderEnv(LeggedEnv):
     def _build_sim(self) -> None:
         super()._build_sim()
         n, dev = self.num_envs, self.sim.wp_device
-        if self.cfg.imu_history != self.sim.decimation:
-            raise ValueError(f"imu_history ({self.cfg.imu_history}) must equal control.decimation "
-                             f"({self.sim.decimation}): one IMU sample per 400 Hz substep")
-        self._wp_imu = wp.zeros((n, self.cfg.imu_history, 6), dtype=float, device=dev)
+        # one IMU sample per 400 Hz substep: the history holds control.decimation samples
+        self._wp_imu = wp.zeros((n, self.sim.decimation, 6), dtype=float, device=dev)
         self.imu_history = wp.to_torch(self._wp_imu)
         mjm = self.mjm
         acc, gyro = (int(mjm.sensor_adr[mjm.sensor(name).id]) for name in ("imu_acc", "imu_gyro"))

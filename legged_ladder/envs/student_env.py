@@ -41,7 +41,7 @@ class StudentLadderEnv(LadderEnv):
             "tracking_error_history": nz.joint_pos_rad_step,
         }
         policy = torch.cat([torch.full((size,), per_term.get(name, 0.0)) for name, size in self.POLICY_OBS])
-        samples = self.cfg.imu_history
+        samples = self.sim.decimation  # IMU samples per policy step
         imu = torch.tensor([nz.imu_acc_m_s2_step / 10.0] * 3 + [nz.imu_gyro_rad_s_step * nm.ang_vel] * 3).repeat(samples)
         # s_l: present, theta (rad), width, radius, spacing, rungs / 10 (presence and count are known exactly)
         pos, yaw = nz.ladder_position_m_step, nz.ladder_yaw_deg_step * deg

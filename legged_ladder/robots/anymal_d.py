@@ -29,6 +29,9 @@ BALL_FOOT_RADIUS_M = 0.031455
 # the drive's peak torque and speed (ANYdrive, shared/docs/anymal_d.md): the one home of both limits
 TORQUE_LIMIT_NM = 80.0
 VELOCITY_LIMIT_RAD_S = 8.5
+# joint PD gains of the 400 Hz loop: legged_gym's ANYmal values (shared/docs/anymal_d.md)
+PD_STIFFNESS_NM_PER_RAD = 80.0
+PD_DAMPING_NMS_PER_RAD = 2.0
 # Default standing pose (rad), ANYmal C/D convention: HAA 0, HFE +-0.4, KFE -+0.8 (front / hind).
 DEFAULT_JOINT_POS = {"HAA": (0.0, 0.0), "HFE": (0.4, -0.4), "KFE": (-0.8, 0.8)}
 SPAWN_CLEARANCE_M = 0.01  # spawns put the default pose this far above flat ground (no contact at spawn)
