@@ -130,3 +130,19 @@ def test_teacher_network_matches_its_jit_and_onnx_exports(tmp_path):
     torch.testing.assert_close(torch.from_numpy(out), expected, atol=1e-5, rtol=1e-5)
     with pytest.raises(ValueError, match="encoder group 'imu' is not among"):
         TeacherMLPModel(obs, {"actor": ["policy"]}, "actor", 12)
+
+
+def test_ipo_rejects_cost_columns_of_other_names():
+    env = ToyConstrainedEnv()
+    cfg = runner_cfg("rsl_rl_ext.algorithms:IPO")
+    cfg["algorithm"].update(cost_names=["overshoot"], cost_targets=[0.02])
+    runner = OnPolicyRunner(env, cfg, log_dir=None, device="cpu")
+    step = env.step
+
+    def named(actions):
+        obs, rew, dones, extras = step(actions)
+        return obs, rew, dones, {**extras, "cost_names": ("joint_torque",)}
+
+    env.step = named
+    with pytest.raises(ValueError, match=r"cost columns are \['joint_torque'\]; IPO was configured for \['overshoot'\]"):
+        runner.learn(1)

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from legged_ladder.envs.costs import COST_NAMES
 from legged_ladder.robots import anymal_d
 from legged_ladder.terrain.generator import TerrainSection
 from legged_ladder.utils.config import to_dict
@@ -183,7 +184,7 @@ class IPOAlgorithmCfg(AlgorithmCfg):
     """rsl_rl_ext's IPO: PPO + log barriers on the env's constraint costs (extras["costs"])."""
 
     class_name: str = "rsl_rl_ext.algorithms:IPO"
-    cost_names: tuple[str, ...] = ("joint_position", "joint_velocity", "joint_torque")
+    cost_names: tuple[str, ...] = COST_NAMES
     cost_targets: tuple[float, ...] = (0.01, 0.05, 0.5)  # per-step violation sums: rad, rad/s, Nm
     barrier_t: float = 2.0  # barrier weight 1 / (t m) on normalized cost advantages, m the relative margin
     slack_abs: float = 0.005

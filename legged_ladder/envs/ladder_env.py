@@ -22,13 +22,13 @@ import numpy as np
 import torch
 import warp as wp
 
+from legged_ladder.envs.costs import COST_NAMES
 from legged_ladder.envs.legged_env import LeggedEnv
 from legged_ladder.robots import anymal_d
 from legged_ladder.robots.leg_ik import SagittalLegIK
 from legged_ladder.terrain.height_scan import HeightScanner
 from legged_ladder.utils.math import quat_from_yaw_pitch, quat_rotate_inverse
 
-COST_NAMES = ("joint_position", "joint_velocity", "joint_torque")
 
 
 @wp.kernel

@@ -80,6 +80,9 @@ class IPO(PPO):
     def process_env_step(self, obs, rewards, dones, extras) -> None:
         if "costs" not in extras:
             raise KeyError("IPO needs per-step constraint costs in extras['costs'] ([num_envs, K])")
+        names = extras.get("cost_names")
+        if names is not None and tuple(names) != self.cost_names:
+            raise ValueError(f"the env's cost columns are {list(names)}; IPO was configured for {list(self.cost_names)}")
         costs = extras["costs"].to(self.device).float()
         if costs.shape[-1] != self.num_costs:
             raise ValueError(f"extras['costs'] has {costs.shape[-1]} columns, IPO is configured for "
