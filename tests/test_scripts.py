@@ -87,6 +87,18 @@ def test_env_benchmark_reports_steps_per_second():
     assert out["env_steps_per_s"] > 0 and out["raw_policy_steps_per_s"] > 0 and 0 < out["env_over_raw"]
 
 
+def test_training_benchmark_times_collection_and_learning():
+    from legged_ladder.envs import bench
+
+    out = bench.main(["--task", "anymal_d_rough", "--num_envs", "2", "--device", "cpu", "--train", "2",
+                      "train.num_steps_per_env=4"])
+    assert out["steps_per_iteration"] == 8 and out["iterations"] == 2
+    assert out["collection_steps_per_s"] > out["end_to_end_steps_per_s"] > 0 and out["learn_s_per_iteration"] > 0
+    assert out["collection_over_env"] == pytest.approx(out["collection_steps_per_s"] / out["env_steps_per_s"], rel=0.01)
+    with pytest.raises(SystemExit):
+        bench.main(["--task", "anymal_d_rough", "--policy", "x.pt"])  # --policy belongs to --train
+
+
 def test_env_benchmark_profile_splits_the_step_into_phases(teacher_env):
     from legged_ladder.envs import bench
 

@@ -5,6 +5,8 @@ next to the raw simulation figure of the same robot, measured in the same proces
     python -m legged_ladder.envs.bench --task ladder_teacher --num_envs 4096 control.actuator=net
     python -m legged_ladder.envs.bench --task anymal_d_rough --num_envs 4 --device cpu --steps 20 --no_raw
     python -m legged_ladder.envs.bench --task ladder_teacher --num_envs 4096 --profile   # time per phase
+    python -m legged_ladder.envs.bench --task ladder_teacher --num_envs 4096 --train 5 \
+        --policy resources/policies/ladder_teacher/latest.pt        # rsl-rl's loop: collection, learning
 
 Actions are random (uniform +-0.3) as an untrained policy's would be; figures come after a warm-up that
 compiles kernels and records graphs. ``--profile`` adds the milliseconds per env step spent in each phase
@@ -115,6 +117,58 @@ def run(task: str, num_envs: int, device: str | None, steps: int, warmup: int, o
     return out
 
 
+def train_run(task: str, num_envs: int, device: str | None, iterations: int, overrides: list[str],
+              policy: str | None = None) -> dict:
+    """rsl-rl's training loop on the task for 1 + ``iterations`` iterations (the first warms up): collection
+    steps/s, learning seconds per iteration and end-to-end steps/s, next to the same env stepped alone with
+    random actions (collection over env: what the runner's loop adds). ``policy``: start from these weights
+    (a trained policy's contacts and resets differ from an untrained one's)."""
+    from legged_ladder.utils import cli
+    from legged_ladder.utils.registry import is_student, make_runner
+
+    env_cfg, train_cfg = get_cfgs(task)
+    env_over, train_over = cli.split_overrides(overrides)
+    apply_overrides(env_cfg, env_over)
+    apply_overrides(train_cfg, train_over)
+    env = make_env(task, env_cfg, num_envs=num_envs, device=device)
+    runner = make_runner(env, train_cfg, log_dir=None)
+    if policy:
+        runner.load(policy, map_location=str(env.device), weights_only=True)
+    if is_student(train_cfg):
+        runner.load_teacher(str(cli.teacher_path(train_cfg.teacher_checkpoint, task)), map_location=str(env.device))
+    times = []
+    log = runner.logger.log
+
+    def record(**kwargs):
+        times.append((kwargs["collect_time"], kwargs["learn_time"]))
+        return log(**kwargs)
+
+    runner.logger.log = record
+    runner.learn(num_learning_iterations=1 + iterations)
+    collect = sum(t[0] for t in times[1:]) / iterations
+    learn = sum(t[1] for t in times[1:]) / iterations
+    steps = train_cfg.num_steps_per_env * env.num_envs
+    gen = torch.Generator(device=env.device).manual_seed(0)
+    act = lambda: (torch.rand(env.num_envs, env.num_actions, device=env.device, generator=gen) * 2 - 1) * 0.3
+    n = train_cfg.num_steps_per_env
+    with torch.inference_mode():
+        env.step(act())
+        _sync(env.device)
+        t0 = time.perf_counter()
+        for _ in range(n):
+            env.step(act())
+        _sync(env.device)
+    env_sps = n * env.num_envs / (time.perf_counter() - t0)
+    out = {"task": task, "device": str(env.device), "num_envs": env.num_envs, "iterations": iterations,
+           "policy": policy, "overrides": overrides, "steps_per_iteration": steps,
+           "collection_steps_per_s": round(steps / collect), "learn_s_per_iteration": round(learn, 3),
+           "end_to_end_steps_per_s": round(steps / (collect + learn)), "env_steps_per_s": round(env_sps),
+           "collection_over_env": round(steps / collect / env_sps, 3)}
+    if env.device.type == "cuda":
+        out["gpu"] = torch.cuda.get_device_name(env.device)
+    return out
+
+
 def main(argv=None) -> dict:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--task", default="anymal_d_rough")
@@ -124,8 +178,20 @@ def main(argv=None) -> dict:
     p.add_argument("--warmup", type=int, default=20)
     p.add_argument("--no_raw", action="store_true", help="skip the raw sim benchmark of the same robot")
     p.add_argument("--profile", action="store_true", help="also print ms per env step of each phase")
-    p.add_argument("overrides", nargs="*", metavar="section.key=value")
+    p.add_argument("--train", type=int, metavar="N", help="instead: N timed iterations of rsl-rl's training loop "
+                   "(after one warm-up) next to the env alone")
+    p.add_argument("--policy", metavar="FILE", help="--train: start from this checkpoint's weights")
+    p.add_argument("overrides", nargs="*", metavar="section.key=value",
+                   help="env overrides; train ones as train.key=value (--train)")
     a = p.parse_args(argv)
+    if a.train is not None:
+        if a.train < 1:
+            p.error(f"--train {a.train}: time at least one iteration")
+        result = train_run(a.task, a.num_envs, a.device, a.train, a.overrides, a.policy)
+        print(json.dumps(result))
+        return result
+    if a.policy:
+        p.error("--policy goes with --train")
     result = run(a.task, a.num_envs, a.device, a.steps, a.warmup, a.overrides, raw=not a.no_raw,
                  profile=a.profile)
     print(json.dumps(result))
