@@ -344,3 +344,24 @@ def test_curves_csv_gains_new_columns_without_losing_rows(tmp_path):
     (tmp_path / "alien.csv").write_text("step,loss\n0,1\n")
     with pytest.raises(ValueError, match="has columns"):
         curves.append_csv({}, tmp_path / "alien.csv")
+
+
+def test_train_chunk_script_resumes_its_newest_checkpoint_and_hands_over(log_root, tmp_path):
+    """scripts/train_chunk.sh: a chunk starts from the slim FROM, the next from the chunk's checkpoint;
+    each leaves slim.pt, config.json and the events in OUT for the next machine."""
+    import os
+    import subprocess
+    from pathlib import Path
+
+    repo = Path(legged_ladder.__file__).resolve().parents[1]
+    out = tmp_path / "out"
+    env = dict(os.environ, LEGGED_LADDER_LOG_ROOT=str(log_root), OUT=str(out), TASK="anymal_d_rough",
+               FROM=str(tmp_path / "none.pt"), OMP_NUM_THREADS="1", KERNELS=str(tmp_path / "no_cache.tgz"), SAVE_KERNELS="0")
+    cmd = ["bash", str(repo / "scripts" / "train_chunk.sh"), "600", "--num_envs", "4", "--device", "cpu",
+           "--max_iterations", "2", "train.num_steps_per_env=4"]
+    for expected_iter in (1, 3):
+        done = subprocess.run(cmd, cwd=repo, env=env, capture_output=True, text=True, timeout=600)
+        assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
+        assert torch.load(out / "slim.pt", weights_only=False)["iter"] == expected_iter
+        assert (out / "config.json").is_file() and list(out.glob("events.out.tfevents.*"))
+    assert json.loads((out / "config.json").read_text())["resumed_from"].endswith("model_1.pt")
