@@ -7,6 +7,7 @@
     python legged_ladder/train.py --task=ladder_teacher --init_from resources/policies/ladder_teacher/latest.pt
     python legged_ladder/train.py --task=anymal_d_rough rewards.scales.joints=-0.002 train.algorithm.learning_rate=3e-4
     python legged_ladder/train.py --task=ladder_student                      # distils the committed teacher
+    torchrun --nproc_per_node=4 legged_ladder/train.py --task=ladder_teacher --distributed   # 4 GPUs
     python legged_ladder/train.py --task=ladder_student --teacher logs/ladder_teacher/<run>   # or a run's teacher
 
 Runs land in logs/<experiment>/<YYYY-mm-dd_HH-MM-SS>_<run_name>/ (LEGGED_LADDER_LOG_ROOT moves the root)
@@ -18,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import signal
 import sys
 from pathlib import Path
@@ -48,7 +50,13 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--teacher", metavar="FILE_OR_RUN_DIR", help="student tasks: the teacher checkpoint to distil "
                    "(a file, or a run folder: its slim.pt, else its newest model_*.pt); default: the task's "
                    "committed teacher under resources/policies/")
+    p.add_argument("--distributed", action="store_true", help="one process per GPU under torchrun: each rank "
+                   "owns cuda:LOCAL_RANK (gloo with --device cpu), its own --num_envs worlds and seed + rank; "
+                   "rank 0 writes the logs and checkpoints")
     args = p.parse_args(argv)
+    if args.distributed and "WORLD_SIZE" not in os.environ:
+        p.error("--distributed runs under torchrun (WORLD_SIZE is unset): torchrun --nproc_per_node=N "
+                "legged_ladder/train.py --distributed ...")
     if args.teacher and (args.resume or args.resume_from):
         p.error("--teacher with --resume/--resume_from: a student checkpoint carries its teacher (--init_from "
                 "takes a student's weights and distils the --teacher)")
@@ -82,6 +90,10 @@ def main(argv=None) -> Path:
         train_cfg.logger = logger_cfg(args.logger, train_cfg.experiment_name)
     if args.seed is not None:
         train_cfg.seed = env_cfg.env.seed = args.seed
+    rank, world = distributed_rank(args)
+    if world > 1:
+        train_cfg.seed += rank  # each rank's worlds differ
+        env_cfg.env.seed = train_cfg.seed
     torch.manual_seed(train_cfg.seed)
     np.random.seed(train_cfg.seed)
 
@@ -95,8 +107,17 @@ def main(argv=None) -> Path:
     if args.resume_from:
         resume_path = Path(args.resume_from)
     cli.announce_build(args.task, args.num_envs, args.device)
-    env = make_env(args.task, env_cfg, num_envs=args.num_envs, device=args.device)
+    device = args.device
+    if world > 1 and (device is None or device.startswith("cuda")):
+        device = f"cuda:{int(os.environ.get('LOCAL_RANK', 0))}"  # one GPU per process
+    env = make_env(args.task, env_cfg, num_envs=args.num_envs, device=device)
+    if world > 1:
+        print(f"rank {rank} of {world}: {env.num_envs} worlds on {env.device}; global batch "
+              f"{world} x {env.num_envs} x {train_cfg.num_steps_per_env} = "
+              f"{world * env.num_envs * train_cfg.num_steps_per_env} steps per iteration", flush=True)
     log_dir = cli.new_run_dir(train_cfg.experiment_name, train_cfg.run_name)
+    if rank > 0:  # only rank 0 writes logs and checkpoints (rsl-rl's logger, our saves)
+        return _train_follower(args, env, train_cfg, resume_path, teacher)
     log_dir.mkdir(parents=True, exist_ok=True)
     (log_dir / "config.json").write_text(json.dumps(
         {"task": args.task, "env": to_dict(env_cfg), "train": to_dict(train_cfg),
@@ -133,6 +154,31 @@ def main(argv=None) -> Path:
     finally:
         signal.signal(signal.SIGTERM, previous)
     return log_dir
+
+
+def distributed_rank(args) -> tuple[int, int]:
+    """(global rank, world size) under --distributed, else (0, 1)."""
+    if not getattr(args, "distributed", False):
+        return 0, 1
+    return int(os.environ.get("RANK", 0)), int(os.environ["WORLD_SIZE"])
+
+
+def _train_follower(args, env, train_cfg, resume_path, teacher) -> None:
+    """A rank other than 0: the same start (checkpoint, teacher) and training loop, without a log folder
+    (rsl-rl writes nothing without one; gradients, KL and IPO's cost rates are all-reduced in the update)."""
+    runner = make_runner(env, train_cfg, log_dir=None)
+    if resume_path is not None:
+        runner.load(str(resume_path), map_location=str(env.device))
+        runner.current_learning_iteration += 1
+    elif args.init_from:
+        runner.load(args.init_from, map_location=str(env.device), weights_only=True)
+    if teacher is not None:
+        runner.load_teacher(str(teacher), map_location=str(env.device))
+    try:
+        runner.learn(num_learning_iterations=train_cfg.max_iterations, init_at_random_ep_len=True)
+    except KeyboardInterrupt:
+        pass  # rank 0 saves
+    return None
 
 
 def _save_on_stop(runner, log_dir: Path) -> Path:

@@ -42,6 +42,31 @@ class EnvStateOnPolicyRunner(OnPolicyRunner):
 
         self.logger.log = log_then_maybe_save
 
+    def _configure_multi_gpu(self) -> None:
+        """rsl-rl's torch.distributed set-up (torchrun's WORLD_SIZE, RANK, LOCAL_RANK), also on CPU: NCCL with
+        one ``cuda:LOCAL_RANK`` per process on GPUs, gloo on CPU (the tests)."""
+        self.gpu_world_size = int(os.getenv("WORLD_SIZE", "1"))
+        self.is_distributed = self.gpu_world_size > 1
+        self.gpu_local_rank = int(os.getenv("LOCAL_RANK", "0")) if self.is_distributed else 0
+        self.gpu_global_rank = int(os.getenv("RANK", "0")) if self.is_distributed else 0
+        if not self.is_distributed:
+            self.cfg["multi_gpu"] = None
+            return
+        if not (self.gpu_local_rank < self.gpu_world_size and self.gpu_global_rank < self.gpu_world_size):
+            raise ValueError(f"rank {self.gpu_global_rank} (local {self.gpu_local_rank}) does not fit world size "
+                             f"{self.gpu_world_size}")
+        cuda = str(self.device).startswith("cuda")
+        if cuda and str(self.device) != f"cuda:{self.gpu_local_rank}":
+            raise ValueError(f"device {self.device} of local rank {self.gpu_local_rank}: each process owns "
+                             f"cuda:{self.gpu_local_rank}")
+        self.cfg["multi_gpu"] = {"global_rank": self.gpu_global_rank, "local_rank": self.gpu_local_rank,
+                                 "world_size": self.gpu_world_size}
+        if not torch.distributed.is_initialized():
+            torch.distributed.init_process_group(backend="nccl" if cuda else "gloo", rank=self.gpu_global_rank,
+                                                 world_size=self.gpu_world_size)
+        if cuda:
+            torch.cuda.set_device(self.gpu_local_rank)
+
     def _infos(self, infos: dict | None) -> dict:
         infos = {**self.checkpoint_info, **(infos or {})}
         if hasattr(self.env, "state_dict"):

@@ -106,8 +106,12 @@ class IPO(PPO):
             delta = self.cost_buf[step] + not_done * self.cost_gamma * next_values - self.cost_value_buf[step]
             adv = delta + not_done * self.cost_gamma * self.cost_lam * adv
             self.cost_return_buf[step] = adv + self.cost_value_buf[step]
-        # J_Ck: mean per-step cost of this rollout; thresholds start above it and only tighten
+        # J_Ck: mean per-step cost of this rollout (of all ranks' worlds); thresholds start above it and only
+        # tighten, the same on every rank
         self.cost_rate = self.raw_cost_buf.mean(dim=(0, 1))
+        if self.is_multi_gpu:
+            torch.distributed.all_reduce(self.cost_rate, op=torch.distributed.ReduceOp.SUM)
+            self.cost_rate /= self.gpu_world_size
         slack = torch.maximum(torch.full_like(self.cost_rate, self.slack_abs), self.slack_rel * self.cost_rate)
         proposal = torch.maximum(self.cost_targets, self.cost_rate + slack)
         self.thresholds = torch.where(torch.isnan(self.thresholds), proposal,
@@ -152,12 +156,19 @@ class IPO(PPO):
                 entropy = self.actor.output_entropy
                 params = self.actor.output_distribution_params
                 if self.desired_kl is not None and self.schedule == "adaptive":
-                    with torch.inference_mode():
+                    with torch.inference_mode():  # as PPO: the mean KL of all ranks, rank 0's rate everywhere
                         kl = self.actor.get_kl_divergence(tuple(p[idx] for p in old_params), params).mean()
+                        if self.is_multi_gpu:
+                            torch.distributed.all_reduce(kl, op=torch.distributed.ReduceOp.SUM)
+                            kl /= self.gpu_world_size
                         if kl > self.desired_kl * 2.0:
                             self.learning_rate = max(1e-5, self.learning_rate / 1.5)
                         elif 0.0 < kl < self.desired_kl / 2.0:
                             self.learning_rate = min(1e-2, self.learning_rate * 1.5)
+                        if self.is_multi_gpu:
+                            rate = torch.tensor(self.learning_rate, device=self.device)
+                            torch.distributed.broadcast(rate, src=0)
+                            self.learning_rate = rate.item()
                         for group in self.optimizer.param_groups:
                             group["lr"] = self.learning_rate
                 ratio = torch.exp(logp - old_logp[idx])
