@@ -69,6 +69,11 @@ def test_train_under_torchrun_writes_one_run_from_rank_0(log_root):
     assert "global batch 2 x 4 x 4 = 32 steps per iteration" in done.stdout
     runs = list((log_root / "anymal_d_rough").iterdir())
     assert len(runs) == 1 and sorted(p.name for p in runs[0].glob("model_*.pt")) == ["model_0.pt", "model_1.pt"]
+    cmd[cmd.index("--master_port") + 1] = str(_free_port())
+    done = subprocess.run(cmd + ["--resume"], cwd=REPO, env=env, capture_output=True, text=True, timeout=900)
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    runs = sorted((log_root / "anymal_d_rough").iterdir())
+    assert len(runs) == 2 and [p.name for p in runs[1].glob("model_*.pt")] == ["model_3.pt"]  # iterations 2-3
 
 
 def test_distributed_needs_torchrun(monkeypatch):
