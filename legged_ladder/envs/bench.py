@@ -44,6 +44,24 @@ PROFILED_PHASES = (
 )
 
 
+def random_actions(env):
+    """Uniform +-0.3 actions, as an untrained policy's would be, from a seeded generator."""
+    gen = torch.Generator(device=env.device).manual_seed(0)
+    return lambda: (torch.rand(env.num_envs, env.num_actions, device=env.device, generator=gen) * 2 - 1) * 0.3
+
+
+def timed_steps(env, act, steps: int, warmup: int) -> float:
+    """Env steps/s over ``steps`` steps after ``warmup`` untimed ones."""
+    for _ in range(warmup):
+        env.step(act())
+    _sync(env.device)
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        env.step(act())
+    _sync(env.device)
+    return steps * env.num_envs / (time.perf_counter() - t0)
+
+
 def _profile(env, steps: int, act) -> dict:
     """Wraps each phase's method with synchronized timers, runs ``steps`` env steps, restores the methods.
     Returns ms per env step for every phase the env has. Only calls through the instance are timed (a
@@ -93,16 +111,8 @@ def run(task: str, num_envs: int, device: str | None, steps: int, warmup: int, o
     env_cfg, _ = get_cfgs(task)
     apply_overrides(env_cfg, overrides)
     env = make_env(task, env_cfg, num_envs=num_envs, device=device)
-    gen = torch.Generator(device=env.device).manual_seed(0)
-    act = lambda: (torch.rand(env.num_envs, env.num_actions, device=env.device, generator=gen) * 2 - 1) * 0.3
-    for _ in range(warmup):
-        env.step(act())
-    _sync(env.device)
-    t0 = time.perf_counter()
-    for _ in range(steps):
-        env.step(act())
-    _sync(env.device)
-    sps = steps * env.num_envs / (time.perf_counter() - t0)
+    act = random_actions(env)
+    sps = timed_steps(env, act, steps, warmup)
     out = {"task": task, "device": str(env.device), "num_envs": env.num_envs, "foot": env_cfg.asset.foot,
            "actuator": env_cfg.control.actuator, "overrides": overrides, "env_steps_per_s": round(sps),
            "bad_world_resets": int(env.bad_world_resets)}
@@ -148,17 +158,8 @@ def train_run(task: str, num_envs: int, device: str | None, iterations: int, ove
     collect = sum(t[0] for t in times[1:]) / iterations
     learn = sum(t[1] for t in times[1:]) / iterations
     steps = train_cfg.num_steps_per_env * env.num_envs
-    gen = torch.Generator(device=env.device).manual_seed(0)
-    act = lambda: (torch.rand(env.num_envs, env.num_actions, device=env.device, generator=gen) * 2 - 1) * 0.3
-    n = train_cfg.num_steps_per_env
     with torch.inference_mode():
-        env.step(act())
-        _sync(env.device)
-        t0 = time.perf_counter()
-        for _ in range(n):
-            env.step(act())
-        _sync(env.device)
-    env_sps = n * env.num_envs / (time.perf_counter() - t0)
+        env_sps = timed_steps(env, random_actions(env), train_cfg.num_steps_per_env, warmup=1)
     out = {"task": task, "device": str(env.device), "num_envs": env.num_envs, "iterations": iterations,
            "policy": policy, "overrides": overrides, "steps_per_iteration": steps,
            "collection_steps_per_s": round(steps / collect), "learn_s_per_iteration": round(learn, 3),
