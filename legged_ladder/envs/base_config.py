@@ -19,7 +19,6 @@ class EnvSection:
     num_envs: int = 4096
     episode_length_s: float = 10.0
     seed: int = 1
-    send_timeouts: bool = True  # extras["time_outs"] for value bootstrapping
 
 
 @dataclass

@@ -22,8 +22,6 @@ LEGS = ("LF", "RF", "LH", "RH")
 JOINTS_PER_LEG = ("HAA", "HFE", "KFE")
 JOINT_NAMES = tuple(f"{leg}_{j}" for leg in LEGS for j in JOINTS_PER_LEG)
 FOOT_BODIES = tuple(f"{leg}_FOOT" for leg in LEGS)
-THIGH_BODIES = tuple(f"{leg}_THIGH" for leg in LEGS)
-SHANK_BODIES = tuple(f"{leg}_SHANK" for leg in LEGS)
 
 BALL_FOOT_RADIUS_M = 0.031455
 # the drive's peak torque and speed (ANYdrive, shared/docs/anymal_d.md): the one home of both limits
