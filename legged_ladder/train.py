@@ -54,6 +54,9 @@ def parse_args(argv=None) -> argparse.Namespace:
                    "owns cuda:LOCAL_RANK (gloo with --device cpu), its own --num_envs worlds and seed + rank; "
                    "rank 0 writes the logs and checkpoints")
     args = p.parse_args(argv)
+    if not args.distributed and int(os.environ.get("WORLD_SIZE", "1")) > 1:
+        p.error(f"WORLD_SIZE={os.environ['WORLD_SIZE']} (torchrun): add --distributed, or every process trains "
+                f"alone as rank 0 and writes its own checkpoints")
     if args.distributed and "WORLD_SIZE" not in os.environ:
         p.error("--distributed runs under torchrun (WORLD_SIZE is unset): torchrun --nproc_per_node=N "
                 "legged_ladder/train.py --distributed ...")
@@ -137,7 +140,9 @@ def main(argv=None) -> Path:
         runner.load_teacher(str(teacher), map_location=str(env.device))
         print(f"distilling the teacher {teacher} (and starting on its terrain curriculum)")
     print(f"training {args.task} with {env.num_envs} envs on {env.device}; logging to {log_dir}")
-    previous = signal.signal(signal.SIGTERM, _raise_terminated)  # kill, timeout, schedulers: save as on Ctrl-C
+    if world > 1:
+        _stop_together(runner)
+    previous = signal.signal(signal.SIGTERM, _raise_terminated if world == 1 else signal.getsignal(signal.SIGTERM))
     try:
         # random episode lengths on --resume too, or the worlds (most of whose episodes time out) would end
         # theirs in step every 10 s from then on; the cut first episodes move no level (LeggedEnv._end_episodes)
@@ -153,6 +158,8 @@ def main(argv=None) -> Path:
         raise
     finally:
         signal.signal(signal.SIGTERM, previous)
+        if world > 1 and torch.distributed.is_initialized():
+            torch.distributed.destroy_process_group()
     return log_dir
 
 
@@ -174,11 +181,20 @@ def _train_follower(args, env, train_cfg, resume_path, teacher) -> None:
         runner.load(args.init_from, map_location=str(env.device), weights_only=True)
     if teacher is not None:
         runner.load_teacher(str(teacher), map_location=str(env.device))
+    _stop_together(runner)
     try:
         runner.learn(num_learning_iterations=train_cfg.max_iterations, init_at_random_ep_len=True)
     except KeyboardInterrupt:
-        pass  # rank 0 saves
+        pass  # every rank stopped after the same iteration; rank 0 saves
+    torch.distributed.destroy_process_group()
     return None
+
+
+def _stop_together(runner) -> None:
+    """Under torch.distributed, Ctrl-C and SIGTERM (torchrun forwards them to every rank) only ask to stop:
+    all ranks end after the same iteration (one all-reduce of the request), none is left in a collective."""
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda signum, frame: runner.request_stop())
 
 
 def _save_on_stop(runner, log_dir: Path) -> Path:

@@ -32,6 +32,7 @@ class EnvStateOnPolicyRunner(OnPolicyRunner):
         # save_interval iterations: hooked after the logger's per-iteration call inside learn()
         self._save_every_s = 60.0 * float(train_cfg.get("save_every_min", 0.0) or 0.0)
         self._last_save = time.monotonic()
+        self.stop_requested = False  # set by request_stop(): learn() ends after the current iteration
         log = self.logger.log
 
         def log_then_maybe_save(**kwargs):
@@ -39,8 +40,23 @@ class EnvStateOnPolicyRunner(OnPolicyRunner):
             due = self._save_every_s > 0 and time.monotonic() - self._last_save >= self._save_every_s
             if due and self.logger.writer is not None:
                 self.save(os.path.join(self.logger.log_dir, f"model_{kwargs['it']}.pt"))
+            if self._stop_now():
+                raise KeyboardInterrupt  # caught by train.py, which saves (rank 0)
 
         self.logger.log = log_then_maybe_save
+
+    def request_stop(self) -> None:
+        """Ends learn() at the end of the current iteration (signal handlers under torch.distributed: the
+        ranks must leave together, or the others wait in their next all-reduce)."""
+        self.stop_requested = True
+
+    def _stop_now(self) -> bool:
+        """Whether any rank asked to stop (one all-reduce per iteration when distributed)."""
+        if not self.is_distributed:
+            return self.stop_requested
+        flag = torch.tensor(float(self.stop_requested), device=self.device)
+        torch.distributed.all_reduce(flag, op=torch.distributed.ReduceOp.MAX)
+        return bool(flag.item())
 
     def _configure_multi_gpu(self) -> None:
         """rsl-rl's torch.distributed set-up (torchrun's WORLD_SIZE, RANK, LOCAL_RANK), also on CPU: NCCL with

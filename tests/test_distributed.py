@@ -53,10 +53,9 @@ def test_ipo_ranks_agree_on_thresholds_learning_rate_and_weights(tmp_path):
     torch.testing.assert_close(r0["cost_rate"], (r0["local_cost_rate"] + r1["local_cost_rate"]) / 2)
     torch.testing.assert_close(r0["thresholds"], r1["thresholds"])
     assert r0["lr"] == r1["lr"] and r0["lr"] != 3e-3  # the adaptive rate moved, the same on both
-    for part in ("actor", "cost_critic"):  # gradients all-reduced: the weights stay equal
+    for part in ("actor", "cost_critic"):  # gradients and normalizer statistics all-reduced: equal weights
         for k in r0[part]:
-            if "normalizer" not in k:  # each rank's normalizer sees its own worlds, as in rsl-rl's PPO
-                torch.testing.assert_close(r0[part][k], r1[part][k], msg=f"{part}.{k}")
+            torch.testing.assert_close(r0[part][k], r1[part][k], msg=f"{part}.{k}")
 
 
 def test_train_under_torchrun_writes_one_run_from_rank_0(log_root):
@@ -76,7 +75,32 @@ def test_train_under_torchrun_writes_one_run_from_rank_0(log_root):
     assert len(runs) == 2 and [p.name for p in runs[1].glob("model_*.pt")] == ["model_3.pt"]  # iterations 2-3
 
 
-def test_distributed_needs_torchrun(monkeypatch):
+def test_distributed_needs_torchrun_and_torchrun_needs_distributed(monkeypatch):
     monkeypatch.delenv("WORLD_SIZE", raising=False)
     with pytest.raises(SystemExit):
         train.parse_args(["--task=anymal_d_rough", "--distributed"])
+    monkeypatch.setenv("WORLD_SIZE", "2")
+    with pytest.raises(SystemExit):
+        train.parse_args(["--task=anymal_d_rough"])
+
+
+def test_a_signal_stops_every_rank_after_the_same_iteration(log_root):
+    """SIGTERM to the launcher: torchrun forwards it, the ranks agree to stop, rank 0 saves, all exit."""
+    import signal
+    env = dict(os.environ, LEGGED_LADDER_LOG_ROOT=str(log_root), OMP_NUM_THREADS="1")
+    cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node=2", "--master_port", str(_free_port()),
+           str(REPO / "legged_ladder" / "train.py"), "--task=anymal_d_rough", "--distributed", "--device", "cpu",
+           "--num_envs", "4", "--max_iterations", "100000", "train.num_steps_per_env=4", "train.save_interval=100000"]
+    proc = subprocess.Popen(cmd, cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    lines = []
+    for line in proc.stdout:  # wait for training to run
+        lines.append(line)
+        if "Learning iteration 3/" in line:
+            break
+    proc.send_signal(signal.SIGTERM)
+    rest, _ = proc.communicate(timeout=300)
+    out = "".join(lines) + rest
+    run = next((log_root / "anymal_d_rough").iterdir())
+    saved = [p.name for p in run.glob("model_*.pt") if p.name != "model_0.pt"]
+    assert len(saved) == 1 and (run / "slim.pt").is_file(), out[-3000:]
+    assert "saved" in out

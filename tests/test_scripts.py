@@ -364,4 +364,12 @@ def test_train_chunk_script_resumes_its_newest_checkpoint_and_hands_over(log_roo
         assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
         assert torch.load(out / "slim.pt", weights_only=False)["iter"] == expected_iter
         assert (out / "config.json").is_file() and list(out.glob("events.out.tfevents.*"))
-    assert json.loads((out / "config.json").read_text())["resumed_from"].endswith("model_1.pt")
+    first_run = json.loads((out / "config.json").read_text())["resumed_from"]
+    assert first_run.startswith(str(log_root)) and first_run.endswith("slim.pt")  # the run's last good save
+    # a fresh machine (no runs here): the chunk continues from the handed-over OUT/slim.pt
+    env["LEGGED_LADDER_LOG_ROOT"] = str(tmp_path / "fresh_machine")
+    del env["FROM"]
+    done = subprocess.run(cmd, cwd=repo, env=env, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
+    assert torch.load(out / "slim.pt", weights_only=False)["iter"] == 5
+    assert json.loads((out / "config.json").read_text())["resumed_from"] == str(out / "slim.pt")
