@@ -148,6 +148,13 @@ def classify(success: torch.Tensor, terminated: torch.Tensor, rose: torch.Tensor
     return torch.where(success, torch.zeros_like(out), out)
 
 
+def front_feet_under_rung(foot_x: torch.Tensor, sole_z: torch.Tensor, near_x: torch.Tensor,
+                          bottom_z: torch.Tensor) -> torch.Tensor:
+    """[N] a front foot (LF, RF: the first two of [N, 4]) is past the rung's near edge and its sole below the
+    rung's underside: the stance in which the shank catches under the rung (LADDER_LEARNING.md)."""
+    return ((foot_x[:, :2] > near_x[:, None]) & (sole_z[:, :2] < bottom_z[:, None])).any(-1)
+
+
 def reset_ended(policy, dones: torch.Tensor) -> None:
     """A recurrent student forgets the episodes that ended; MLPs and plain callables have nothing to reset."""
     reset = getattr(policy, "reset", None)
@@ -168,6 +175,11 @@ def run_protocol(env, policy, p: Protocol, progress: bool = True, on_step=None) 
     plat_edge = lad.params.top()[:, 0] + lad.params.platform_gap_m
     plat_top = lad.params.top()[:, 2]
     start_z = env.base_pos[:, 2].clone()
+    rung1, _ = lad.bottom_rung_w()  # the trap at the foot (LADDER_LEARNING.md): front feet under rung 1
+    rung1_near_x = rung1[:, 0] - lad.params.rung_major_m
+    rung1_bottom_z = rung1[:, 2] - lad.params.rung_minor_m
+    under_steps = torch.zeros(n, device=dev)
+    alive_steps = torch.zeros(n, device=dev)
     steps = int(math.ceil(p.time_limit_s / env.dt))
     every, pushes = push_schedule(p, n, env.dt)
     pushes = pushes.to(dev)
@@ -204,6 +216,8 @@ def run_protocol(env, policy, p: Protocol, progress: bool = True, on_step=None) 
             foot_on = torch.where(watch[:, None] & landed & foot_on.isnan(), now, foot_on)
             on_platform = foot_on.amax(-1)  # the last foot's first landing (NaN until all four landed)
             rose |= alive & (env.base_pos[:, 2] - start_z >= first_rung)
+            under_steps += (alive & front_feet_under_rung(feet[..., 0], sole_z, rung1_near_x, rung1_bottom_z)).float()
+            alive_steps += alive.float()
             reached = alive & env.at_goal
             time_to_goal = torch.where(reached, now, time_to_goal)
             success |= reached
@@ -222,6 +236,7 @@ def run_protocol(env, policy, p: Protocol, progress: bool = True, on_step=None) 
     speed = torch.where(success & (climb_time > 0), ladders.length_m / climb_time, torch.full_like(climb_time, math.nan))
     out = {"cell": cell, "ladder": ladder_idx, "theta_deg": ladders.theta_deg, "radius_cm": ladders.rung_major_m * 100,
            "length_m": ladders.length_m, "width_m": ladders.width_m, "spacing_m": ladders.spacing_m,
+           "front_feet_under_rung1_share": under_steps / alive_steps.clamp(min=1),
            "outcome": classify(success, terminated, rose), "time_to_goal_s": time_to_goal,
            "climb_speed_m_s": speed}
     return {k: v.detach().cpu() for k, v in out.items()}
@@ -241,7 +256,7 @@ def _speed_stats(speed: torch.Tensor) -> dict:
 
 def summarize(results: dict[str, torch.Tensor], p: Protocol) -> dict:
     """Per-cell success rate, failure counts and climbing speed, and their means."""
-    cells = []
+    cells, under_known = [], "front_feet_under_rung1_share" in results
     for c, (theta, radius) in enumerate(p.cells):
         mask = results["cell"] == c
         outcome = results["outcome"][mask]
@@ -250,9 +265,16 @@ def summarize(results: dict[str, torch.Tensor], p: Protocol) -> dict:
             "success_rate": float((outcome == 0).float().mean()),
             "failures": {name: int((outcome == k + 1).sum()) for k, name in enumerate(FAILURES)},
             "climb_speed_m_s": _speed_stats(results["climb_speed_m_s"][mask]),
+            # of the failures' time: a front foot past rung 1's near edge and below it (the trap at the foot)
+            "front_feet_under_rung1_share_failures": _mean_or_none(
+                results["front_feet_under_rung1_share"][mask][outcome != 0]) if under_known else None,
         })
     return {"mean_success_rate": sum(c["success_rate"] for c in cells) / len(cells), "cells": cells,
             "climb_speed_m_s": _speed_stats(results["climb_speed_m_s"]), "noise_free": p.noise_free}
+
+
+def _mean_or_none(x: torch.Tensor):
+    return round(float(x.mean()), 3) if len(x) else None
 
 
 def _grid(summary: dict, p: Protocol) -> torch.Tensor:

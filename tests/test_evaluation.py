@@ -95,6 +95,7 @@ def test_success_rule_on_scripted_rollouts(eval_env):
     assert res["time_to_goal_s"][1].item() == pytest.approx(3 * env.dt)
     assert math.isfinite(res["climb_speed_m_s"][1].item())  # its feet landed on the platform after the goal
     assert res["time_to_goal_s"][[0, 2, 3]].isnan().all()
+    assert (res["front_feet_under_rung1_share"][2:] == 0).all()  # standing before the ladder
     summary = evaluation.summarize(res, p)
     assert [c["success_rate"] for c in summary["cells"]] == [0.5, 0.0]
     assert summary["cells"][0]["failures"]["tipped_over"] == 1
@@ -114,8 +115,8 @@ def test_tiny_evaluation_writes_csv_json_png(tmp_path, log_root):
     assert sorted(p.name for p in out.iterdir()) == ["agents.csv", "success.png", "summary.json"]
     rows = (out / "agents.csv").read_text().splitlines()
     assert rows[0].split(",") == ["cell", "ladder", "theta_deg", "radius_cm", "length_m", "width_m", "spacing_m",
-                                  "outcome", "time_to_goal_s", "climb_speed_m_s"]
-    assert len(rows) == 5 and all(r.split(",")[7] in evaluation.OUTCOMES for r in rows[1:])
+                                  "front_feet_under_rung1_share", "outcome", "time_to_goal_s", "climb_speed_m_s"]
+    assert len(rows) == 5 and all(r.split(",")[8] in evaluation.OUTCOMES for r in rows[1:])
     saved = json.loads((out / "summary.json").read_text())
     assert saved["mode"] == "noise_free" and len(saved["cells"]) == 2 and saved == {**saved, **summary}
     assert 0.0 <= saved["mean_success_rate"] <= 1.0 and math.isfinite(saved["wall_time_s"])
@@ -195,6 +196,16 @@ def test_perturb_flag_writes_its_series(tmp_path, log_root):
     header = (out / "perturbation.csv").read_text().splitlines()[0].split(",")
     assert header == list(evaluation.PERTURB_COLUMNS)
     assert (out / "foot_force.png").is_file() and (out / "base.png").is_file()
+
+
+def test_front_feet_under_the_first_rung():
+    near_x, bottom_z = torch.tensor([1.0, 1.0, 1.0, 1.0]), torch.tensor([0.25, 0.25, 0.25, 0.25])
+    foot_x = torch.tensor([[0.9, 0.9, 0.2, 0.2],   # before the rung
+                           [1.1, 0.9, 0.4, 0.4],   # LF past the near edge, on the floor: under it
+                           [1.1, 1.1, 0.4, 0.4],   # past it but up on the rung
+                           [0.9, 0.9, 1.2, 1.2]])  # hind feet past: not counted
+    sole_z = torch.tensor([[0.0] * 4, [0.0] * 4, [0.3, 0.3, 0.0, 0.0], [0.0] * 4])
+    assert evaluation.front_feet_under_rung(foot_x, sole_z, near_x, bottom_z).tolist() == [False, True, False, False]
 
 
 def test_climbing_speed_in_meters_and_body_lengths():
