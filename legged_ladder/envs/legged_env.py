@@ -517,7 +517,7 @@ class LeggedEnv(TableIRewards, VecEnv):
     def _compute_observations(self) -> None:
         """One TensorDict group per entry of GROUPS; noise on the "policy" group only."""
         clip = self.cfg.normalization.clip_observations
-        groups = {group: self._group(getattr(self, attr)) for group, attr in self.GROUPS}
+        groups = self._observation_groups()
         if self.cfg.noise.add_noise:
             if not hasattr(self, "_noise_vec"):
                 self._noise_vec = self._noise_scales()
@@ -525,6 +525,10 @@ class LeggedEnv(TableIRewards, VecEnv):
             groups["policy"] = groups["policy"] + (u * 2 - 1) * self._noise_vec
         self.obs = TensorDict({k: v.clamp(-clip, clip) for k, v in groups.items()}, batch_size=[self.num_envs],
                               device=self.device)
+
+    def _observation_groups(self) -> dict[str, torch.Tensor]:
+        """Every group of GROUPS from its terms (a subclass may derive some groups from others)."""
+        return {group: self._group(getattr(self, attr)) for group, attr in self.GROUPS}
 
     @classmethod
     def observation_layout(cls) -> dict[str, list[tuple[str, int, int]]]:

@@ -27,6 +27,9 @@ class StudentLadderEnv(LadderEnv):
         super()._init_buffers()
         self.ladder_offset = torch.zeros(self.num_envs, 10, device=self.device)  # per-episode s_l, p_l error
         self._student_noise = self._student_noise_vectors()
+        # the ladder channel's source: s_l and p_l inside the privileged group (computed once per step there)
+        where = {name: (start, size) for name, start, size in self.observation_layout()["privileged"]}
+        self._ladder_slice = slice(where["ladder_state"][0], where["ladder_pose"][0] + where["ladder_pose"][1])
 
     def _student_noise_vectors(self) -> dict[str, torch.Tensor]:
         """Per-entry uniform amplitudes (observation units) of each student group, and of the ladder
@@ -66,14 +69,19 @@ class StudentLadderEnv(LadderEnv):
         u = torch.rand(len(env_ids), 10, device=self.device, generator=self.gen) * 2 - 1
         self.ladder_offset[env_ids] = u * self._student_noise["ladder_episode"]
 
-    def _compute_observations(self) -> None:
-        super()._compute_observations()  # every group, noiseless (teacher tasks: add_noise=False)
-        obs, clip = self.obs, self.cfg.normalization.clip_observations
-        on = self.terrain.ladder_state()[:, :1] > 0  # no ladder: the channel stays zero, as for the teacher
-        for group in ("student_policy", "student_imu", "student_ladder"):
-            value = obs[group]
+    def _observation_groups(self) -> dict[str, torch.Tensor]:
+        """The teacher's groups from their terms (noiseless: teacher tasks have add_noise=False), the student's
+        as noisy copies of them (the base clamps every group afterwards)."""
+        groups = {group: self._group(getattr(self, attr)) for group, attr in LadderEnv.GROUPS}
+        clip = self.cfg.normalization.clip_observations
+        ladder = groups["privileged"][:, self._ladder_slice]
+        on = ladder[:, :1] > 0  # no ladder: the channel stays zero, as for the teacher
+        for group, source in (("student_policy", groups["policy"]), ("student_imu", groups["imu"]),
+                              ("student_ladder", ladder)):
+            value = source.clamp(-clip, clip)
             u = torch.rand(value.shape, device=self.device, generator=self.gen) * 2 - 1
             noisy = value + u * self._student_noise[group]
             if group == "student_ladder":
                 noisy = torch.where(on, noisy + self.ladder_offset, value)
-            obs[group] = noisy.clamp(-clip, clip)
+            groups[group] = noisy
+        return groups
