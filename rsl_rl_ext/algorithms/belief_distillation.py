@@ -29,7 +29,7 @@ class BeliefDistillation(Distillation):
                             f"{type(student).__name__}")
         self.reconstruction_coef = reconstruction_coef
         terms = [(str(n), int(k)) for n, k in (reconstruction_terms or [])]
-        size = student.decoder(torch.zeros(1, student.rnn.rnn.hidden_size, device=self.device)).shape[-1]
+        size = student.reconstruction_dim
         if terms and sum(k for _, k in terms) != size:
             raise ValueError(f"reconstruction_terms {terms} cover {sum(k for _, k in terms)} entries; the "
                              f"reconstruction target has {size}")

@@ -38,8 +38,6 @@ class _BeliefParts(nn.Module):
                                   last_activation=activation)
         self.gate = nn.Linear(rnn_hidden_dim, extero_encoder_dim)
         self.belief = nn.Linear(rnn_hidden_dim, extero_encoder_dim)
-        self.proprio_dim = obs_dim - (self.i1 - self.i0) - (self.e1 - self.e0)
-
         keep = [j for j in range(obs_dim) if not (self.i0 <= j < self.i1 or self.e0 <= j < self.e1)]
         self.register_buffer("proprio_index", torch.tensor(keep, dtype=torch.long))
 
@@ -83,19 +81,19 @@ class BeliefStudentModel(MLPModel):
                 slices["extero"] = (start, start + size)
             start += size
         obs_dim = start
-        self.parts_cfg = (slices, obs_dim, encoder_hidden_dims, imu_encoder_dim, extero_encoder_dim, rnn_hidden_dim,
-                          activation)
+        # [proprioception, IMU code, ladder code]: the RNN's input and, with the belief for the ladder code,
+        # the action MLP's (read by _get_latent_dim inside MLPModel.__init__)
         self._head_dim = obs_dim - (slices["imu"][1] - slices["imu"][0]) - (slices["extero"][1] - slices["extero"][0]) \
             + imu_encoder_dim + extero_encoder_dim
         super().__init__(obs, obs_groups, obs_set, output_dim, hidden_dims, activation, obs_normalization,
                          distribution_cfg)
-        self.parts = _BeliefParts(*self.parts_cfg)
-        self.rnn = RNN(self.parts.proprio_dim + imu_encoder_dim + extero_encoder_dim, rnn_hidden_dim, rnn_num_layers,
-                       rnn_type)
+        self.parts = _BeliefParts(slices, obs_dim, encoder_hidden_dims, imu_encoder_dim, extero_encoder_dim,
+                                  rnn_hidden_dim, activation)
+        self.rnn = RNN(self._head_dim, rnn_hidden_dim, rnn_num_layers, rnn_type)
         self.reconstruction_group = reconstruction_group
-        target_dim = obs[reconstruction_group].shape[-1]
-        self.decoder = MLP(rnn_hidden_dim, target_dim, list(decoder_hidden_dims), activation)
-        self.target_normalizer = EmpiricalNormalization(target_dim)
+        self.reconstruction_dim = obs[reconstruction_group].shape[-1]
+        self.decoder = MLP(rnn_hidden_dim, self.reconstruction_dim, list(decoder_hidden_dims), activation)
+        self.target_normalizer = EmpiricalNormalization(self.reconstruction_dim)
         self.reconstruction: torch.Tensor | None = None  # the decoder's output of the last forward pass
 
     def _get_latent_dim(self) -> int:
