@@ -207,6 +207,13 @@ def test_missing_or_mismatched_teacher_is_a_clear_error(tmp_path):
     with pytest.raises(FileNotFoundError, match="teacher checkpoint .*nowhere.pt.*ladder_student.*--task=ladder_teacher"):
         cli.teacher_path(str(tmp_path / "nowhere.pt"), "ladder_student")
     assert cli.teacher_path(TEACHER, "ladder_student").is_file()  # the default, found from any directory
+    run = tmp_path / "run"
+    run.mkdir()
+    for it in (2, 10, 9):
+        (run / f"model_{it}.pt").write_bytes(b"")
+    assert cli.teacher_path(str(run), "ladder_student") == run / "model_10.pt"  # a run folder: its newest model
+    (run / "slim.pt").write_bytes(b"")
+    assert cli.teacher_path(str(run), "ladder_student") == run / "slim.pt"  # or its slim checkpoint
     env = ToyEnv(num_envs=4)
     cfg = _toy_cfg()
     runner = EnvStateDistillationRunner(env, cfg, log_dir=None, device="cpu")

@@ -72,6 +72,11 @@ def new_run_dir(experiment: str, run_name: str | None) -> Path:
     return log_root() / experiment / (f"{stamp}_{run_name}" if run_name else stamp)
 
 
+def checkpoint_iterations(run: Path) -> list[int]:
+    """The iterations of the run's ``model_<it>.pt`` files, ascending."""
+    return sorted(int(m.group(1)) for f in run.glob("model_*.pt") if (m := re.fullmatch(r"model_(\d+)\.pt", f.name)))
+
+
 def find_checkpoint(experiment: str, load_run: str | None = None, checkpoint: int | None = None) -> Path:
     """The checkpoint ``model_<checkpoint>.pt`` (default: highest) of run ``load_run`` (default: latest)."""
     exp_dir = log_root() / experiment
@@ -87,7 +92,7 @@ def find_checkpoint(experiment: str, load_run: str | None = None, checkpoint: in
         if run not in runs:
             raise FileNotFoundError(f"run {load_run!r} not found under {exp_dir}; runs with checkpoints: "
                                     f"{[r.name for r in runs]}")
-    its = sorted(int(m.group(1)) for f in run.glob("model_*.pt") if (m := re.fullmatch(r"model_(\d+)\.pt", f.name)))
+    its = checkpoint_iterations(run)
     it = its[-1] if checkpoint in (None, -1) else checkpoint
     if it not in its:
         raise FileNotFoundError(f"checkpoint model_{checkpoint}.pt not found in {run}; available iterations: {its}")
@@ -111,8 +116,8 @@ def teacher_path(given: str, task: str) -> Path:
     if not path.is_absolute() and not path.exists():
         path = REPO_ROOT / path
     if path.is_dir():
-        models = sorted(path.glob("model_*.pt"), key=lambda f: int(f.stem.split("_")[-1]) if f.stem.split("_")[-1].isdigit() else -1)
-        path = path / "slim.pt" if (path / "slim.pt").is_file() else (models[-1] if models else path / "slim.pt")
+        its = checkpoint_iterations(path)
+        path = path / "slim.pt" if (path / "slim.pt").is_file() or not its else path / f"model_{its[-1]}.pt"
     if not path.is_file():
         raise FileNotFoundError(f"teacher checkpoint {str(path)!r} of {task} does not exist: train the teacher first "
                                 f"(python legged_ladder/train.py --task={task.replace('student', 'teacher')}) or pass "
