@@ -129,20 +129,13 @@ def main(argv=None) -> Path:
     runner = make_runner(env, train_cfg, str(log_dir))
     runner.checkpoint_info = {"task": args.task}
     runner.add_git_repo_to_log(__file__)
-    if resume_path is not None:
-        runner.load(str(resume_path), map_location=str(env.device))  # a GPU checkpoint resumes on CPU too
-        runner.current_learning_iteration += 1  # the checkpoint's iteration is done: go on with the next
-        print(f"resumed from {resume_path} at iteration {runner.current_learning_iteration}")
-    elif args.init_from:
-        runner.load(args.init_from, map_location=str(env.device), weights_only=True)
-        print(f"initialized the networks from {args.init_from}")
-    if teacher is not None:
-        runner.load_teacher(str(teacher), map_location=str(env.device))
-        print(f"distilling the teacher {teacher} (and starting on its terrain curriculum)")
+    _load_start(runner, args, resume_path, teacher, report=True)
     print(f"training {args.task} with {env.num_envs} envs on {env.device}; logging to {log_dir}")
+    previous = signal.getsignal(signal.SIGTERM)
     if world > 1:
         _stop_together(runner)
-    previous = signal.signal(signal.SIGTERM, _raise_terminated if world == 1 else signal.getsignal(signal.SIGTERM))
+    else:
+        signal.signal(signal.SIGTERM, _raise_terminated)  # kill, timeout, schedulers: save as on Ctrl-C
     try:
         # random episode lengths on --resume too, or the worlds (most of whose episodes time out) would end
         # theirs in step every 10 s from then on; the cut first episodes move no level (LeggedEnv._end_episodes)
@@ -163,9 +156,27 @@ def main(argv=None) -> Path:
     return log_dir
 
 
+def _load_start(runner, args, resume_path, teacher, report: bool) -> None:
+    """What the run starts from: the checkpoint to resume, or --init_from's weights, and a student's teacher."""
+    device = str(runner.env.device)
+    if resume_path is not None:
+        runner.load(str(resume_path), map_location=device)  # a GPU checkpoint resumes on CPU too
+        runner.current_learning_iteration += 1  # the checkpoint's iteration is done: go on with the next
+        if report:
+            print(f"resumed from {resume_path} at iteration {runner.current_learning_iteration}")
+    elif args.init_from:
+        runner.load(args.init_from, map_location=device, weights_only=True)
+        if report:
+            print(f"initialized the networks from {args.init_from}")
+    if teacher is not None:
+        runner.load_teacher(str(teacher), map_location=device)
+        if report:
+            print(f"distilling the teacher {teacher} (and starting on its terrain curriculum)")
+
+
 def distributed_rank(args) -> tuple[int, int]:
     """(global rank, world size) under --distributed, else (0, 1)."""
-    if not getattr(args, "distributed", False):
+    if not args.distributed:
         return 0, 1
     return int(os.environ.get("RANK", 0)), int(os.environ["WORLD_SIZE"])
 
@@ -174,13 +185,7 @@ def _train_follower(args, env, train_cfg, resume_path, teacher) -> None:
     """A rank other than 0: the same start (checkpoint, teacher) and training loop, without a log folder
     (rsl-rl writes nothing without one; gradients, KL and IPO's cost rates are all-reduced in the update)."""
     runner = make_runner(env, train_cfg, log_dir=None)
-    if resume_path is not None:
-        runner.load(str(resume_path), map_location=str(env.device))
-        runner.current_learning_iteration += 1
-    elif args.init_from:
-        runner.load(args.init_from, map_location=str(env.device), weights_only=True)
-    if teacher is not None:
-        runner.load_teacher(str(teacher), map_location=str(env.device))
+    _load_start(runner, args, resume_path, teacher, report=False)
     _stop_together(runner)
     try:
         runner.learn(num_learning_iterations=train_cfg.max_iterations, init_at_random_ep_len=True)
