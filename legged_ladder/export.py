@@ -20,7 +20,8 @@ def policy_layout(env, train_cfg) -> dict:
     """What the exported network takes and gives: the actor's observation groups concatenated in this
     order (terms with their [start, size] inside the group), then the action convention."""
     layout = env.observation_layout()
-    groups = train_cfg.obs_groups["student" if "student" in train_cfg.obs_groups else "actor"]
+    student = getattr(train_cfg, "student", None)  # a student task exports its student network
+    groups = train_cfg.obs_groups["student" if student is not None else "actor"]
     obs = env.get_observations()
     start, entries = 0, []
     for g in groups:
@@ -30,10 +31,9 @@ def policy_layout(env, train_cfg) -> dict:
         start += size
     c = env.cfg.control
     recurrent = {}
-    model_cfg = getattr(train_cfg, "student", None)
-    if model_cfg is not None:
+    if student is not None:
         recurrent = {"recurrent": {
-            "rnn_type": model_cfg.rnn_type, "num_layers": model_cfg.rnn_num_layers, "hidden_size": model_cfg.rnn_hidden_dim,
+            "rnn_type": student.rnn_type, "num_layers": student.rnn_num_layers, "hidden_size": student.rnn_hidden_dim,
             "onnx": "inputs obs, h_in [layers, batch, hidden] (and c_in for an LSTM), outputs actions, h_out "
                     "(c_out): feed h_out back as the next h_in; zeros at the start of a climb",
             "torchscript": "one robot per call, the hidden state kept inside; call reset() at the start of a climb"}}
