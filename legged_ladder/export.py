@@ -14,13 +14,14 @@ import torch
 
 from legged_ladder.robots import anymal_d
 from legged_ladder.utils.config import to_dict
+from legged_ladder.utils.registry import is_student
 
 
 def policy_layout(env, train_cfg) -> dict:
     """What the exported network takes and gives: the actor's observation groups concatenated in this
     order (terms with their [start, size] inside the group), then the action convention."""
     layout = env.observation_layout()
-    student = getattr(train_cfg, "student", None)  # a student task exports its student network
+    student = train_cfg.student if is_student(train_cfg) else None  # a student task exports its student
     groups = train_cfg.obs_groups["student" if student is not None else "actor"]
     obs = env.get_observations()
     start, entries = 0, []

@@ -30,7 +30,6 @@ from legged_ladder.terrain.height_scan import HeightScanner
 from legged_ladder.utils.math import quat_from_yaw_pitch, quat_rotate_inverse
 
 
-
 @wp.kernel
 def _record_imu_kernel(sensordata: wp.array2d[float], acc_adr: int, gyro_adr: int, slot: int,
                        history: wp.array3d[float]):

@@ -62,12 +62,13 @@ def make_runner(env, train_cfg, log_dir: str | None):
     from legged_ladder.utils.config import to_dict
 
     cfg = train_cfg.to_rsl_rl() if hasattr(train_cfg, "to_rsl_rl") else to_dict(train_cfg)
-    runner = EnvStateDistillationRunner if "student" in cfg else EnvStateOnPolicyRunner
+    runner = EnvStateDistillationRunner if is_student(train_cfg) else EnvStateOnPolicyRunner
     return runner(env, cfg, log_dir=log_dir, device=str(env.device))
 
 
 def is_student(train_cfg) -> bool:
-    return hasattr(train_cfg, "teacher_checkpoint")
+    """A distillation config: a student model (and the teacher checkpoint it learns from)."""
+    return hasattr(train_cfg, "student")
 
 
 def _load_builtin_tasks() -> None:
