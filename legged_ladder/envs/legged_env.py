@@ -430,10 +430,12 @@ class LeggedEnv(TableIRewards, VecEnv):
     # ---------------------------------------------------------------------------- rewards & obs
     def _compute_rewards(self) -> torch.Tensor:
         total = torch.zeros(self.num_envs, device=self.device)
+        self.reward_terms = {}  # this step's scaled term per reward name (for inspection and the tests)
         for name, fn in self.reward_functions.items():
             term = torch.where(self.bad_buf, 0.0, fn() * self.reward_scales[name])  # a bad world's state is NaN
             total += term
             self.episode_sums[name] += term
+            self.reward_terms[name] = term
         if self.cfg.rewards.only_positive_rewards:
             total.clamp_(min=0.0)
         return total
