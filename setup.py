@@ -25,5 +25,8 @@ setup(
         "tensorboard",
         "numpy",
     ],
-    extras_require={"dev": ["pytest", "imageio", "imageio-ffmpeg", "onnxruntime"], "video": ["imageio", "imageio-ffmpeg"]},
+    extras_require={
+        "dev": ["pytest", "ruff==0.17.7", "imageio", "imageio-ffmpeg", "onnxruntime"],
+        "video": ["imageio", "imageio-ffmpeg"],
+    },
 )

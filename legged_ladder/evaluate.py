@@ -44,15 +44,31 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--spacings", type=float, nargs=2, default=list(d.spacings_m), metavar=("LO", "HI"))
     p.add_argument("--time_limit", type=float, default=d.time_limit_s, help="seconds to reach the goal")
     p.add_argument("--noise_free", action="store_true", help="no observation noise and no pushes")
-    p.add_argument("--risers", action="store_true", help="diagnostics, not the paper's ladders: boards under the "
-                   "treads (a staircase) as on the first curriculum levels")
+    p.add_argument(
+        "--risers",
+        action="store_true",
+        help="diagnostics, not the paper's ladders: boards under the "
+        "treads (a staircase) as on the first curriculum levels",
+    )
     p.add_argument("--out", help="output folder (default: eval_<protocol|noise_free> next to the checkpoint)")
-    p.add_argument("--compare", nargs=2, metavar="CHECKPOINT", help="evaluate two checkpoints on the same ladders "
-                   "and pushes (e.g. hook vs ball): [TASK:]FILE, the task from the file when it names one")
-    p.add_argument("--perturb", action="store_true", help="instead of the grid: rope pulls on the front-left "
-                   "foot, then the base, during an 80 deg climb (Fig. 6-7): perturbation.csv, foot_force.png, base.png")
-    p.add_argument("--video", metavar="PATH.mp4", help="also film agent 0's climb, side view (needs [video]; "
-                   "with --compare PATH_a.mp4 and PATH_b.mp4)")
+    p.add_argument(
+        "--compare",
+        nargs=2,
+        metavar="CHECKPOINT",
+        help="evaluate two checkpoints on the same ladders "
+        "and pushes (e.g. hook vs ball): [TASK:]FILE, the task from the file when it names one",
+    )
+    p.add_argument(
+        "--perturb",
+        action="store_true",
+        help="instead of the grid: rope pulls on the front-left "
+        "foot, then the base, during an 80 deg climb (Fig. 6-7): perturbation.csv, foot_force.png, base.png",
+    )
+    p.add_argument(
+        "--video",
+        metavar="PATH.mp4",
+        help="also film agent 0's climb, side view (needs [video]; with --compare PATH_a.mp4 and PATH_b.mp4)",
+    )
     a = p.parse_args(argv)
     if a.num_envs is None:
         a.num_envs = d.num_envs
@@ -61,10 +77,18 @@ def parse_args(argv=None) -> argparse.Namespace:
 
 def protocol_from_args(a: argparse.Namespace) -> evaluation.Protocol:
     return evaluation.Protocol(
-        thetas_deg=tuple(a.thetas), radii_cm=tuple(a.radii), ladders_per_cell=a.ladders, num_envs=a.num_envs,
-        lengths_m=tuple(a.lengths), widths_m=tuple(a.widths), spacings_m=tuple(a.spacings),
-        time_limit_s=a.time_limit, noise_free=a.noise_free, seed=0 if a.seed is None else a.seed,
-        risers=a.risers)
+        thetas_deg=tuple(a.thetas),
+        radii_cm=tuple(a.radii),
+        ladders_per_cell=a.ladders,
+        num_envs=a.num_envs,
+        lengths_m=tuple(a.lengths),
+        widths_m=tuple(a.widths),
+        spacings_m=tuple(a.spacings),
+        time_limit_s=a.time_limit,
+        noise_free=a.noise_free,
+        seed=0 if a.seed is None else a.seed,
+        risers=a.risers,
+    )
 
 
 def load_policy(env, train_cfg, path: Path):
@@ -88,8 +112,12 @@ def write_results(results: dict, summary: dict, p: evaluation.Protocol, out: Pat
             w.writerow(row)
     (out / "summary.json").write_text(json.dumps({**meta, **summary}, indent=2))
     mode = "noise-free" if p.noise_free else "protocol"
-    evaluation.heatmap(summary, p, out / "success.png",
-                       f"{meta['task']}: success (%), {mode}, mean {100 * summary['mean_success_rate']:.1f}%")
+    evaluation.heatmap(
+        summary,
+        p,
+        out / "success.png",
+        f"{meta['task']}: success (%), {mode}, mean {100 * summary['mean_success_rate']:.1f}%",
+    )
 
 
 def checkpoint_task(spec: str, default: str) -> tuple[str, Path]:
@@ -100,7 +128,9 @@ def checkpoint_task(spec: str, default: str) -> tuple[str, Path]:
     infos = read_checkpoint(path, "cpu").get("infos") or {}  # a missing or broken file: an error naming it
     if not task:
         config = path.parent / "config.json"
-        task = infos.get("task") or (json.loads(config.read_text()).get("task") if config.is_file() else None) or default
+        task = (
+            infos.get("task") or (json.loads(config.read_text()).get("task") if config.is_file() else None) or default
+        )
     return task, path
 
 
@@ -120,11 +150,14 @@ def evaluate_one(task: str, path: Path, protocol: evaluation.Protocol, args, out
     ``video``), writes the results."""
     env, policy = protocol_env(task, path, protocol, args)
     mode = "noise_free" if protocol.noise_free else "protocol"
-    print(f"evaluating {path} ({task}) on {protocol.num_cells} cells x {protocol.agents_per_cell} agents "
-          f"({protocol.ladders_per_cell} ladders per cell, {mode}) on {env.device}")
+    print(
+        f"evaluating {path} ({task}) on {protocol.num_cells} cells x {protocol.agents_per_cell} agents "
+        f"({protocol.ladders_per_cell} ladders per cell, {mode}) on {env.device}"
+    )
     recorder = None
     if video:
         from legged_ladder.utils.video import VideoRecorder
+
         recorder = VideoRecorder(env, video)
     start = time.time()
     try:
@@ -134,13 +167,21 @@ def evaluate_one(task: str, path: Path, protocol: evaluation.Protocol, args, out
             recorder.close()
     wall = time.time() - start
     summary = evaluation.summarize(results, protocol)
-    meta = {"task": task, "checkpoint": str(path), "mode": mode, "wall_time_s": round(wall, 1),
-            "device": str(env.device), "command": " ".join(sys.argv)}
+    meta = {
+        "task": task,
+        "checkpoint": str(path),
+        "mode": mode,
+        "wall_time_s": round(wall, 1),
+        "device": str(env.device),
+        "command": " ".join(sys.argv),
+    }
     write_results(results, summary, protocol, out, meta)
     best = max(summary["cells"], key=lambda c: c["success_rate"])
-    print(f"success {100 * summary['mean_success_rate']:.1f}% ({mode}) over {protocol.num_cells} cells; best "
-          f"{best['theta_deg']:g} deg / {best['radius_cm']:g} cm: {100 * best['success_rate']:.0f}%; "
-          f"{wall:.0f} s; results in {out}")
+    print(
+        f"success {100 * summary['mean_success_rate']:.1f}% ({mode}) over {protocol.num_cells} cells; best "
+        f"{best['theta_deg']:g} deg / {best['radius_cm']:g} cm: {100 * best['success_rate']:.0f}%; "
+        f"{wall:.0f} s; results in {out}"
+    )
     return {**meta, **summary}
 
 
@@ -160,8 +201,12 @@ def main(argv=None) -> dict:
         labels = (f"{task_a}: {a.name}", f"{task_b}: {b.name}")
         evaluation.compare_heatmaps(sa, sb, protocol, out / "compare.png", labels)
         diff = [ca["success_rate"] - cb["success_rate"] for ca, cb in zip(sa["cells"], sb["cells"])]
-        result = {"a": sa, "b": sb, "difference_per_cell": diff,
-                  "mean_difference": sa["mean_success_rate"] - sb["mean_success_rate"]}
+        result = {
+            "a": sa,
+            "b": sb,
+            "difference_per_cell": diff,
+            "mean_difference": sa["mean_success_rate"] - sb["mean_success_rate"],
+        }
         (out / "compare.json").write_text(json.dumps(result, indent=2))
         print(f"{labels[0]} minus {labels[1]}: {100 * result['mean_difference']:+.1f} points; {out / 'compare.png'}")
         return result
@@ -176,8 +221,14 @@ def main(argv=None) -> dict:
 def perturbation(args, path: Path, out: Path) -> dict:
     """The rope-pull study on one 80 deg ladder (noise-free, agent 0 recorded)."""
     q = evaluation.Perturbation(duration_s=min(evaluation.Perturbation.duration_s, args.time_limit))
-    p = evaluation.Protocol(thetas_deg=(q.theta_deg,), radii_cm=(q.radius_cm,), ladders_per_cell=1, num_envs=1,
-                            time_limit_s=q.duration_s, noise_free=True)
+    p = evaluation.Protocol(
+        thetas_deg=(q.theta_deg,),
+        radii_cm=(q.radius_cm,),
+        ladders_per_cell=1,
+        num_envs=1,
+        time_limit_s=q.duration_s,
+        noise_free=True,
+    )
     env, policy = protocol_env(args.task, path, p, args)
     series = evaluation.run_perturbation(env, policy, q)
     out.mkdir(parents=True, exist_ok=True)

@@ -24,7 +24,11 @@ from dataclasses import dataclass
 import torch
 
 from legged_ladder.terrain.ladder import (
-    MAX_PLATFORM_GAP_M, LadderBatch, LadderRanges, min_platform_clearance_m, num_rungs,
+    MAX_PLATFORM_GAP_M,
+    LadderBatch,
+    LadderRanges,
+    min_platform_clearance_m,
+    num_rungs,
 )
 
 FAILURES = ("tipped_over", "fell_off_ladder", "timed_out_below_first_rung", "timed_out_on_ladder")
@@ -92,8 +96,11 @@ def sample_protocol_ladders(p: Protocol, device) -> tuple[LadderBatch, torch.Ten
     n_cell, n_lad, per = p.num_cells, p.ladders_per_cell, p.agents_per_cell
     # per cell and ladder: the protocol's ranges
     lerp = lambda lo_hi, x: lo_hi[0] + (lo_hi[1] - lo_hi[0]) * x
-    length, width, spacing = lerp(p.lengths_m, u(n_cell, n_lad)), lerp(p.widths_m, u(n_cell, n_lad)), \
-        lerp(p.spacings_m, u(n_cell, n_lad))
+    length, width, spacing = (
+        lerp(p.lengths_m, u(n_cell, n_lad)),
+        lerp(p.widths_m, u(n_cell, n_lad)),
+        lerp(p.spacings_m, u(n_cell, n_lad)),
+    )
     foot_x = lerp(LadderRanges().foot_x_m, u(n_cell, n_lad))
     theta = torch.tensor([c[0] for c in p.cells])[:, None].expand(n_cell, n_lad)
     radius = torch.tensor([c[1] / 100.0 for c in p.cells])[:, None].expand(n_cell, n_lad)
@@ -102,9 +109,17 @@ def sample_protocol_ladders(p: Protocol, device) -> tuple[LadderBatch, torch.Ten
     cell = torch.arange(n_cell).repeat_interleave(per)
     ladder = torch.arange(per).remainder(n_lad).repeat(n_cell)
     pick = lambda t: t[cell, ladder].float().contiguous().to(device)
-    batch = LadderBatch(length_m=pick(length), theta_deg=pick(theta), width_m=pick(width), spacing_m=pick(spacing),
-                        rung_major_m=pick(radius), rung_minor_m=pick(radius), platform_gap_m=pick(gap),
-                        foot_x_m=pick(foot_x), risers=torch.full((len(cell),), p.risers, dtype=torch.bool, device=device))
+    batch = LadderBatch(
+        length_m=pick(length),
+        theta_deg=pick(theta),
+        width_m=pick(width),
+        spacing_m=pick(spacing),
+        rung_major_m=pick(radius),
+        rung_minor_m=pick(radius),
+        platform_gap_m=pick(gap),
+        foot_x_m=pick(foot_x),
+        risers=torch.full((len(cell),), p.risers, dtype=torch.bool, device=device),
+    )
     if (num_rungs(batch.length_m, batch.spacing_m) < 1).any():
         raise ValueError("a protocol ladder has no rung")
     return batch, cell.to(device), ladder.to(device)
@@ -148,8 +163,9 @@ def classify(success: torch.Tensor, terminated: torch.Tensor, rose: torch.Tensor
     return torch.where(success, torch.zeros_like(out), out)
 
 
-def front_feet_under_rung(foot_x: torch.Tensor, sole_z: torch.Tensor, near_x: torch.Tensor,
-                          bottom_z: torch.Tensor) -> torch.Tensor:
+def front_feet_under_rung(
+    foot_x: torch.Tensor, sole_z: torch.Tensor, near_x: torch.Tensor, bottom_z: torch.Tensor
+) -> torch.Tensor:
     """[N] a front foot (LF, RF: the first two of [N, 4]) is past the rung's near edge and its sole below the
     rung's underside: the stance in which the shank catches under the rung (LADDER_LEARNING.md)."""
     return ((foot_x[:, :2] > near_x[:, None]) & (sole_z[:, :2] < bottom_z[:, None])).any(-1)
@@ -211,8 +227,11 @@ def run_protocol(env, policy, p: Protocol, progress: bool = True, on_step=None) 
             ended_ever |= dones
             watch = alive | (success & ~ended_ever)  # successes are watched on until their feet land
             first_contact = torch.where(watch & up.any(-1) & first_contact.isnan(), now, first_contact)
-            landed = env.foot_contact & (feet[..., 0] > plat_edge[:, None]) & \
-                (sole_z > plat_top[:, None] - FLOOR_CLEARANCE_M)
+            landed = (
+                env.foot_contact
+                & (feet[..., 0] > plat_edge[:, None])
+                & (sole_z > plat_top[:, None] - FLOOR_CLEARANCE_M)
+            )
             foot_on = torch.where(watch[:, None] & landed & foot_on.isnan(), now, foot_on)
             on_platform = foot_on.amax(-1)  # the last foot's first landing (NaN until all four landed)
             rose |= alive & (env.base_pos[:, 2] - start_z >= first_rung)
@@ -233,12 +252,22 @@ def run_protocol(env, policy, p: Protocol, progress: bool = True, on_step=None) 
         print(file=sys.stderr)
     env.terrain.fix_ladders(None)
     climb_time = on_platform - first_contact
-    speed = torch.where(success & (climb_time > 0), ladders.length_m / climb_time, torch.full_like(climb_time, math.nan))
-    out = {"cell": cell, "ladder": ladder_idx, "theta_deg": ladders.theta_deg, "radius_cm": ladders.rung_major_m * 100,
-           "length_m": ladders.length_m, "width_m": ladders.width_m, "spacing_m": ladders.spacing_m,
-           "front_feet_under_rung1_share": under_steps / alive_steps.clamp(min=1),
-           "outcome": classify(success, terminated, rose), "time_to_goal_s": time_to_goal,
-           "climb_speed_m_s": speed}
+    speed = torch.where(
+        success & (climb_time > 0), ladders.length_m / climb_time, torch.full_like(climb_time, math.nan)
+    )
+    out = {
+        "cell": cell,
+        "ladder": ladder_idx,
+        "theta_deg": ladders.theta_deg,
+        "radius_cm": ladders.rung_major_m * 100,
+        "length_m": ladders.length_m,
+        "width_m": ladders.width_m,
+        "spacing_m": ladders.spacing_m,
+        "front_feet_under_rung1_share": under_steps / alive_steps.clamp(min=1),
+        "outcome": classify(success, terminated, rose),
+        "time_to_goal_s": time_to_goal,
+        "climb_speed_m_s": speed,
+    }
     return {k: v.detach().cpu() for k, v in out.items()}
 
 
@@ -250,8 +279,13 @@ def _speed_stats(speed: torch.Tensor) -> dict:
     mean = float(speed.mean()) if len(speed) else None
     std = float(speed.std()) if len(speed) > 1 else None
     per_body = lambda v: None if v is None else v / BODY_LENGTH_M
-    return {"mean": mean, "std": std, "n": int(len(speed)), "mean_body_lengths_s": per_body(mean),
-            "std_body_lengths_s": per_body(std)}
+    return {
+        "mean": mean,
+        "std": std,
+        "n": int(len(speed)),
+        "mean_body_lengths_s": per_body(mean),
+        "std_body_lengths_s": per_body(std),
+    }
 
 
 def summarize(results: dict[str, torch.Tensor], p: Protocol) -> dict:
@@ -260,17 +294,28 @@ def summarize(results: dict[str, torch.Tensor], p: Protocol) -> dict:
     for c, (theta, radius) in enumerate(p.cells):
         mask = results["cell"] == c
         outcome = results["outcome"][mask]
-        cells.append({
-            "theta_deg": theta, "radius_cm": radius, "agents": int(mask.sum()),
-            "success_rate": float((outcome == 0).float().mean()),
-            "failures": {name: int((outcome == k + 1).sum()) for k, name in enumerate(FAILURES)},
-            "climb_speed_m_s": _speed_stats(results["climb_speed_m_s"][mask]),
-            # of the failures' time: a front foot past rung 1's near edge and below it (the trap at the foot)
-            "front_feet_under_rung1_share_failures": _mean_or_none(
-                results["front_feet_under_rung1_share"][mask][outcome != 0]) if under_known else None,
-        })
-    return {"mean_success_rate": sum(c["success_rate"] for c in cells) / len(cells), "cells": cells,
-            "climb_speed_m_s": _speed_stats(results["climb_speed_m_s"]), "noise_free": p.noise_free}
+        cells.append(
+            {
+                "theta_deg": theta,
+                "radius_cm": radius,
+                "agents": int(mask.sum()),
+                "success_rate": float((outcome == 0).float().mean()),
+                "failures": {name: int((outcome == k + 1).sum()) for k, name in enumerate(FAILURES)},
+                "climb_speed_m_s": _speed_stats(results["climb_speed_m_s"][mask]),
+                # of the failures' time: a front foot past rung 1's near edge and below it (the trap at the foot)
+                "front_feet_under_rung1_share_failures": _mean_or_none(
+                    results["front_feet_under_rung1_share"][mask][outcome != 0]
+                )
+                if under_known
+                else None,
+            }
+        )
+    return {
+        "mean_success_rate": sum(c["success_rate"] for c in cells) / len(cells),
+        "cells": cells,
+        "climb_speed_m_s": _speed_stats(results["climb_speed_m_s"]),
+        "noise_free": p.noise_free,
+    }
 
 
 def _mean_or_none(x: torch.Tensor):
@@ -288,8 +333,14 @@ def _draw(ax, grid: torch.Tensor, p: Protocol, title: str, signed: bool = False)
     for i in range(grid.shape[0]):
         for j in range(grid.shape[1]):
             dark = abs(grid[i, j]) < 0.6 if not signed else abs(grid[i, j]) > 0.6
-            ax.text(j, i, f"{100 * grid[i, j]:+.0f}" if signed else f"{100 * grid[i, j]:.0f}", ha="center",
-                    va="center", color="w" if dark else "k")
+            ax.text(
+                j,
+                i,
+                f"{100 * grid[i, j]:+.0f}" if signed else f"{100 * grid[i, j]:.0f}",
+                ha="center",
+                va="center",
+                color="w" if dark else "k",
+            )
     ax.set_xticks(range(len(p.radii_cm)), [f"{r:g}" for r in p.radii_cm])
     ax.set_yticks(range(len(p.thetas_deg)), [f"{t:g}" for t in p.thetas_deg])
     ax.set_xlabel("rung radius (cm)")
@@ -311,7 +362,9 @@ def _figure(ncols: int, p: Protocol):
 def heatmap(summary: dict, p: Protocol, path, title: str = "") -> None:
     """Success rate per cell (theta x rung radius), as the paper's Fig. 5."""
     plt, (fig, axes) = _figure(1, p)
-    im = _draw(axes[0, 0], _grid(summary, p), p, title or f"success (%), mean {100 * summary['mean_success_rate']:.1f}%")
+    im = _draw(
+        axes[0, 0], _grid(summary, p), p, title or f"success (%), mean {100 * summary['mean_success_rate']:.1f}%"
+    )
     fig.colorbar(im, ax=axes[0, 0], label="success (%)")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
@@ -345,8 +398,20 @@ class Perturbation:
     base_window_s: tuple[float, float] = (7.0, 8.0)
 
 
-PERTURB_COLUMNS = ("t_s", "pull_foot_x_n", "pull_base_x_n", "lf_contact_fx_n", "lf_contact_fy_n", "lf_contact_fz_n",
-                   "base_x_m", "base_y_m", "base_z_m", "roll_rad", "pitch_rad", "yaw_rad")
+PERTURB_COLUMNS = (
+    "t_s",
+    "pull_foot_x_n",
+    "pull_base_x_n",
+    "lf_contact_fx_n",
+    "lf_contact_fy_n",
+    "lf_contact_fz_n",
+    "base_x_m",
+    "base_y_m",
+    "base_z_m",
+    "roll_rad",
+    "pitch_rad",
+    "yaw_rad",
+)
 
 
 def run_perturbation(env, policy, q: Perturbation, progress: bool = True) -> torch.Tensor:
@@ -356,8 +421,15 @@ def run_perturbation(env, policy, q: Perturbation, progress: bool = True) -> tor
 
     n, dev = env.num_envs, env.device
     r = q.radius_cm / 100.0
-    lad = LadderParams(length_m=q.length_m, theta_deg=q.theta_deg, width_m=1.1, spacing_m=0.3, rung_major_m=r,
-                       rung_minor_m=r, platform_gap_m=max(min_platform_clearance_m(q.theta_deg), 0.1))
+    lad = LadderParams(
+        length_m=q.length_m,
+        theta_deg=q.theta_deg,
+        width_m=1.1,
+        spacing_m=0.3,
+        rung_major_m=r,
+        rung_minor_m=r,
+        platform_gap_m=max(min_platform_clearance_m(q.theta_deg), 0.1),
+    )
     env.terrain.fix_ladders(stack_params([lad] * n, dev))
     env.reset_worlds(torch.arange(n, device=dev))
     obs = env.get_observations()
@@ -376,8 +448,20 @@ def run_perturbation(env, policy, q: Perturbation, progress: bool = True) -> tor
             m = quat_to_mat(env.base_quat[:1])[0]
             roll, pitch = torch.atan2(m[2, 1], m[2, 2]), torch.asin(-m[2, 0].clamp(-1, 1))
             yaw = torch.atan2(m[1, 0], m[0, 0])
-            rows.append(torch.stack([torch.tensor(now + env.dt, device=dev), foot_f[0] * on_foot, base_f[0] * on_base,
-                                     *env.foot_contact_force[0, 0], *env.base_pos[0], roll, pitch, yaw]).cpu())
+            rows.append(
+                torch.stack(
+                    [
+                        torch.tensor(now + env.dt, device=dev),
+                        foot_f[0] * on_foot,
+                        base_f[0] * on_base,
+                        *env.foot_contact_force[0, 0],
+                        *env.base_pos[0],
+                        roll,
+                        pitch,
+                        yaw,
+                    ]
+                ).cpu()
+            )
             if progress and t % max(1, steps // 20) == 0:
                 print(f"\r  perturbation: {t + 1}/{steps} steps", end="", file=sys.stderr)
             if bool(dones[0]):
@@ -394,16 +478,23 @@ def perturbation_plots(series: torch.Tensor, q: Perturbation, out_dir) -> list:
     import matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     from pathlib import Path
+
+    import matplotlib.pyplot as plt
 
     out = Path(out_dir)
     col = {name: series[:, i].numpy() for i, name in enumerate(PERTURB_COLUMNS)}
     paths = []
-    for name, groups in (("foot_force.png", [("force on the LF foot (N)", ("lf_contact_fx_n", "lf_contact_fy_n",
-                                                                              "lf_contact_fz_n"))]),
-                         ("base.png", [("base position (m)", ("base_x_m", "base_y_m", "base_z_m")),
-                                       ("base orientation (rad)", ("roll_rad", "pitch_rad", "yaw_rad"))])):
+    for name, groups in (
+        ("foot_force.png", [("force on the LF foot (N)", ("lf_contact_fx_n", "lf_contact_fy_n", "lf_contact_fz_n"))]),
+        (
+            "base.png",
+            [
+                ("base position (m)", ("base_x_m", "base_y_m", "base_z_m")),
+                ("base orientation (rad)", ("roll_rad", "pitch_rad", "yaw_rad")),
+            ],
+        ),
+    ):
         fig, axes = plt.subplots(len(groups), 1, figsize=(8, 2.6 * len(groups)), squeeze=False)
         for ax, (label, names) in zip(axes[:, 0], groups):
             for key in names:

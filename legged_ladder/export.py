@@ -27,28 +27,52 @@ def policy_layout(env, train_cfg) -> dict:
     start, entries = 0, []
     for g in groups:
         size = obs[g].shape[-1]
-        entries.append({"group": g, "start": start, "size": size,
-                        "terms": [{"name": n, "start": s, "size": k} for n, s, k in layout[g]]})
+        entries.append(
+            {
+                "group": g,
+                "start": start,
+                "size": size,
+                "terms": [{"name": n, "start": s, "size": k} for n, s, k in layout[g]],
+            }
+        )
         start += size
     c = env.cfg.control
     recurrent = {}
     if student is not None:
-        recurrent = {"recurrent": {
-            "rnn_type": student.rnn_type, "num_layers": student.rnn_num_layers, "hidden_size": student.rnn_hidden_dim,
-            "onnx": "inputs obs, h_in [layers, batch, hidden] (and c_in for an LSTM), outputs actions, h_out "
-                    "(c_out): feed h_out back as the next h_in; zeros at the start of a climb",
-            "torchscript": "one robot per call, the hidden state kept inside; call reset() at the start of a climb"}}
+        recurrent = {
+            "recurrent": {
+                "rnn_type": student.rnn_type,
+                "num_layers": student.rnn_num_layers,
+                "hidden_size": student.rnn_hidden_dim,
+                "onnx": "inputs obs, h_in [layers, batch, hidden] (and c_in for an LSTM), outputs actions, h_out "
+                "(c_out): feed h_out back as the next h_in; zeros at the start of a climb",
+                "torchscript": "one robot per call, the hidden state kept inside; call reset() at the start of a climb",
+            }
+        }
     return {
-        "input": {"name": "obs", "size": start, "groups": entries,
-                  "normalization": to_dict(env.cfg.normalization),
-                  "note": "the network normalizes its input itself; pass observations as the env builds them"},
-        "output": {"name": "actions", "size": env.num_actions,
-                   "joint_targets": "q* = default_joint_pos + action_scale * actions (rad)",
-                   "action_scale": c.action_scale, "clip_actions": env.cfg.normalization.clip_actions,
-                   "joint_names": list(anymal_d.JOINT_NAMES),
-                   "default_joint_pos_rad": [float(v) for v in anymal_d.default_joint_pos()]},
-        "control": {"policy_dt_s": float(env.dt), "decimation": c.decimation, "actuator": c.actuator,
-                    "stiffness_nm_per_rad": c.stiffness_nm_per_rad, "damping_nms_per_rad": c.damping_nms_per_rad},
+        "input": {
+            "name": "obs",
+            "size": start,
+            "groups": entries,
+            "normalization": to_dict(env.cfg.normalization),
+            "note": "the network normalizes its input itself; pass observations as the env builds them",
+        },
+        "output": {
+            "name": "actions",
+            "size": env.num_actions,
+            "joint_targets": "q* = default_joint_pos + action_scale * actions (rad)",
+            "action_scale": c.action_scale,
+            "clip_actions": env.cfg.normalization.clip_actions,
+            "joint_names": list(anymal_d.JOINT_NAMES),
+            "default_joint_pos_rad": [float(v) for v in anymal_d.default_joint_pos()],
+        },
+        "control": {
+            "policy_dt_s": float(env.dt),
+            "decimation": c.decimation,
+            "actuator": c.actuator,
+            "stiffness_nm_per_rad": c.stiffness_nm_per_rad,
+            "damping_nms_per_rad": c.damping_nms_per_rad,
+        },
         **recurrent,
     }
 
@@ -70,8 +94,16 @@ def export_policy(runner, env, train_cfg, out_dir: str | Path) -> dict[str, Path
     else:
         inputs, names_in, names_out = (torch.zeros(1, size),), ["obs"], ["actions"]
         axes = {"obs": {0: "batch"}, "actions": {0: "batch"}}
-    torch.onnx.export(model, inputs, str(onnx_path), input_names=names_in, output_names=names_out,
-                      dynamic_axes=axes, opset_version=18, dynamo=False)
+    torch.onnx.export(
+        model,
+        inputs,
+        str(onnx_path),
+        input_names=names_in,
+        output_names=names_out,
+        dynamic_axes=axes,
+        opset_version=18,
+        dynamo=False,
+    )
     json_path = out / "policy.json"
     json_path.write_text(json.dumps(policy_layout(env, train_cfg), indent=2))
     return {"jit": out / "policy.pt", "onnx": onnx_path, "layout": json_path}

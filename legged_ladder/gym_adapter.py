@@ -66,8 +66,9 @@ class LeggedLadderVectorEnv(gym.vector.VectorEnv):
         return self._obs(obs), rew.cpu().numpy(), terminated, truncated, info
 
 
-def make(task: str, num_envs: int | None = None, device: str | None = None, obs_group: str = "policy",
-         **cfg_overrides) -> LeggedLadderVectorEnv:
+def make(
+    task: str, num_envs: int | None = None, device: str | None = None, obs_group: str = "policy", **cfg_overrides
+) -> LeggedLadderVectorEnv:
     """``legged_ladder.make("anymal_d_rough", num_envs=64)``; keyword overrides like ``rewards__scales__joints=0``
     set config entries (double underscores between sections)."""
     from legged_ladder.utils.config import apply_override

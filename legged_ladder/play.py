@@ -33,12 +33,17 @@ def parse_args(argv=None) -> argparse.Namespace:
     cli.add_common_args(p)
     p.add_argument("--max_steps", type=int, default=1000, help="policy steps to roll out")
     p.add_argument("--video", metavar="PATH.mp4", help="render world 0 offscreen into this video (goal: green)")
-    p.add_argument("--policy", metavar="FILE", help="checkpoint file to play (default: --load_run/--checkpoint), "
-                   "e.g. resources/policies/ladder_teacher/latest.pt")
+    p.add_argument(
+        "--policy",
+        metavar="FILE",
+        help="checkpoint file to play (default: --load_run/--checkpoint), "
+        "e.g. resources/policies/ladder_teacher/latest.pt",
+    )
     p.add_argument("--terrain", choices=["ladder", "rough"], help="every world a ladder world, or none")
     p.add_argument("--viewer", action="store_true", help="show world 0 in MuJoCo's viewer (needs a display)")
-    p.add_argument("--export", action="store_true", help="write policy.pt (JIT), policy.onnx and their input "
-                   "layout policy.json")
+    p.add_argument(
+        "--export", action="store_true", help="write policy.pt (JIT), policy.onnx and their input layout policy.json"
+    )
     a = p.parse_args(argv)
     if a.num_envs is None:
         a.num_envs = 16
@@ -72,10 +77,12 @@ def main(argv=None) -> dict:
     recorder = viewer = None
     if args.video:
         from legged_ladder.utils.video import VideoRecorder
+
         recorder = VideoRecorder(env, args.video)
     if args.viewer:
         viewer = open_viewer(env)
     from legged_ladder.evaluation import reset_ended
+
     obs = env.get_observations()
     ep_return = torch.zeros(env.num_envs, device=env.device)
     returns, lengths, reached = [], [], []
@@ -103,8 +110,11 @@ def main(argv=None) -> dict:
         print(f"wrote {args.video}")
     metrics = {"episodes": len(returns), "steps": args.max_steps * env.num_envs}
     if returns:
-        metrics.update(mean_return=sum(returns) / len(returns), mean_length_s=sum(lengths) / len(lengths) * env.dt,
-                       goal_reached_rate=sum(reached) / len(reached))
+        metrics.update(
+            mean_return=sum(returns) / len(returns),
+            mean_length_s=sum(lengths) / len(lengths) * env.dt,
+            goal_reached_rate=sum(reached) / len(reached),
+        )
     metrics["goal_reached_now"] = float(env.goal_reached_ever.float().mean())
     print("rollout:", ", ".join(f"{k}={v:.3f}" if isinstance(v, float) else f"{k}={v}" for k, v in metrics.items()))
     return metrics
@@ -135,8 +145,10 @@ class _Viewer:
 
 def open_viewer(env) -> _Viewer:
     if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
-        raise RuntimeError("--viewer needs a display (DISPLAY or WAYLAND_DISPLAY is unset); use --video "
-                           "rollout.mp4 to render offscreen instead")
+        raise RuntimeError(
+            "--viewer needs a display (DISPLAY or WAYLAND_DISPLAY is unset); use --video "
+            "rollout.mp4 to render offscreen instead"
+        )
     return _Viewer(env)
 
 

@@ -40,29 +40,54 @@ def parse_args(argv=None) -> argparse.Namespace:
     cli.add_common_args(p)
     p.add_argument("--max_iterations", type=int, help="iterations to run (default: the task's)")
     p.add_argument("--resume", action="store_true", help="continue from a checkpoint (--load_run/--checkpoint)")
-    p.add_argument("--logger", choices=["tensorboard", "wandb", "neptune"], help="rsl-rl's log writer "
-                   "(default: the task's, tensorboard)")
-    p.add_argument("--resume_from", metavar="FILE", help="continue from this checkpoint file, full or slim (its "
-                   "iteration, curriculum, IPO thresholds; a slim one starts a fresh optimizer)")
-    p.add_argument("--init_from", metavar="FILE", help="start from this checkpoint's network weights only (new "
-                   "iteration count, curriculum and thresholds: env or reward changes take effect; student tasks: "
-                   "the student's weights, distilling --teacher or the default teacher)")
-    p.add_argument("--teacher", metavar="FILE_OR_RUN_DIR", help="student tasks: the teacher checkpoint to distil "
-                   "(a file, or a run folder: its slim.pt, else its newest model_*.pt); default: the task's "
-                   "committed teacher under resources/policies/")
-    p.add_argument("--distributed", action="store_true", help="one process per GPU under torchrun: each rank "
-                   "owns cuda:LOCAL_RANK (gloo with --device cpu), its own --num_envs worlds and seed + rank; "
-                   "rank 0 writes the logs and checkpoints")
+    p.add_argument(
+        "--logger",
+        choices=["tensorboard", "wandb", "neptune"],
+        help="rsl-rl's log writer (default: the task's, tensorboard)",
+    )
+    p.add_argument(
+        "--resume_from",
+        metavar="FILE",
+        help="continue from this checkpoint file, full or slim (its "
+        "iteration, curriculum, IPO thresholds; a slim one starts a fresh optimizer)",
+    )
+    p.add_argument(
+        "--init_from",
+        metavar="FILE",
+        help="start from this checkpoint's network weights only (new "
+        "iteration count, curriculum and thresholds: env or reward changes take effect; student tasks: "
+        "the student's weights, distilling --teacher or the default teacher)",
+    )
+    p.add_argument(
+        "--teacher",
+        metavar="FILE_OR_RUN_DIR",
+        help="student tasks: the teacher checkpoint to distil "
+        "(a file, or a run folder: its slim.pt, else its newest model_*.pt); default: the task's "
+        "committed teacher under resources/policies/",
+    )
+    p.add_argument(
+        "--distributed",
+        action="store_true",
+        help="one process per GPU under torchrun: each rank "
+        "owns cuda:LOCAL_RANK (gloo with --device cpu), its own --num_envs worlds and seed + rank; "
+        "rank 0 writes the logs and checkpoints",
+    )
     args = p.parse_args(argv)
     if not args.distributed and int(os.environ.get("WORLD_SIZE", "1")) > 1:
-        p.error(f"WORLD_SIZE={os.environ['WORLD_SIZE']} (torchrun): add --distributed, or every process trains "
-                f"alone as rank 0 and writes its own checkpoints")
+        p.error(
+            f"WORLD_SIZE={os.environ['WORLD_SIZE']} (torchrun): add --distributed, or every process trains "
+            f"alone as rank 0 and writes its own checkpoints"
+        )
     if args.distributed and "WORLD_SIZE" not in os.environ:
-        p.error("--distributed runs under torchrun (WORLD_SIZE is unset): torchrun --nproc_per_node=N "
-                "legged_ladder/train.py --distributed ...")
+        p.error(
+            "--distributed runs under torchrun (WORLD_SIZE is unset): torchrun --nproc_per_node=N "
+            "legged_ladder/train.py --distributed ..."
+        )
     if args.teacher and (args.resume or args.resume_from):
-        p.error("--teacher with --resume/--resume_from: a student checkpoint carries its teacher (--init_from "
-                "takes a student's weights and distils the --teacher)")
+        p.error(
+            "--teacher with --resume/--resume_from: a student checkpoint carries its teacher (--init_from "
+            "takes a student's weights and distils the --teacher)"
+        )
     if args.max_iterations is not None and args.max_iterations < 1:
         p.error(f"--max_iterations {args.max_iterations}: train at least one iteration")
     if (args.load_run is not None or args.checkpoint is not None) and not args.resume:
@@ -101,12 +126,17 @@ def main(argv=None) -> Path:
     np.random.seed(train_cfg.seed)
 
     from legged_ladder.utils.registry import is_student
+
     if args.teacher and not is_student(train_cfg):
-        raise SystemExit(f"--teacher is for student tasks (ladder_student, ladder_student_ball); {args.task} is not one")
+        raise SystemExit(
+            f"--teacher is for student tasks (ladder_student, ladder_student_ball); {args.task} is not one"
+        )
     teacher = None
     if is_student(train_cfg) and not (args.resume or args.resume_from):  # --init_from: a student's weights
         teacher = cli.teacher_path(args.teacher or train_cfg.teacher_checkpoint, args.task)
-    resume_path = cli.find_checkpoint(train_cfg.experiment_name, args.load_run, args.checkpoint) if args.resume else None
+    resume_path = (
+        cli.find_checkpoint(train_cfg.experiment_name, args.load_run, args.checkpoint) if args.resume else None
+    )
     if args.resume_from:
         resume_path = Path(args.resume_from)
     cli.announce_build(args.task, args.num_envs, args.device)
@@ -115,17 +145,29 @@ def main(argv=None) -> Path:
         device = f"cuda:{int(os.environ.get('LOCAL_RANK', 0))}"  # one GPU per process
     env = make_env(args.task, env_cfg, num_envs=args.num_envs, device=device)
     if world > 1:
-        print(f"rank {rank} of {world}: {env.num_envs} worlds on {env.device}; global batch "
-              f"{world} x {env.num_envs} x {train_cfg.num_steps_per_env} = "
-              f"{world * env.num_envs * train_cfg.num_steps_per_env} steps per iteration", flush=True)
+        print(
+            f"rank {rank} of {world}: {env.num_envs} worlds on {env.device}; global batch "
+            f"{world} x {env.num_envs} x {train_cfg.num_steps_per_env} = "
+            f"{world * env.num_envs * train_cfg.num_steps_per_env} steps per iteration",
+            flush=True,
+        )
     log_dir = cli.new_run_dir(train_cfg.experiment_name, train_cfg.run_name)
     if rank > 0:  # only rank 0 writes logs and checkpoints (rsl-rl's logger, our saves)
         return _train_follower(args, env, train_cfg, resume_path, teacher)
     log_dir.mkdir(parents=True, exist_ok=True)
-    (log_dir / "config.json").write_text(json.dumps(
-        {"task": args.task, "env": to_dict(env_cfg), "train": to_dict(train_cfg),
-         "teacher": str(teacher) if teacher else None,
-         "resumed_from": str(resume_path) if resume_path else None, "init_from": args.init_from}, indent=2))
+    (log_dir / "config.json").write_text(
+        json.dumps(
+            {
+                "task": args.task,
+                "env": to_dict(env_cfg),
+                "train": to_dict(train_cfg),
+                "teacher": str(teacher) if teacher else None,
+                "resumed_from": str(resume_path) if resume_path else None,
+                "init_from": args.init_from,
+            },
+            indent=2,
+        )
+    )
     runner = make_runner(env, train_cfg, str(log_dir))
     runner.checkpoint_info = {"task": args.task}
     runner.add_git_repo_to_log(__file__)
@@ -146,8 +188,9 @@ def main(argv=None) -> Path:
     except Exception:
         runner.write_slim = False  # keep slim.pt, the last good state, from weights an error may have spoilt
         path = _save_on_stop(runner, log_dir)  # training cannot go on: keep what it learned, then show the error
-        print(f"\ntraining stopped by an error: saved {path} (slim.pt kept from the last regular save)",
-              file=sys.stderr)
+        print(
+            f"\ntraining stopped by an error: saved {path} (slim.pt kept from the last regular save)", file=sys.stderr
+        )
         raise
     finally:
         signal.signal(signal.SIGTERM, previous)

@@ -69,17 +69,25 @@ class EnvStateOnPolicyRunner(OnPolicyRunner):
             self.cfg["multi_gpu"] = None
             return
         if not (self.gpu_local_rank < self.gpu_world_size and self.gpu_global_rank < self.gpu_world_size):
-            raise ValueError(f"rank {self.gpu_global_rank} (local {self.gpu_local_rank}) does not fit world size "
-                             f"{self.gpu_world_size}")
+            raise ValueError(
+                f"rank {self.gpu_global_rank} (local {self.gpu_local_rank}) does not fit world size "
+                f"{self.gpu_world_size}"
+            )
         cuda = str(self.device).startswith("cuda")
         if cuda and str(self.device) != f"cuda:{self.gpu_local_rank}":
-            raise ValueError(f"device {self.device} of local rank {self.gpu_local_rank}: each process owns "
-                             f"cuda:{self.gpu_local_rank}")
-        self.cfg["multi_gpu"] = {"global_rank": self.gpu_global_rank, "local_rank": self.gpu_local_rank,
-                                 "world_size": self.gpu_world_size}
+            raise ValueError(
+                f"device {self.device} of local rank {self.gpu_local_rank}: each process owns "
+                f"cuda:{self.gpu_local_rank}"
+            )
+        self.cfg["multi_gpu"] = {
+            "global_rank": self.gpu_global_rank,
+            "local_rank": self.gpu_local_rank,
+            "world_size": self.gpu_world_size,
+        }
         if not torch.distributed.is_initialized():
-            torch.distributed.init_process_group(backend="nccl" if cuda else "gloo", rank=self.gpu_global_rank,
-                                                 world_size=self.gpu_world_size)
+            torch.distributed.init_process_group(
+                backend="nccl" if cuda else "gloo", rank=self.gpu_global_rank, world_size=self.gpu_world_size
+            )
         if cuda:
             torch.cuda.set_device(self.gpu_local_rank)
 
@@ -106,8 +114,14 @@ class EnvStateOnPolicyRunner(OnPolicyRunner):
         torch.save(_to_cpu(saved), tmp)  # CPU tensors: loads on any machine, also without map_location
         os.replace(tmp, path)  # atomic: an interrupted save never leaves a truncated slim.pt
 
-    def load(self, path: str, load_cfg: dict | None = None, strict: bool = True,
-             map_location: str | None = None, weights_only: bool = False) -> dict:
+    def load(
+        self,
+        path: str,
+        load_cfg: dict | None = None,
+        strict: bool = True,
+        map_location: str | None = None,
+        weights_only: bool = False,
+    ) -> dict:
         """Loads a full or slim checkpoint. ``weights_only``: the networks alone (actor, critic, cost critic,
         their normalizers); the iteration, the algorithm's state (IPO thresholds) and the env state stay
         as they are, so that a changed env config takes effect."""
@@ -117,8 +131,13 @@ class EnvStateOnPolicyRunner(OnPolicyRunner):
             load_cfg = {"actor": True, "critic": True, "optimizer": False, "iteration": False}
             loaded = {k: v for k, v in loaded.items() if k not in ("ipo_state", "infos", "learning_rate")}
         elif load_cfg is None:
-            load_cfg = {"actor": True, "critic": True, "optimizer": "optimizer_state_dict" in loaded,
-                        "iteration": True, "rnd": True}
+            load_cfg = {
+                "actor": True,
+                "critic": True,
+                "optimizer": "optimizer_state_dict" in loaded,
+                "iteration": True,
+                "rnd": True,
+            }
         if self.alg.load(loaded, load_cfg, strict):
             self.current_learning_iteration = loaded["iter"]
         if "learning_rate" in loaded and not load_cfg.get("optimizer"):
@@ -139,8 +158,10 @@ class EnvStateOnPolicyRunner(OnPolicyRunner):
         if mean is not None and mean.shape[-1] != expected:
             task = (loaded.get("infos") or {}).get("task", "another task")
             layout = ", ".join(f"{g} ({obs[g].shape[-1]})" for g in groups)
-            raise ValueError(f"checkpoint {str(path)!r} (trained for {task}) takes {mean.shape[-1]} actor "
-                             f"observations; this task's actor gets {expected}: {layout}")
+            raise ValueError(
+                f"checkpoint {str(path)!r} (trained for {task}) takes {mean.shape[-1]} actor "
+                f"observations; this task's actor gets {expected}: {layout}"
+            )
 
 
 def read_checkpoint(path: str, map_location=None) -> dict:
@@ -151,8 +172,10 @@ def read_checkpoint(path: str, map_location=None) -> dict:
     try:
         return torch.load(path, weights_only=False, map_location=map_location)
     except Exception as err:
-        earlier = sorted((p for p in path.parent.glob("model_*.pt") if p != path and _iteration(p) < _iteration(path)),
-                         key=_iteration)
+        earlier = sorted(
+            (p for p in path.parent.glob("model_*.pt") if p != path and _iteration(p) < _iteration(path)),
+            key=_iteration,
+        )
         hint = f"; the previous checkpoint is {earlier[-1]}" if earlier else ""
         raise ValueError(f"checkpoint {str(path)!r} could not be read, it may be truncated ({err}){hint}") from err
 
@@ -193,8 +216,10 @@ class EnvStateDistillationRunner(EnvStateOnPolicyRunner, DistillationRunner):
     def load_teacher(self, path: str, map_location: str | None = None) -> dict:
         loaded = read_checkpoint(path, map_location)
         if "actor_state_dict" not in loaded:
-            raise ValueError(f"checkpoint {str(path)!r} holds no teacher (no actor_state_dict; keys: "
-                             f"{sorted(loaded)}): pass a teacher task's checkpoint")
+            raise ValueError(
+                f"checkpoint {str(path)!r} holds no teacher (no actor_state_dict; keys: "
+                f"{sorted(loaded)}): pass a teacher task's checkpoint"
+            )
         self.check_observation_size(loaded, path)
         self.alg.load({"actor_state_dict": loaded["actor_state_dict"]}, {"teacher": True}, strict=True)
         infos = loaded.get("infos") or {}
@@ -202,17 +227,29 @@ class EnvStateDistillationRunner(EnvStateOnPolicyRunner, DistillationRunner):
             self.env.load_state_dict(infos["env_state"])
         return infos
 
-    def load(self, path: str, load_cfg: dict | None = None, strict: bool = True,
-             map_location: str | None = None, weights_only: bool = False) -> dict:
+    def load(
+        self,
+        path: str,
+        load_cfg: dict | None = None,
+        strict: bool = True,
+        map_location: str | None = None,
+        weights_only: bool = False,
+    ) -> dict:
         loaded = read_checkpoint(path, map_location)
         if "student_state_dict" not in loaded:
-            raise ValueError(f"checkpoint {str(path)!r} holds no student (keys: {sorted(loaded)}); a teacher "
-                             f"checkpoint is the distillation's --teacher")
+            raise ValueError(
+                f"checkpoint {str(path)!r} holds no student (keys: {sorted(loaded)}); a teacher "
+                f"checkpoint is the distillation's --teacher"
+            )
         self.check_observation_size(loaded, path)
         has_opt = "optimizer_state_dict" in loaded
         # weights_only (--init_from, evaluation): the student alone; the teacher comes from load_teacher
-        load_cfg = load_cfg or {"student": True, "teacher": not weights_only, "optimizer": has_opt and not weights_only,
-                                "iteration": not weights_only}
+        load_cfg = load_cfg or {
+            "student": True,
+            "teacher": not weights_only,
+            "optimizer": has_opt and not weights_only,
+            "iteration": not weights_only,
+        }
         if self.alg.load(loaded, load_cfg, strict):
             self.current_learning_iteration = loaded["iter"]
         # distillation has no learning-rate schedule: the config's rate applies (also after a full checkpoint)
@@ -226,14 +263,19 @@ class EnvStateDistillationRunner(EnvStateOnPolicyRunner, DistillationRunner):
     def check_observation_size(self, loaded: dict, path: str) -> None:
         """Each network in the checkpoint must take as many observations as its set gets here."""
         obs = self.env.get_observations()
-        for key, obs_set in (("actor_state_dict", "teacher"), ("teacher_state_dict", "teacher"),
-                             ("student_state_dict", "student")):
+        for key, obs_set in (
+            ("actor_state_dict", "teacher"),
+            ("teacher_state_dict", "teacher"),
+            ("student_state_dict", "student"),
+        ):
             mean = loaded.get(key, {}).get("obs_normalizer._mean")
             groups = self.cfg["obs_groups"][obs_set]
             expected = sum(obs[g].shape[-1] for g in groups)
             if mean is not None and mean.shape[-1] != expected:
                 task = (loaded.get("infos") or {}).get("task", "another task")
                 layout = ", ".join(f"{g} ({obs[g].shape[-1]})" for g in groups)
-                raise ValueError(f"checkpoint {str(path)!r} (trained for {task}): its {key[:-len('_state_dict')]} "
-                                 f"takes {mean.shape[-1]} observations; this task's {obs_set} gets {expected}: "
-                                 f"{layout}")
+                raise ValueError(
+                    f"checkpoint {str(path)!r} (trained for {task}): its {key[: -len('_state_dict')]} "
+                    f"takes {mean.shape[-1]} observations; this task's {obs_set} gets {expected}: "
+                    f"{layout}"
+                )

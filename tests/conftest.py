@@ -9,9 +9,9 @@ import torch
 
 torch.set_num_threads(1)  # small MLPs on 2 cores ran ~10x slower with the default threads
 
-from legged_ladder.robots import build_model
-from legged_ladder.sim import SimConfig, Simulator
-from legged_ladder.sim.bench import standing_qpos
+from legged_ladder.robots import build_model  # noqa: E402  (after the thread setting)
+from legged_ladder.sim import SimConfig, Simulator  # noqa: E402  (after the thread setting)
+from legged_ladder.sim.bench import standing_qpos  # noqa: E402  (after the thread setting)
 
 
 @pytest.fixture(scope="session")
@@ -22,8 +22,7 @@ def ball_model():
 @pytest.fixture(scope="session")
 def sim4(ball_model):
     """Four CPU worlds with per-world friction and mass. Tests reset the worlds they use."""
-    return Simulator(ball_model, SimConfig(num_envs=4, device="cpu",
-                                           batched_fields=("geom_friction", "body_mass")))
+    return Simulator(ball_model, SimConfig(num_envs=4, device="cpu", batched_fields=("geom_friction", "body_mass")))
 
 
 @pytest.fixture
@@ -75,6 +74,7 @@ def teacher_env():
 def resume_world():
     """resume_world(env, world): ends that world's episode and restarts it from its snapshot (the paper's
     "start from the previous episode"), whatever resume_previous_state_prob says."""
+
     def resume(env, world: int) -> None:
         prob = env.cfg.domain_rand.resume_previous_state_prob
         env.snapshot_valid[world] = True

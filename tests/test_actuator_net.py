@@ -3,7 +3,8 @@ import pytest
 import torch
 
 from legged_ladder.actuators.net import DEFAULT_NET, HISTORY_OFFSETS, NetActuator, load_net
-from legged_ladder.actuators.train import excitation_data, main as train_main, read_log, rmse
+from legged_ladder.actuators.train import excitation_data, read_log, rmse
+from legged_ladder.actuators.train import main as train_main
 from legged_ladder.sim import SimConfig, Simulator
 from legged_ladder.sim.bench import standing_qpos
 

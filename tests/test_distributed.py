@@ -20,28 +20,37 @@ REPO = Path(legged_ladder.__file__).resolve().parents[1]
 
 def _free_port() -> int:
     import socket
+
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
 
 
 def _ipo_rank(rank: int, world: int, port: int, out: str) -> None:
-    os.environ.update(MASTER_ADDR="127.0.0.1", MASTER_PORT=str(port), WORLD_SIZE=str(world), RANK=str(rank),
-                      LOCAL_RANK=str(rank))
+    os.environ.update(
+        MASTER_ADDR="127.0.0.1", MASTER_PORT=str(port), WORLD_SIZE=str(world), RANK=str(rank), LOCAL_RANK=str(rank)
+    )
     torch.set_num_threads(1)
     sys.path.insert(0, str(Path(__file__).parent))
     from rsl_rl_ext.runners import EnvStateOnPolicyRunner
+
     torch.manual_seed(rank)  # the ranks act differently: their own rollouts, costs and gradients
     cfg = runner_cfg("rsl_rl_ext.algorithms:IPO")
     cfg["algorithm"].update(schedule="adaptive", desired_kl=0.002)
     runner = EnvStateOnPolicyRunner(ToyConstrainedEnv(num_envs=16), cfg, log_dir=None, device="cpu")
     runner.learn(4)
     alg = runner.alg
-    torch.save({"thresholds": alg.thresholds.clone(), "cost_rate": alg.cost_rate.clone(),
-                "local_cost_rate": alg.raw_cost_buf.mean(dim=(0, 1)).clone(), "lr": alg.learning_rate,
-                "actor": {k: v.clone() for k, v in alg.actor.state_dict().items()},
-                "cost_critic": {k: v.clone() for k, v in alg.cost_critic.state_dict().items()}},
-               Path(out) / f"rank{rank}.pt")
+    torch.save(
+        {
+            "thresholds": alg.thresholds.clone(),
+            "cost_rate": alg.cost_rate.clone(),
+            "local_cost_rate": alg.raw_cost_buf.mean(dim=(0, 1)).clone(),
+            "lr": alg.learning_rate,
+            "actor": {k: v.clone() for k, v in alg.actor.state_dict().items()},
+            "cost_critic": {k: v.clone() for k, v in alg.cost_critic.state_dict().items()},
+        },
+        Path(out) / f"rank{rank}.pt",
+    )
     torch.distributed.destroy_process_group()
 
 
@@ -60,9 +69,24 @@ def test_ipo_ranks_agree_on_thresholds_learning_rate_and_weights(tmp_path):
 
 def test_train_under_torchrun_writes_one_run_from_rank_0(log_root):
     env = dict(os.environ, LEGGED_LADDER_LOG_ROOT=str(log_root), OMP_NUM_THREADS="1")
-    cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node=2", "--master_port", str(_free_port()),
-           str(REPO / "legged_ladder" / "train.py"), "--task=anymal_d_rough", "--distributed", "--device", "cpu",
-           "--num_envs", "4", "--max_iterations", "2", "train.num_steps_per_env=4"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "torch.distributed.run",
+        "--nproc_per_node=2",
+        "--master_port",
+        str(_free_port()),
+        str(REPO / "legged_ladder" / "train.py"),
+        "--task=anymal_d_rough",
+        "--distributed",
+        "--device",
+        "cpu",
+        "--num_envs",
+        "4",
+        "--max_iterations",
+        "2",
+        "train.num_steps_per_env=4",
+    ]
     done = subprocess.run(cmd, cwd=REPO, env=env, capture_output=True, text=True, timeout=900)
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     assert "global batch 2 x 4 x 4 = 32 steps per iteration" in done.stdout
@@ -87,10 +111,27 @@ def test_distributed_needs_torchrun_and_torchrun_needs_distributed(monkeypatch):
 def test_a_signal_stops_every_rank_after_the_same_iteration(log_root):
     """SIGTERM to the launcher: torchrun forwards it, the ranks agree to stop, rank 0 saves, all exit."""
     import signal
+
     env = dict(os.environ, LEGGED_LADDER_LOG_ROOT=str(log_root), OMP_NUM_THREADS="1")
-    cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node=2", "--master_port", str(_free_port()),
-           str(REPO / "legged_ladder" / "train.py"), "--task=anymal_d_rough", "--distributed", "--device", "cpu",
-           "--num_envs", "4", "--max_iterations", "100000", "train.num_steps_per_env=4", "train.save_interval=100000"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "torch.distributed.run",
+        "--nproc_per_node=2",
+        "--master_port",
+        str(_free_port()),
+        str(REPO / "legged_ladder" / "train.py"),
+        "--task=anymal_d_rough",
+        "--distributed",
+        "--device",
+        "cpu",
+        "--num_envs",
+        "4",
+        "--max_iterations",
+        "100000",
+        "train.num_steps_per_env=4",
+        "train.save_interval=100000",
+    ]
     proc = subprocess.Popen(cmd, cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     lines = []
     for line in proc.stdout:  # wait for training to run

@@ -1,5 +1,5 @@
-import re
 import dataclasses
+import re
 
 import pytest
 import torch
@@ -74,18 +74,19 @@ def test_registry_errors():
         make_env("anymal_d_rough", num_env=3)
 
 
-
-
-@pytest.mark.parametrize("override, message", [
-    ("rewards.scales.joints=abc", "rewards.scales.joints='abc': expected a number"),
-    ("commands.goal_distance_m=5", "commands.goal_distance_m=5: expected a sequence"),
-    ("commands.goal_distance_m=(1.0, 2.0, 3.0)", "expected 2 values"),
-    ("terrain.curriculum=1", "terrain.curriculum=1: expected True or False"),
-    ("env.num_envs=2.5", "env.num_envs=2.5: expected an integer"),
-    ("env.episode_length_s=0", "env.episode_length_s=0.0: the episode length must be positive"),
-    ("train.num_steps_per_env=0", "num_steps_per_env=0: the steps per env must be positive"),
-    ("train.algorithm.learning_rate=abc", "learning_rate='abc': expected a number"),
-])
+@pytest.mark.parametrize(
+    "override, message",
+    [
+        ("rewards.scales.joints=abc", "rewards.scales.joints='abc': expected a number"),
+        ("commands.goal_distance_m=5", "commands.goal_distance_m=5: expected a sequence"),
+        ("commands.goal_distance_m=(1.0, 2.0, 3.0)", "expected 2 values"),
+        ("terrain.curriculum=1", "terrain.curriculum=1: expected True or False"),
+        ("env.num_envs=2.5", "env.num_envs=2.5: expected an integer"),
+        ("env.episode_length_s=0", "env.episode_length_s=0.0: the episode length must be positive"),
+        ("train.num_steps_per_env=0", "num_steps_per_env=0: the steps per env must be positive"),
+        ("train.algorithm.learning_rate=abc", "learning_rate='abc': expected a number"),
+    ],
+)
 def test_bad_overrides_are_named_before_anything_is_built(override, message, log_root):
     from legged_ladder import train
 
@@ -98,19 +99,21 @@ def test_good_overrides_convert_losslessly():
     from legged_ladder.utils.registry import get_cfgs
 
     cfg, train_cfg = get_cfgs("ladder_teacher")
-    apply_overrides(cfg, ["terrain.ladder.theta_deg=(45, 90)", "rewards.scales.joints=-1",
-                          "height_scan_bvh=False"])
+    apply_overrides(cfg, ["terrain.ladder.theta_deg=(45, 90)", "rewards.scales.joints=-1", "height_scan_bvh=False"])
     apply_overrides(train_cfg, ["algorithm.learning_rate=3e-4", "obs_groups.critic=['policy']"])
     assert cfg.terrain.ladder.theta_deg == (45.0, 90.0) and isinstance(cfg.terrain.ladder.theta_deg[0], float)
     assert cfg.rewards.scales.joints == -1.0 and cfg.height_scan_bvh is False
     assert train_cfg.obs_groups["critic"] == ["policy"]
 
 
-@pytest.mark.parametrize("flags, message", [
-    (["--max_iterations", "0"], "--max_iterations 0: train at least one iteration"),
-    (["--max_iterations", "-1"], "--max_iterations -1"),
-    (["--load_run", "x"], "--load_run/--checkpoint choose the checkpoint of --resume"),
-])
+@pytest.mark.parametrize(
+    "flags, message",
+    [
+        (["--max_iterations", "0"], "--max_iterations 0: train at least one iteration"),
+        (["--max_iterations", "-1"], "--max_iterations -1"),
+        (["--load_run", "x"], "--load_run/--checkpoint choose the checkpoint of --resume"),
+    ],
+)
 def test_train_flags_that_would_do_nothing_are_errors(flags, message, capsys):
     from legged_ladder import train
 

@@ -44,8 +44,7 @@ def test_outcomes_from_success_termination_and_height():
     terminated = torch.tensor([False, True, True, False, False])
     rose = torch.tensor([True, False, True, False, True])
     names = [evaluation.OUTCOMES[i] for i in evaluation.classify(success, terminated, rose)]
-    assert names == ["success", "tipped_over", "fell_off_ladder", "timed_out_below_first_rung",
-                     "timed_out_on_ladder"]
+    assert names == ["success", "tipped_over", "fell_off_ladder", "timed_out_below_first_rung", "timed_out_on_ladder"]
 
 
 def test_invalid_protocols_are_named():
@@ -106,16 +105,57 @@ def test_success_rule_on_scripted_rollouts(eval_env):
 def test_tiny_evaluation_writes_csv_json_png(tmp_path, log_root):
     from legged_ladder import train
 
-    run = train.main(["--task=ladder_teacher", "--num_envs", "8", "--max_iterations", "1", "--device", "cpu",
-                      "train.num_steps_per_env=8"])
+    run = train.main(
+        [
+            "--task=ladder_teacher",
+            "--num_envs",
+            "8",
+            "--max_iterations",
+            "1",
+            "--device",
+            "cpu",
+            "train.num_steps_per_env=8",
+        ]
+    )
     out = tmp_path / "eval"
-    summary = evaluate.main(["--task=ladder_teacher", "--policy", str(run / "slim.pt"), "--thetas", "70", "90",
-                             "--radii", "2.5", "--ladders", "2", "--num_envs", "4", "--time_limit", "0.2",
-                             "--device", "cpu", "--noise_free", "--out", str(out)])
+    summary = evaluate.main(
+        [
+            "--task=ladder_teacher",
+            "--policy",
+            str(run / "slim.pt"),
+            "--thetas",
+            "70",
+            "90",
+            "--radii",
+            "2.5",
+            "--ladders",
+            "2",
+            "--num_envs",
+            "4",
+            "--time_limit",
+            "0.2",
+            "--device",
+            "cpu",
+            "--noise_free",
+            "--out",
+            str(out),
+        ]
+    )
     assert sorted(p.name for p in out.iterdir()) == ["agents.csv", "success.png", "summary.json"]
     rows = (out / "agents.csv").read_text().splitlines()
-    assert rows[0].split(",") == ["cell", "ladder", "theta_deg", "radius_cm", "length_m", "width_m", "spacing_m",
-                                  "front_feet_under_rung1_share", "outcome", "time_to_goal_s", "climb_speed_m_s"]
+    assert rows[0].split(",") == [
+        "cell",
+        "ladder",
+        "theta_deg",
+        "radius_cm",
+        "length_m",
+        "width_m",
+        "spacing_m",
+        "front_feet_under_rung1_share",
+        "outcome",
+        "time_to_goal_s",
+        "climb_speed_m_s",
+    ]
     assert len(rows) == 5 and all(r.split(",")[8] in evaluation.OUTCOMES for r in rows[1:])
     saved = json.loads((out / "summary.json").read_text())
     assert saved["mode"] == "noise_free" and len(saved["cells"]) == 2 and saved == {**saved, **summary}
@@ -129,27 +169,98 @@ def test_bad_inputs_get_clear_errors(tmp_path, log_root):
         evaluate.main(["--task=ladder_nope", "--policy", "x.pt", "--device", "cpu"])
     with pytest.raises(FileNotFoundError, match="missing.pt"):
         evaluate.main(["--task=ladder_teacher", "--policy", str(tmp_path / "missing.pt"), "--device", "cpu"])
-    rough = train.main(["--task=anymal_d_rough", "--num_envs", "8", "--max_iterations", "1", "--device", "cpu",
-                        "train.num_steps_per_env=8"])
-    with pytest.raises(ValueError, match=r"trained for anymal_d_rough\) takes 52 actor observations; this task.s actor gets 447"):
-        evaluate.main(["--task=ladder_teacher", "--policy", str(rough / "slim.pt"), "--thetas", "90", "--radii",
-                       "2.5", "--ladders", "1", "--num_envs", "1", "--device", "cpu", "--out", str(tmp_path / "e")])
+    rough = train.main(
+        [
+            "--task=anymal_d_rough",
+            "--num_envs",
+            "8",
+            "--max_iterations",
+            "1",
+            "--device",
+            "cpu",
+            "train.num_steps_per_env=8",
+        ]
+    )
+    with pytest.raises(
+        ValueError, match=r"trained for anymal_d_rough\) takes 52 actor observations; this task.s actor gets 447"
+    ):
+        evaluate.main(
+            [
+                "--task=ladder_teacher",
+                "--policy",
+                str(rough / "slim.pt"),
+                "--thetas",
+                "90",
+                "--radii",
+                "2.5",
+                "--ladders",
+                "1",
+                "--num_envs",
+                "1",
+                "--device",
+                "cpu",
+                "--out",
+                str(tmp_path / "e"),
+            ]
+        )
 
 
 def test_compare_two_checkpoints_on_the_same_ladders_with_a_video(tmp_path, log_root):
     pytest.importorskip("imageio")
     from legged_ladder import train
 
-    hook = train.main(["--task=ladder_teacher", "--num_envs", "8", "--max_iterations", "1", "--device", "cpu",
-                       "train.num_steps_per_env=8"])
-    ball = train.main(["--task=ladder_teacher_ball", "--num_envs", "8", "--max_iterations", "1", "--device", "cpu",
-                       "train.num_steps_per_env=8"])
+    hook = train.main(
+        [
+            "--task=ladder_teacher",
+            "--num_envs",
+            "8",
+            "--max_iterations",
+            "1",
+            "--device",
+            "cpu",
+            "train.num_steps_per_env=8",
+        ]
+    )
+    ball = train.main(
+        [
+            "--task=ladder_teacher_ball",
+            "--num_envs",
+            "8",
+            "--max_iterations",
+            "1",
+            "--device",
+            "cpu",
+            "train.num_steps_per_env=8",
+        ]
+    )
     out, video = tmp_path / "cmp", tmp_path / "climb.mp4"
     try:
-        result = evaluate.main(["--task=ladder_teacher", "--compare", str(hook / "slim.pt"), str(ball / "slim.pt"),
-                                "--thetas", "80", "--radii", "2.5", "3.0", "--ladders", "1", "--num_envs", "2",
-                                "--time_limit", "0.1", "--device", "cpu", "--noise_free", "--out", str(out),
-                                "--video", str(video)])
+        result = evaluate.main(
+            [
+                "--task=ladder_teacher",
+                "--compare",
+                str(hook / "slim.pt"),
+                str(ball / "slim.pt"),
+                "--thetas",
+                "80",
+                "--radii",
+                "2.5",
+                "3.0",
+                "--ladders",
+                "1",
+                "--num_envs",
+                "2",
+                "--time_limit",
+                "0.1",
+                "--device",
+                "cpu",
+                "--noise_free",
+                "--out",
+                str(out),
+                "--video",
+                str(video),
+            ]
+        )
     except RuntimeError as err:
         if "offscreen rendering failed" in str(err):
             pytest.skip(str(err))
@@ -187,11 +298,33 @@ def test_rope_pulls_are_applied_in_their_windows_and_plotted(eval_env, tmp_path)
 def test_perturb_flag_writes_its_series(tmp_path, log_root):
     from legged_ladder import train
 
-    run = train.main(["--task=ladder_teacher", "--num_envs", "8", "--max_iterations", "1", "--device", "cpu",
-                      "train.num_steps_per_env=8"])
+    run = train.main(
+        [
+            "--task=ladder_teacher",
+            "--num_envs",
+            "8",
+            "--max_iterations",
+            "1",
+            "--device",
+            "cpu",
+            "train.num_steps_per_env=8",
+        ]
+    )
     out = tmp_path / "pull"
-    result = evaluate.main(["--task=ladder_teacher", "--policy", str(run / "slim.pt"), "--perturb", "--time_limit",
-                            "0.1", "--device", "cpu", "--out", str(out)])
+    result = evaluate.main(
+        [
+            "--task=ladder_teacher",
+            "--policy",
+            str(run / "slim.pt"),
+            "--perturb",
+            "--time_limit",
+            "0.1",
+            "--device",
+            "cpu",
+            "--out",
+            str(out),
+        ]
+    )
     assert result["steps"] == 5
     header = (out / "perturbation.csv").read_text().splitlines()[0].split(",")
     assert header == list(evaluation.PERTURB_COLUMNS)
@@ -200,18 +333,25 @@ def test_perturb_flag_writes_its_series(tmp_path, log_root):
 
 def test_front_feet_under_the_first_rung():
     near_x, bottom_z = torch.tensor([1.0, 1.0, 1.0, 1.0]), torch.tensor([0.25, 0.25, 0.25, 0.25])
-    foot_x = torch.tensor([[0.9, 0.9, 0.2, 0.2],   # before the rung
-                           [1.1, 0.9, 0.4, 0.4],   # LF past the near edge, on the floor: under it
-                           [1.1, 1.1, 0.4, 0.4],   # past it but up on the rung
-                           [0.9, 0.9, 1.2, 1.2]])  # hind feet past: not counted
+    foot_x = torch.tensor(
+        [
+            [0.9, 0.9, 0.2, 0.2],  # before the rung
+            [1.1, 0.9, 0.4, 0.4],  # LF past the near edge, on the floor: under it
+            [1.1, 1.1, 0.4, 0.4],  # past it but up on the rung
+            [0.9, 0.9, 1.2, 1.2],
+        ]
+    )  # hind feet past: not counted
     sole_z = torch.tensor([[0.0] * 4, [0.0] * 4, [0.3, 0.3, 0.0, 0.0], [0.0] * 4])
     assert evaluation.front_feet_under_rung(foot_x, sole_z, near_x, bottom_z).tolist() == [False, True, False, False]
 
 
 def test_climbing_speed_in_meters_and_body_lengths():
     p = Protocol(thetas_deg=(90.0,), radii_cm=(2.5,), ladders_per_cell=1, num_envs=3)
-    res = {"cell": torch.zeros(3, dtype=torch.long), "outcome": torch.tensor([0, 0, 1]),
-           "climb_speed_m_s": torch.tensor([0.43, 0.43, math.nan])}
+    res = {
+        "cell": torch.zeros(3, dtype=torch.long),
+        "outcome": torch.tensor([0, 0, 1]),
+        "climb_speed_m_s": torch.tensor([0.43, 0.43, math.nan]),
+    }
     speed = evaluation.summarize(res, p)["climb_speed_m_s"]
     assert speed["n"] == 2 and speed["mean"] == pytest.approx(0.43)
     assert speed["mean_body_lengths_s"] == pytest.approx(0.5)  # 0.43 m/s on a 0.86 m body

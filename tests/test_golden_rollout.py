@@ -3,7 +3,6 @@ observation group, reward term and cost of every built-in task to 1e-6."""
 
 import pytest
 import torch
-
 from golden_rollout import GOLDEN_DIR, golden_tasks, rollout
 
 
@@ -14,7 +13,9 @@ def test_rollout_matches_the_recording(task):
     want, got = torch.load(path), rollout(task)
     assert sorted(got) == sorted(want), "observation groups, reward terms or costs were added or removed"
     for key in want:
-        torch.testing.assert_close(got[key], want[key], atol=1e-6, rtol=1e-6, msg=lambda m: f"{task} {key}: {m}")
+        torch.testing.assert_close(
+            got[key], want[key], atol=1e-6, rtol=1e-6, msg=lambda m, key=key: f"{task} {key}: {m}"
+        )
 
 
 def test_the_recording_covers_resets_and_every_group():

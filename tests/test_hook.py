@@ -82,6 +82,7 @@ def test_screening_hook_grips_rungs_that_fit_its_opening_only():
     assert not grips(ball, 0.025, required) and not grips(ball, 0.035, required)
     assert summary(ball, 0.025, "tension") < 60.0  # the ball only has its 20 N seat to lose
 
+
 def test_cached_hook_builds_without_the_boolean_engine(monkeypatch):
     """The GPU image has no manifold3d: a cached design must not need it (mesh and hulls from disk)."""
     import legged_ladder.robots.hook as hook
@@ -111,7 +112,7 @@ def test_a_seated_rung_loads_the_hook_not_the_shank(trim, monkeypatch):
     d.qpos[:] = qpos.numpy()
     mujoco.mj_forward(m, d)
     rungs = {m.geom("rung_LF").id, m.geom("rung_LH").id}
-    touched = {m.geom(int(g)).name for c in d.contact[:d.ncon] for g in (c.geom1, c.geom2) if g not in rungs}
+    touched = {m.geom(int(g)).name for c in d.contact[: d.ncon] for g in (c.geom1, c.geom2) if g not in rungs}
     if trim:
         assert {name[:2] for name in touched} == {"LF", "RF", "LH", "RH"}  # every hook on its rung
         assert all("_foot" in name for name in touched)

@@ -109,11 +109,19 @@ def test_teacher_network_matches_its_jit_and_onnx_exports(tmp_path):
     from rsl_rl_ext.models import TeacherMLPModel
 
     torch.manual_seed(0)
-    obs = TensorDict({"policy": torch.randn(64, 10), "imu": torch.randn(64, 48), "privileged": torch.randn(64, 5)},
-                     batch_size=[64])
+    obs = TensorDict(
+        {"policy": torch.randn(64, 10), "imu": torch.randn(64, 48), "privileged": torch.randn(64, 5)}, batch_size=[64]
+    )
     groups = {"actor": ["policy", "imu", "privileged"]}
-    model = TeacherMLPModel(obs, groups, "actor", 12, hidden_dims=[32, 32], obs_normalization=True,
-                            distribution_cfg={"class_name": "GaussianDistribution", "init_std": 1.0})
+    model = TeacherMLPModel(
+        obs,
+        groups,
+        "actor",
+        12,
+        hidden_dims=[32, 32],
+        obs_normalization=True,
+        distribution_cfg={"class_name": "GaussianDistribution", "init_std": 1.0},
+    )
     model.update_normalization(obs)
     model.eval()
     assert model.encoder[0].in_features == 48 and model.mlp[0].in_features == 10 + 32 + 5
@@ -123,8 +131,15 @@ def test_teacher_network_matches_its_jit_and_onnx_exports(tmp_path):
     torch.testing.assert_close(jit(x), expected)
     onnx_model = model.as_onnx(verbose=False)
     path = tmp_path / "teacher.onnx"
-    torch.onnx.export(onnx_model, onnx_model.get_dummy_inputs(), str(path), input_names=onnx_model.input_names,
-                      output_names=onnx_model.output_names, opset_version=18, dynamic_axes={"obs": {0: "batch"}})
+    torch.onnx.export(
+        onnx_model,
+        onnx_model.get_dummy_inputs(),
+        str(path),
+        input_names=onnx_model.input_names,
+        output_names=onnx_model.output_names,
+        opset_version=18,
+        dynamic_axes={"obs": {0: "batch"}},
+    )
     session = onnxruntime.InferenceSession(str(path))
     out = session.run(None, {"obs": x.numpy()})[0]
     torch.testing.assert_close(torch.from_numpy(out), expected, atol=1e-5, rtol=1e-5)
@@ -144,5 +159,7 @@ def test_ipo_rejects_cost_columns_of_other_names():
         return obs, rew, dones, {**extras, "cost_names": ("joint_torque",)}
 
     env.step = named
-    with pytest.raises(ValueError, match=r"cost columns are \['joint_torque'\]; IPO was configured for \['overshoot'\]"):
+    with pytest.raises(
+        ValueError, match=r"cost columns are \['joint_torque'\]; IPO was configured for \['overshoot'\]"
+    ):
         runner.learn(1)

@@ -75,8 +75,9 @@ def test_risers_turn_the_rungs_into_a_staircase(ladder_env, risers):
     """With risers the ground under the ladder's centre line rises in steps whose treads are the rung
     tops, up to the platform; without them the floor shows between the rungs."""
     env, world = ladder_env, 0
-    p = LadderParams(length_m=1.0, theta_deg=40.0, spacing_m=0.3, rung_major_m=0.04, foot_x_m=1.0,
-                     platform_gap_m=0.1, risers=risers)
+    p = LadderParams(
+        length_m=1.0, theta_deg=40.0, spacing_m=0.3, rung_major_m=0.04, foot_x_m=1.0, platform_gap_m=0.1, risers=risers
+    )
     ids = torch.tensor([world])
     env.terrain.ladder.place(ids, stack_params([p], "cpu"))
     env.sim.set_const()
@@ -95,7 +96,6 @@ def test_risers_turn_the_rungs_into_a_staircase(ladder_env, risers):
     env.terrain.reset(torch.arange(env.num_envs), (1.0, 5.0), 0.55)
 
 
-
 def test_ladder_worlds_are_promoted_on_height_climbed(ladder_env):
     """Ladder worlds move up when the base rose by 60% of the platform height, down when it rose less
     than 0.1 m; rough worlds keep the distance rule."""
@@ -111,14 +111,16 @@ def test_ladder_worlds_are_promoted_on_height_climbed(ladder_env):
     gained = torch.tensor([0.6, 0.05, 0.0, 0.0])  # 0.6 > 0.6 x 0.866; 0.05 < 0.1
     terrain.end_episodes(ids, reached, final, start, gained, torch.ones(4, dtype=torch.bool))
     assert cur.level.tolist() == [4, 2, 2, 3]
-    terrain.end_episodes(ids, reached, final, start, torch.tensor([0.4, 0.2, 0.0, 0.0]),
-                         torch.ones(4, dtype=torch.bool))
+    terrain.end_episodes(
+        ids, reached, final, start, torch.tensor([0.4, 0.2, 0.0, 0.0]), torch.ones(4, dtype=torch.bool)
+    )
     assert cur.level[:2].tolist() == [4, 2]  # climbed some but not enough: stays
     saved_frac = terrain.cfg.ladder_promote_height_fraction
     terrain.cfg.ladder_promote_height_fraction = 0.0  # goals alone promote
     try:
-        terrain.end_episodes(ids[:1], reached[:1], final[:1], start[:1], torch.tensor([0.8]),
-                             torch.ones(1, dtype=torch.bool))
+        terrain.end_episodes(
+            ids[:1], reached[:1], final[:1], start[:1], torch.tensor([0.8]), torch.ones(1, dtype=torch.bool)
+        )
     finally:
         terrain.cfg.ladder_promote_height_fraction = saved_frac
     assert cur.level[0] == 4

@@ -14,19 +14,47 @@ from legged_ladder.utils.math import wrap_to_pi
 
 def test_table_one_coefficients_are_the_default_scales():
     s = RewardScales()
-    assert (s.position_tracking, s.heading_tracking, s.base_motion, s.joints, s.action_rate,
-            s.action_smoothness, s.foot_slippage, s.flat_orientation, s.stand_still, s.stand_still_contact,
-            s.collision, s.base_collision) == (3, 0.5, 0.2, -0.001, -0.01, -0.01, -0.25, -1, -0.5, -0.5, -0.1, -1)
+    assert (
+        s.position_tracking,
+        s.heading_tracking,
+        s.base_motion,
+        s.joints,
+        s.action_rate,
+        s.action_smoothness,
+        s.foot_slippage,
+        s.flat_orientation,
+        s.stand_still,
+        s.stand_still_contact,
+        s.collision,
+        s.base_collision,
+    ) == (3, 0.5, 0.2, -0.001, -0.01, -0.01, -0.25, -1, -0.5, -0.5, -0.1, -1)
 
 
 @pytest.fixture
 def state(teacher_env):
     """A constructed state on env 0 (the reward methods read these buffers); restored afterwards."""
     env = teacher_env
-    names = ["base_lin_vel_b", "goal_dir_b", "at_goal", "heading_error", "goal_dist", "base_ang_vel_b",
-             "joint_torque", "joint_vel", "joint_acc", "q_target", "last_q_target", "last_last_q_target",
-             "foot_contact", "foot_vel", "foot_friction", "projected_gravity", "terrain_flat", "leg_contact",
-             "base_contact"]
+    names = [
+        "base_lin_vel_b",
+        "goal_dir_b",
+        "at_goal",
+        "heading_error",
+        "goal_dist",
+        "base_ang_vel_b",
+        "joint_torque",
+        "joint_vel",
+        "joint_acc",
+        "q_target",
+        "last_q_target",
+        "last_last_q_target",
+        "foot_contact",
+        "foot_vel",
+        "foot_friction",
+        "projected_gravity",
+        "terrain_flat",
+        "leg_contact",
+        "base_contact",
+    ]
     saved = {n: getattr(env, n) for n in names}
     for n in names:
         setattr(env, n, torch.zeros_like(saved[n]))
@@ -50,7 +78,7 @@ def test_heading_tracking_across_the_wrap(state):
     err = wrap_to_pi(torch.tensor([3.1 - (-3.1), 0.0, 1.0, 0.0]))
     assert err[0].item() == pytest.approx(6.2 - 2 * math.pi, abs=1e-5)
     env.heading_error, env.goal_dist = err, torch.tensor([0.1, 0.0, 0.0, 1.0])
-    expected = torch.exp(-10 * err ** 2) * torch.exp(-4 * env.goal_dist ** 2)
+    expected = torch.exp(-10 * err**2) * torch.exp(-4 * env.goal_dist**2)
     torch.testing.assert_close(env._reward_heading_tracking(), expected)
     assert env._reward_heading_tracking()[0] > 0.89  # nearly aligned across +-pi, not 2 pi apart
 
@@ -70,7 +98,7 @@ def test_action_rate_and_smoothness(state):
     env.last_last_q_target = q0.repeat(4, 1)
     env.last_q_target = (q0 + 0.1).repeat(4, 1)
     env.q_target = (q0 + 0.3).repeat(4, 1)
-    assert env._reward_action_rate()[0].item() == pytest.approx(12 * 0.2 ** 2)
+    assert env._reward_action_rate()[0].item() == pytest.approx(12 * 0.2**2)
     assert env._reward_action_smoothness()[0].item() == pytest.approx(12 * (0.3 - 0.2) ** 2)
 
 
@@ -106,9 +134,16 @@ def test_observation_groups_sizes_and_documented_order(teacher_env):
     sizes = {g: sum(r[2] for r in rows) for g, rows in layout.items()}
     assert sizes == {"policy": 94, "imu": 48, "height_scan": 231, "privileged": 74, "base_velocity": 6}
     assert {g: obs[g].shape[-1] for g in sizes} == sizes
-    assert [r[0] for r in layout["policy"]] == ["goal_direction", "goal_distance", "heading_error",
-                                                  "projected_gravity", "joint_pos", "joint_vel_history",
-                                                  "tracking_error_history", "standing_mode"]
+    assert [r[0] for r in layout["policy"]] == [
+        "goal_direction",
+        "goal_distance",
+        "heading_error",
+        "projected_gravity",
+        "joint_pos",
+        "joint_vel_history",
+        "tracking_error_history",
+        "standing_mode",
+    ]
     assert [r[0] for r in layout["privileged"]][-2:] == ["ladder_state", "ladder_pose"]
 
 
@@ -159,8 +194,11 @@ def test_violation_rates_count_the_steps_beyond_each_limit(teacher_env):
     env.episode_steps[0] = env.episode_length_buf[0] = 12
     env._log_episodes(torch.tensor([0]))
     log = env.extras["log"]
-    assert (log["Metrics/violation_joint_position"].item(), log["Metrics/violation_joint_velocity"].item(),
-            log["Metrics/violation_joint_torque"].item()) == (0.0, 0.25, 0.5)
+    assert (
+        log["Metrics/violation_joint_position"].item(),
+        log["Metrics/violation_joint_velocity"].item(),
+        log["Metrics/violation_joint_torque"].item(),
+    ) == (0.0, 0.25, 0.5)
     assert log["Metrics/violation_joint_torque_ladder"].item() == 0.5  # world 0 is a ladder world
     env.violation_steps[2] = torch.tensor([12.0, 0.0, 0.0])  # a rough world
     env.episode_steps[2] = env.episode_length_buf[2] = 12
@@ -210,8 +248,9 @@ def test_goal_reached_is_also_logged_per_world_type(teacher_env):
         env.goal_reached_ever[:] = saved
 
 
-@pytest.mark.parametrize("axis, deg, terminated", [(1, 92.0, False), (1, 108.0, True), (2, 95.0, False),
-                                                   (2, 105.0, True), (2, -105.0, True)])
+@pytest.mark.parametrize(
+    "axis, deg, terminated", [(1, 92.0, False), (1, 108.0, True), (2, 95.0, False), (2, 105.0, True), (2, -105.0, True)]
+)
 def test_termination_beyond_100_degrees(teacher_env, axis, deg, terminated):
     env = teacher_env  # axis 1: roll, 2: pitch (a vertical ladder is 90 deg of pitch: no termination)
     qpos = env.sim.qpos[1].clone()
@@ -262,8 +301,9 @@ def test_resets_can_resume_the_previous_episode(teacher_env, resume_world):
 
 @pytest.mark.parametrize("task", ["ladder_teacher", "ladder_teacher_ball"])
 def test_both_tasks_train_two_iterations(task, log_root):
-    run = train.main([f"--task={task}", "--num_envs", "8", "--max_iterations", "2", "--device", "cpu",
-                      "train.num_steps_per_env=8"])
+    run = train.main(
+        [f"--task={task}", "--num_envs", "8", "--max_iterations", "2", "--device", "cpu", "train.num_steps_per_env=8"]
+    )
     assert (run / "model_1.pt").is_file()
 
 
@@ -274,8 +314,19 @@ def test_base_velocity_group_is_exact_and_can_feed_the_critic(teacher_env, log_r
     torch.testing.assert_close(obs[:, :3], env.base_lin_vel_b * env.cfg.normalization.lin_vel)
     torch.testing.assert_close(obs[:, 3:], env.base_ang_vel_b * env.cfg.normalization.ang_vel)
     groups = "['policy', 'imu', 'height_scan', 'privileged', 'base_velocity']"
-    run = train.main(["--task=ladder_teacher", "--num_envs", "8", "--max_iterations", "1", "--device", "cpu",
-                      "train.num_steps_per_env=8", f"train.obs_groups.critic={groups}"])
+    run = train.main(
+        [
+            "--task=ladder_teacher",
+            "--num_envs",
+            "8",
+            "--max_iterations",
+            "1",
+            "--device",
+            "cpu",
+            "train.num_steps_per_env=8",
+            f"train.obs_groups.critic={groups}",
+        ]
+    )
     model = torch.load(run / "model_0.pt", map_location="cpu", weights_only=False)
     sizes = {k: v.shape for k, v in model["critic_state_dict"].items() if k.endswith("mlp.0.weight")}
     actor = {k: v.shape for k, v in model["actor_state_dict"].items() if k.endswith("mlp.0.weight")}

@@ -102,7 +102,9 @@ def test_every_foot_spawns_clear_of_the_ground(foot, ball_model):
     peak = 0.0
     for _ in range(200):  # 0.5 s of falling 1 cm and standing, joints held by the PD law
         data.ctrl[:] = 0.0
-        data.qfrc_applied[6:] = pd.stiffness_nm_per_rad * (qpos[7:] - data.qpos[7:]) - pd.damping_nms_per_rad * data.qvel[6:]
+        data.qfrc_applied[6:] = (
+            pd.stiffness_nm_per_rad * (qpos[7:] - data.qpos[7:]) - pd.damping_nms_per_rad * data.qvel[6:]
+        )
         mujoco.mj_step(model, data)
         force = np.zeros(6)
         total = 0.0

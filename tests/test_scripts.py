@@ -12,8 +12,21 @@ from legged_ladder import play, train
 
 
 def _train(*extra):
-    return train.main(["--task=anymal_d_rough", "--num_envs", "8", "--max_iterations", "2", "--device", "cpu",
-                       "--headless", *extra, "train.num_steps_per_env=8", "train.save_interval=1"])
+    return train.main(
+        [
+            "--task=anymal_d_rough",
+            "--num_envs",
+            "8",
+            "--max_iterations",
+            "2",
+            "--device",
+            "cpu",
+            "--headless",
+            *extra,
+            "train.num_steps_per_env=8",
+            "train.save_interval=1",
+        ]
+    )
 
 
 def test_train_writes_checkpoints_events_and_config_then_resumes(log_root):
@@ -34,6 +47,7 @@ def test_train_writes_checkpoints_events_and_config_then_resumes(log_root):
 def test_resume_maps_the_checkpoint_onto_the_env_device(log_root, monkeypatch):
     # a checkpoint written on a GPU must resume on a CPU-only machine: torch.load needs map_location
     from rsl_rl_ext.runners import EnvStateOnPolicyRunner
+
     seen, load = [], EnvStateOnPolicyRunner.load
 
     def spy(self, path, load_cfg=None, strict=True, map_location=None):
@@ -48,8 +62,9 @@ def test_resume_maps_the_checkpoint_onto_the_env_device(log_root, monkeypatch):
 
 def test_play_loads_the_latest_checkpoint_and_exports(log_root):
     run = _train()
-    metrics = play.main(["--task=anymal_d_rough", "--num_envs", "4", "--max_steps", "20", "--device", "cpu",
-                         "--export"])
+    metrics = play.main(
+        ["--task=anymal_d_rough", "--num_envs", "4", "--max_steps", "20", "--device", "cpu", "--export"]
+    )
     assert metrics["steps"] == 80
     assert (run / "exported" / "policy.pt").is_file() and (run / "exported" / "policy.onnx").is_file()
     policy = torch.jit.load(str(run / "exported" / "policy.pt"))
@@ -82,16 +97,30 @@ def test_gymnasium_adapter_steps_with_matching_spaces():
 def test_env_benchmark_reports_steps_per_second():
     from legged_ladder.envs import bench
 
-    out = bench.main(["--task", "anymal_d_rough", "--num_envs", "2", "--device", "cpu", "--steps", "3",
-                      "--warmup", "1", "terrain.ladder_fraction=0.5"])
+    out = bench.main(
+        [
+            "--task",
+            "anymal_d_rough",
+            "--num_envs",
+            "2",
+            "--device",
+            "cpu",
+            "--steps",
+            "3",
+            "--warmup",
+            "1",
+            "terrain.ladder_fraction=0.5",
+        ]
+    )
     assert out["env_steps_per_s"] > 0 and out["raw_policy_steps_per_s"] > 0 and 0 < out["env_over_raw"]
 
 
 def test_training_benchmark_times_collection_and_learning():
     from legged_ladder.envs import bench
 
-    out = bench.main(["--task", "anymal_d_rough", "--num_envs", "2", "--device", "cpu", "--train", "2",
-                      "train.num_steps_per_env=4"])
+    out = bench.main(
+        ["--task", "anymal_d_rough", "--num_envs", "2", "--device", "cpu", "--train", "2", "train.num_steps_per_env=4"]
+    )
     assert out["steps_per_iteration"] == 8 and out["iterations"] == 2
     assert out["collection_steps_per_s"] > out["end_to_end_steps_per_s"] > 0 and out["learn_s_per_iteration"] > 0
     assert out["collection_over_env"] == pytest.approx(out["collection_steps_per_s"] / out["env_steps_per_s"], rel=0.01)
@@ -116,15 +145,25 @@ def test_env_benchmark_profile_splits_the_step_into_phases(teacher_env):
 
 
 def _teacher(*extra):
-    return train.main(["--task=ladder_teacher", "--num_envs", "8", "--max_iterations", "1", "--device", "cpu",
-                       *extra, "train.num_steps_per_env=8"])
+    return train.main(
+        [
+            "--task=ladder_teacher",
+            "--num_envs",
+            "8",
+            "--max_iterations",
+            "1",
+            "--device",
+            "cpu",
+            *extra,
+            "train.num_steps_per_env=8",
+        ]
+    )
 
 
 def test_slim_checkpoint_resumes_and_initializes_training(log_root):
     """slim.pt (no optimizer state) carries weights, normalizers, IPO thresholds, curriculum, iteration and
     learning rate; --resume_from continues from it, --init_from takes the weights alone."""
-    from legged_ladder.utils.registry import make_env, make_runner
-    from legged_ladder.utils.registry import get_cfgs
+    from legged_ladder.utils.registry import get_cfgs, make_env, make_runner
 
     run = _teacher()
     slim = run / "slim.pt"
@@ -189,9 +228,20 @@ def test_curves_csv_appends_new_iterations_only(log_root, tmp_path):
 def test_worlds_that_blow_up_do_not_stop_training(task, log_root):
     """A NaN world (pushed at 1e30 m/s every step) is reset and earns no reward or cost that step, so
     rsl-rl's NaN check passes and training goes on to its checkpoints."""
-    run = train.main([f"--task={task}", "--num_envs", "8", "--max_iterations", "2", "--device", "cpu",
-                      "train.num_steps_per_env=8", "domain_rand.max_push_vel_m_s=1e30",
-                      "domain_rand.push_interval_s=0.02"])
+    run = train.main(
+        [
+            f"--task={task}",
+            "--num_envs",
+            "8",
+            "--max_iterations",
+            "2",
+            "--device",
+            "cpu",
+            "train.num_steps_per_env=8",
+            "domain_rand.max_push_vel_m_s=1e30",
+            "domain_rand.push_interval_s=0.02",
+        ]
+    )
     assert (run / "model_1.pt").is_file()
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
@@ -202,9 +252,21 @@ def test_worlds_that_blow_up_do_not_stop_training(task, log_root):
 
 
 def test_wall_time_checkpoints(log_root):
-    run = train.main(["--task=anymal_d_rough", "--num_envs", "8", "--max_iterations", "3", "--device", "cpu",
-                      "train.num_steps_per_env=8", "train.save_interval=100", "train.save_every_min=1e-6",
-                      "train.check_for_nan=True"])
+    run = train.main(
+        [
+            "--task=anymal_d_rough",
+            "--num_envs",
+            "8",
+            "--max_iterations",
+            "3",
+            "--device",
+            "cpu",
+            "train.num_steps_per_env=8",
+            "train.save_interval=100",
+            "train.save_every_min=1e-6",
+            "train.check_for_nan=True",
+        ]
+    )
     # iteration 0 by save_interval, 2 as the final save: model_1.pt only by wall time
     assert sorted(p.name for p in run.glob("model_*.pt")) == ["model_0.pt", "model_1.pt", "model_2.pt"]
 
@@ -217,10 +279,26 @@ def test_sigterm_saves_a_checkpoint(log_root):
     import time
 
     env = dict(os.environ, LEGGED_LADDER_LOG_ROOT=str(log_root), PYTHONUNBUFFERED="1", OMP_NUM_THREADS="1")
-    proc = subprocess.Popen([sys.executable, "legged_ladder/train.py", "--task=anymal_d_rough", "--num_envs", "8",
-                             "--device", "cpu", "--max_iterations", "100000", "train.num_steps_per_env=8",
-                             "train.save_interval=100000"], cwd=str(cli_root()), env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "legged_ladder/train.py",
+            "--task=anymal_d_rough",
+            "--num_envs",
+            "8",
+            "--device",
+            "cpu",
+            "--max_iterations",
+            "100000",
+            "train.num_steps_per_env=8",
+            "train.save_interval=100000",
+        ],
+        cwd=str(cli_root()),
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
     out = []
     deadline = time.time() + 300
     for line in proc.stdout:
@@ -246,7 +324,9 @@ def test_unreadable_checkpoint_names_the_file_and_the_previous_one(log_root):
     run = _train("--run_name", "broken")  # model_0.pt and model_1.pt
     last = run / "model_1.pt"
     last.write_bytes(last.read_bytes()[:1000])  # truncated
-    with pytest.raises(ValueError, match=r"model_1.pt' could not be read, it may be truncated.*previous checkpoint is .*model_0.pt"):
+    with pytest.raises(
+        ValueError, match=r"model_1.pt' could not be read, it may be truncated.*previous checkpoint is .*model_0.pt"
+    ):
         _train("--resume_from", str(last))
 
 
@@ -312,23 +392,61 @@ def test_ladder_video_shows_the_goal_from_the_side(log_root, tmp_path, teacher_e
 
     _teacher()
     video = tmp_path / "climb.mp4"
-    metrics = play.main(["--task=ladder_teacher", "--terrain", "ladder", "--num_envs", "2", "--max_steps", "5",
-                         "--device", "cpu", "--video", str(video)])
+    metrics = play.main(
+        [
+            "--task=ladder_teacher",
+            "--terrain",
+            "ladder",
+            "--num_envs",
+            "2",
+            "--max_steps",
+            "5",
+            "--device",
+            "cpu",
+            "--video",
+            str(video),
+        ]
+    )
     assert video.is_file() and video.stat().st_size > 0 and metrics["steps"] == 10
 
 
 def test_play_takes_a_checkpoint_file_and_the_viewer_needs_a_display(log_root, monkeypatch, tmp_path):
     run = _teacher()
-    metrics = play.main(["--task=ladder_teacher", "--policy", str(run / "slim.pt"), "--terrain", "rough",
-                         "--num_envs", "2", "--max_steps", "3", "--device", "cpu"])
+    metrics = play.main(
+        [
+            "--task=ladder_teacher",
+            "--policy",
+            str(run / "slim.pt"),
+            "--terrain",
+            "rough",
+            "--num_envs",
+            "2",
+            "--max_steps",
+            "3",
+            "--device",
+            "cpu",
+        ]
+    )
     assert metrics["steps"] == 6
     with pytest.raises(FileNotFoundError, match="nope.pt"):
         play.main(["--task=ladder_teacher", "--policy", str(tmp_path / "nope.pt"), "--device", "cpu"])
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     with pytest.raises(RuntimeError, match="--viewer needs a display"):
-        play.main(["--task=ladder_teacher", "--policy", str(run / "slim.pt"), "--num_envs", "1", "--max_steps", "1",
-                   "--device", "cpu", "--viewer"])
+        play.main(
+            [
+                "--task=ladder_teacher",
+                "--policy",
+                str(run / "slim.pt"),
+                "--num_envs",
+                "1",
+                "--max_steps",
+                "1",
+                "--device",
+                "cpu",
+                "--viewer",
+            ]
+        )
 
 
 def test_curves_csv_gains_new_columns_without_losing_rows(tmp_path):
@@ -355,10 +473,28 @@ def test_train_chunk_script_resumes_its_newest_checkpoint_and_hands_over(log_roo
 
     repo = Path(legged_ladder.__file__).resolve().parents[1]
     out = tmp_path / "out"
-    env = dict(os.environ, LEGGED_LADDER_LOG_ROOT=str(log_root), OUT=str(out), TASK="anymal_d_rough",
-               FROM=str(tmp_path / "none.pt"), OMP_NUM_THREADS="1", KERNELS=str(tmp_path / "no_cache.tgz"), SAVE_KERNELS="0")
-    cmd = ["bash", str(repo / "scripts" / "train_chunk.sh"), "600", "--num_envs", "4", "--device", "cpu",
-           "--max_iterations", "2", "train.num_steps_per_env=4"]
+    env = dict(
+        os.environ,
+        LEGGED_LADDER_LOG_ROOT=str(log_root),
+        OUT=str(out),
+        TASK="anymal_d_rough",
+        FROM=str(tmp_path / "none.pt"),
+        OMP_NUM_THREADS="1",
+        KERNELS=str(tmp_path / "no_cache.tgz"),
+        SAVE_KERNELS="0",
+    )
+    cmd = [
+        "bash",
+        str(repo / "scripts" / "train_chunk.sh"),
+        "600",
+        "--num_envs",
+        "4",
+        "--device",
+        "cpu",
+        "--max_iterations",
+        "2",
+        "train.num_steps_per_env=4",
+    ]
     for expected_iter in (1, 3):
         done = subprocess.run(cmd, cwd=repo, env=env, capture_output=True, text=True, timeout=600)
         assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]

@@ -18,7 +18,7 @@ def test_stands_under_pd_for_two_seconds(sim4, stand):
     heights = torch.stack(heights)
     settled = heights[-10:].mean(0)
     assert (settled > 0.4).all(), settled
-    assert ((heights[int(0.5 / sim4.dt):] - settled).abs() < 0.03).all()
+    assert ((heights[int(0.5 / sim4.dt) :] - settled).abs() < 0.03).all()
     assert torch.stack(base_contact).sum() == 0
     # all four feet carry the weight (contact force on the foot is minus the sensor's force)
     fz = torch.stack([-sim4.sensor(f"{leg}_foot_contact")[:, 3] for leg in ("LF", "RF", "LH", "RH")], 1)

@@ -31,7 +31,10 @@ def student_env():
 def test_student_groups_hold_no_privileged_or_height_scan_entries():
     layout = StudentLadderEnv.observation_layout()
     onboard = {n for n, _ in StudentLadderEnv.POLICY_OBS + StudentLadderEnv.IMU_OBS} | {"ladder_state", "ladder_pose"}
-    secret = {n for n, _ in StudentLadderEnv.PRIVILEGED_OBS + StudentLadderEnv.HEIGHT_OBS} - {"ladder_state", "ladder_pose"}
+    secret = {n for n, _ in StudentLadderEnv.PRIVILEGED_OBS + StudentLadderEnv.HEIGHT_OBS} - {
+        "ladder_state",
+        "ladder_pose",
+    }
     for group in DistillationTrainCfg().obs_groups["student"]:
         terms = {n for n, _, _ in layout[group]}
         assert terms <= onboard and not terms & secret, (group, terms)
@@ -57,8 +60,10 @@ def test_student_observations_are_noisy_copies_with_a_held_ladder_offset(student
         assert (err <= amp["ladder_episode"] + amp["student_ladder"] + 1e-6).all()
         assert torch.equal(ladder[:2, [0, 5]], truth[:2, [0, 5]])  # presence and rung count are known
     # the geometry error (s_l) is held over the episode; the pose also gets per-step noise
-    s0, s2 = seen[0]["student_ladder"][:2] - seen[0]["privileged"][:2, -10:], \
-        seen[2]["student_ladder"][:2] - seen[2]["privileged"][:2, -10:]
+    s0, s2 = (
+        seen[0]["student_ladder"][:2] - seen[0]["privileged"][:2, -10:],
+        seen[2]["student_ladder"][:2] - seen[2]["privileged"][:2, -10:],
+    )
     assert torch.allclose(s0[:, 1:5], s2[:, 1:5], atol=1e-6) and s0[:, 1:5].abs().max() > 0
     assert not torch.allclose(s0[:, 6:], s2[:, 6:])
 
@@ -87,10 +92,16 @@ class ToyEnv:
 
     def get_observations(self):
         n = lambda *s: 0.05 * torch.randn(*s, generator=self.g)
-        return TensorDict({"policy": self.x.clone(), "privileged": self.c.clone(),
-                           "student_policy": self.x + n(self.num_envs, 6),
-                           "student_imu": self.x[:, :3] * 2 + n(self.num_envs, 3),
-                           "student_ladder": self.c + n(self.num_envs, 4)}, batch_size=[self.num_envs])
+        return TensorDict(
+            {
+                "policy": self.x.clone(),
+                "privileged": self.c.clone(),
+                "student_policy": self.x + n(self.num_envs, 6),
+                "student_imu": self.x[:, :3] * 2 + n(self.num_envs, 3),
+                "student_ladder": self.c + n(self.num_envs, 4),
+            },
+            batch_size=[self.num_envs],
+        )
 
     def step(self, actions):
         self.x = (self.x @ self.A + actions.clamp(-2, 2) @ self.B + 0.2 * self.c.repeat(1, 2)[:, :6]).clamp(-5, 5)
@@ -103,7 +114,10 @@ class ToyEnv:
 def _toy_cfg(**alg):
     cfg = DistillationTrainCfg(num_steps_per_env=24)
     cfg.teacher.encoder_group = "policy"  # the toy teacher: an MLP with its own encoder on the state
-    cfg.obs_groups = {"student": ["student_policy", "student_imu", "student_ladder"], "teacher": ["policy", "privileged"]}
+    cfg.obs_groups = {
+        "student": ["student_policy", "student_imu", "student_ladder"],
+        "teacher": ["policy", "privileged"],
+    }
     cfg.student.rnn_hidden_dim, cfg.student.hidden_dims, cfg.student.decoder_hidden_dims = 64, (64, 64), (64,)
     cfg.algorithm.gradient_length = 8
     cfg.algorithm.learning_rate = 2e-3
@@ -118,6 +132,7 @@ def _toy_cfg(**alg):
 def _teacher_file(tmp_path, env, cfg):
     """A random teacher checkpoint (a teacher task's layout: actor_state_dict) for the toy env."""
     from rsl_rl.utils import resolve_class
+
     teacher_class, teacher_cfg = resolve_class(dict(cfg["teacher"]))
     torch.manual_seed(3)
     teacher = teacher_class(env.get_observations(), cfg["obs_groups"], "teacher", 3, **teacher_cfg)
@@ -142,8 +157,8 @@ def test_distillation_lowers_the_action_and_reconstruction_losses(tmp_path):
                 obs, rew, dones, extras = env.step(alg.act(obs))
                 alg.process_env_step(obs, rew, dones, extras)
         losses.append(alg.update())
-    first = {k: np.mean([l[k] for l in losses[:3]]) for k in losses[0]}
-    last = {k: np.mean([l[k] for l in losses[-3:]]) for k in losses[0]}
+    first = {k: np.mean([loss[k] for loss in losses[:3]]) for k in losses[0]}
+    last = {k: np.mean([loss[k] for loss in losses[-3:]]) for k in losses[0]}
     assert set(first) == {"behavior", "reconstruction", "reconstruction_c_low", "reconstruction_c_high"}
     assert last["behavior"] < 0.5 * first["behavior"], (first, last)
     assert last["reconstruction"] < 0.5 * first["reconstruction"], (first, last)
@@ -152,8 +167,13 @@ def test_distillation_lowers_the_action_and_reconstruction_losses(tmp_path):
 def test_hidden_state_resets_only_for_ended_episodes():
     env = ToyEnv(num_envs=4)
     cfg = _toy_cfg()
-    model = BeliefStudentModel(env.get_observations(), cfg["obs_groups"], "student", 3,
-                               **{k: v for k, v in cfg["student"].items() if k != "class_name"})
+    model = BeliefStudentModel(
+        env.get_observations(),
+        cfg["obs_groups"],
+        "student",
+        3,
+        **{k: v for k, v in cfg["student"].items() if k != "class_name"},
+    )
     with torch.no_grad():
         actions = model(env.get_observations())
         assert actions.shape == (4, 3) and model.reconstruction.shape == (4, 4)
@@ -171,8 +191,13 @@ def test_exports_reproduce_the_student_over_a_sequence(tmp_path, rnn_type):
     env = ToyEnv(num_envs=1)
     cfg = _toy_cfg()
     cfg["student"]["rnn_type"] = rnn_type
-    model = BeliefStudentModel(env.get_observations(), cfg["obs_groups"], "student", 3,
-                               **{k: v for k, v in cfg["student"].items() if k != "class_name"})
+    model = BeliefStudentModel(
+        env.get_observations(),
+        cfg["obs_groups"],
+        "student",
+        3,
+        **{k: v for k, v in cfg["student"].items() if k != "class_name"},
+    )
     seq = [env.get_observations()]
     for _ in range(49):
         seq.append(env.step(torch.randn(1, 3))[0])
@@ -183,8 +208,15 @@ def test_exports_reproduce_the_student_over_a_sequence(tmp_path, rnn_type):
     jit_path, onnx_path = tmp_path / "student.pt", tmp_path / "student.onnx"
     torch.jit.script(model.as_jit()).save(str(jit_path))
     onnx_model = model.as_onnx()
-    torch.onnx.export(onnx_model, onnx_model.get_dummy_inputs(), str(onnx_path), input_names=onnx_model.input_names,
-                      output_names=onnx_model.output_names, opset_version=18, dynamo=False)
+    torch.onnx.export(
+        onnx_model,
+        onnx_model.get_dummy_inputs(),
+        str(onnx_path),
+        input_names=onnx_model.input_names,
+        output_names=onnx_model.output_names,
+        opset_version=18,
+        dynamo=False,
+    )
     jit = torch.jit.load(str(jit_path))
     session = ort.InferenceSession(str(onnx_path))
     state = {n: np.zeros((1, 1, 64), np.float32) for n in onnx_model.input_names[1:]}
@@ -199,12 +231,17 @@ def test_exports_reproduce_the_student_over_a_sequence(tmp_path, rnn_type):
             assert torch.allclose(got_jit, want, atol=1e-5)
             assert np.allclose(out[0], want.numpy(), atol=1e-4)
     jit.reset()
-    assert torch.allclose(jit(torch.cat([seq[0][g] for g in cfg["obs_groups"]["student"]], -1)),
-                          (model.reset(), model(seq[0]))[1].detach(), atol=1e-5)
+    assert torch.allclose(
+        jit(torch.cat([seq[0][g] for g in cfg["obs_groups"]["student"]], -1)),
+        (model.reset(), model(seq[0]))[1].detach(),
+        atol=1e-5,
+    )
 
 
 def test_missing_or_mismatched_teacher_is_a_clear_error(tmp_path):
-    with pytest.raises(FileNotFoundError, match="teacher checkpoint .*nowhere.pt.*ladder_student.*--task=ladder_teacher"):
+    with pytest.raises(
+        FileNotFoundError, match="teacher checkpoint .*nowhere.pt.*ladder_student.*--task=ladder_teacher"
+    ):
         cli.teacher_path(str(tmp_path / "nowhere.pt"), "ladder_student")
     assert cli.teacher_path(TEACHER, "ladder_student").is_file()  # the default, found from any directory
     run = tmp_path / "run"
@@ -235,8 +272,18 @@ def test_ladder_student_trains_resumes_and_exports_end_to_end(log_root):
     """train.py distils the committed teacher (2 short iterations), resumes from the slim checkpoint,
     play.py rolls the student out and exports it; the ONNX layout names the hidden state."""
     import json
-    args = ["--task=ladder_student", "--num_envs", "4", "--max_iterations", "2", "--device", "cpu",
-            "train.num_steps_per_env=8", "train.algorithm.gradient_length=4"]
+
+    args = [
+        "--task=ladder_student",
+        "--num_envs",
+        "4",
+        "--max_iterations",
+        "2",
+        "--device",
+        "cpu",
+        "train.num_steps_per_env=8",
+        "train.algorithm.gradient_length=4",
+    ]
     run = train.main(args)
     cfg = json.loads((run / "config.json").read_text())
     assert cfg["teacher"].endswith("ladder_teacher/latest.pt")
@@ -251,8 +298,20 @@ def test_ladder_student_trains_resumes_and_exports_end_to_end(log_root):
     run3 = train.main(args + ["--init_from", str(run2 / "slim.pt"), "--max_iterations", "1"])
     third = torch.load(run3 / "slim.pt", weights_only=False)
     assert third["iter"] == 0 and json.loads((run3 / "config.json").read_text())["teacher"].endswith("latest.pt")
-    metrics = play.main(["--task=ladder_student", "--num_envs", "2", "--max_steps", "10", "--device", "cpu",
-                         "--policy", str(run2 / "slim.pt"), "--export"])
+    metrics = play.main(
+        [
+            "--task=ladder_student",
+            "--num_envs",
+            "2",
+            "--max_steps",
+            "10",
+            "--device",
+            "cpu",
+            "--policy",
+            str(run2 / "slim.pt"),
+            "--export",
+        ]
+    )
     assert metrics["steps"] == 20
     layout = json.loads((run2 / "exported" / "policy.json").read_text())
     assert [g["group"] for g in layout["input"]["groups"]] == ["student_policy", "student_imu", "student_ladder"]
@@ -265,8 +324,9 @@ def test_noise_free_evaluation_turns_the_student_noise_off():
     from legged_ladder.utils.registry import get_cfgs, make_env
 
     cfg, _ = get_cfgs("ladder_student")
-    evaluation.prepare_env_cfg(cfg, evaluation.Protocol(noise_free=True, num_envs=2, ladders_per_cell=1,
-                                                        thetas_deg=(60.0,), radii_cm=(2.5,)))
+    evaluation.prepare_env_cfg(
+        cfg, evaluation.Protocol(noise_free=True, num_envs=2, ladders_per_cell=1, thetas_deg=(60.0,), radii_cm=(2.5,))
+    )
     assert cfg.student_noise.noise_level == 0.0
     env = make_env("ladder_student", cfg, num_envs=2, device="cpu")
     obs, *_ = env.step(torch.zeros(2, 12))

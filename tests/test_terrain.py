@@ -7,8 +7,13 @@ import torch
 from legged_ladder.terrain.curriculum import TerrainCurriculum
 from legged_ladder.terrain.height_scan import HeightScanner
 from legged_ladder.terrain.ladder import (
-    MAX_PLATFORM_GAP_M, PLATFORM_HALF_SIZE_M, LadderParams, LadderRanges, min_platform_clearance_m,
-    sample_ladders, stack_params,
+    MAX_PLATFORM_GAP_M,
+    PLATFORM_HALF_SIZE_M,
+    LadderParams,
+    LadderRanges,
+    min_platform_clearance_m,
+    sample_ladders,
+    stack_params,
 )
 from legged_ladder.utils.math import quat_from_yaw
 
@@ -58,7 +63,9 @@ def test_elliptic_rungs_shrink_to_cylinders_at_the_hardest_level():
     easy = sample_ladders(LadderRanges(), torch.zeros(5), gen)
     hard = sample_ladders(LadderRanges(), torch.ones(5), gen)
     assert torch.allclose(easy.rung_major_m, torch.full((5,), 0.06))
-    assert torch.allclose(hard.rung_major_m, hard.rung_minor_m) and torch.allclose(hard.rung_minor_m, torch.full((5,), 0.025))
+    assert torch.allclose(hard.rung_major_m, hard.rung_minor_m) and torch.allclose(
+        hard.rung_minor_m, torch.full((5,), 0.025)
+    )
 
 
 def _place(env, params):
@@ -137,12 +144,15 @@ def test_ladder_pose_in_the_base_frame(ladder_env):
 
 def test_curriculum_promotes_demotes_and_round_trips():
     gen = torch.Generator().manual_seed(0)
-    cur = TerrainCurriculum(6, num_levels=5, ladder_fraction=0.5, initial_max_level=0, enabled=True,
-                            device="cpu", gen=gen)
+    cur = TerrainCurriculum(
+        6, num_levels=5, ladder_fraction=0.5, initial_max_level=0, enabled=True, device="cpu", gen=gen
+    )
     assert cur.is_ladder.tolist() == [True] * 3 + [False] * 3 and (cur.level == 0).all()
     ids = torch.arange(6)
     cur.update(ids, reached=torch.tensor([1, 1, 0, 1, 0, 0]).bool(), failed_badly=torch.zeros(6, dtype=torch.bool))
-    cur.update(ids, reached=torch.tensor([1, 0, 0, 1, 0, 0]).bool(), failed_badly=torch.tensor([0, 1, 1, 0, 0, 1]).bool())
+    cur.update(
+        ids, reached=torch.tensor([1, 0, 0, 1, 0, 0]).bool(), failed_badly=torch.tensor([0, 1, 1, 0, 0, 1]).bool()
+    )
     assert cur.level.tolist() == [2, 0, 0, 2, 0, 0]
     for _ in range(10):
         cur.update(ids, torch.ones(6, dtype=torch.bool), torch.zeros(6, dtype=torch.bool))
@@ -199,7 +209,9 @@ def test_height_scan_bvh_matches_brute_force_over_ladders_and_boxes(teacher_env)
         return highest
 
     highest = compare()
-    assert (highest[env.terrain.is_ladder] > 0.03).all()  # rungs / platform (level 0: 3.5 cm up) seen on every ladder world
+    assert (
+        highest[env.terrain.is_ladder] > 0.03
+    ).all()  # rungs / platform (level 0: 3.5 cm up) seen on every ladder world
     assert highest[world] == pytest.approx(0.12, abs=0.01)  # the placed box
     env.reset_idx(torch.arange(env.num_envs))  # new terrain everywhere: the BVH must follow
     compare()

@@ -35,12 +35,25 @@ class ToyConstrainedEnv:
 
 
 def runner_cfg(algorithm: str, iterations_seed: int = 0) -> dict:
-    alg = {"class_name": algorithm, "num_learning_epochs": 4, "num_mini_batches": 2, "learning_rate": 3e-3,
-           "entropy_coef": 0.002, "schedule": "fixed", "desired_kl": None, "gamma": 0.9, "lam": 0.9}
+    alg = {
+        "class_name": algorithm,
+        "num_learning_epochs": 4,
+        "num_mini_batches": 2,
+        "learning_rate": 3e-3,
+        "entropy_coef": 0.002,
+        "schedule": "fixed",
+        "desired_kl": None,
+        "gamma": 0.9,
+        "lam": 0.9,
+    }
     if "IPO" in algorithm:
         alg.update(cost_names=["overshoot"], cost_targets=[0.02])
     model = {"class_name": "MLPModel", "hidden_dims": [32, 32], "activation": "elu", "obs_normalization": False}
-    return {"algorithm": alg, "actor": {**model, "distribution_cfg": {"class_name": "GaussianDistribution",
-                                                                      "init_std": 0.5}},
-            "critic": dict(model), "obs_groups": {"actor": ["policy"], "critic": ["policy"]},
-            "num_steps_per_env": 16, "save_interval": 10_000}
+    return {
+        "algorithm": alg,
+        "actor": {**model, "distribution_cfg": {"class_name": "GaussianDistribution", "init_std": 0.5}},
+        "critic": dict(model),
+        "obs_groups": {"actor": ["policy"], "critic": ["policy"]},
+        "num_steps_per_env": 16,
+        "save_interval": 10_000,
+    }

@@ -18,11 +18,11 @@ class ActuatorModel:
     to ``sim.data.ctrl`` (motor actuators, gear 1, in JOINT_NAMES order).
     """
 
-    def bind(self, sim: "Simulator") -> None:
+    def bind(self, sim: Simulator) -> None:
         """Allocates per-world buffers once the sim knows num_envs and its device."""
 
-    def compute(self, sim: "Simulator") -> None:
+    def compute(self, sim: Simulator) -> None:
         raise NotImplementedError
 
-    def reset(self, sim: "Simulator", mask: wp.array) -> None:
+    def reset(self, sim: Simulator, mask: wp.array) -> None:
         """Clears the state (histories) of the worlds where ``mask`` is true; recorded in the reset graph."""

@@ -30,8 +30,15 @@ class ActuatorNet(nn.Module):
 
     def __init__(self, err_scale: float = 1.0, vel_scale: float = 0.1, torque_scale: float = 40.0):
         super().__init__()
-        self.layers = nn.Sequential(nn.Linear(6, HIDDEN), nn.Softsign(), nn.Linear(HIDDEN, HIDDEN), nn.Softsign(),
-                                    nn.Linear(HIDDEN, HIDDEN), nn.Softsign(), nn.Linear(HIDDEN, 1))
+        self.layers = nn.Sequential(
+            nn.Linear(6, HIDDEN),
+            nn.Softsign(),
+            nn.Linear(HIDDEN, HIDDEN),
+            nn.Softsign(),
+            nn.Linear(HIDDEN, HIDDEN),
+            nn.Softsign(),
+            nn.Linear(HIDDEN, 1),
+        )
         self.register_buffer("scales", torch.tensor([err_scale, vel_scale, torque_scale]))
 
     def forward(self, err_hist: torch.Tensor, vel_hist: torch.Tensor) -> torch.Tensor:
@@ -72,11 +79,24 @@ def _hidden_layer(w: wp.array2d[float], b: wp.array[float], x: _vec32) -> _vec32
 
 @wp.kernel
 def _net_torque_kernel(
-    qpos: wp.array2d[float], qvel: wp.array2d[float], q_target: wp.array2d[float], qadr: int, vadr: int,
-    w0: wp.array2d[float], b0: wp.array[float], w1: wp.array2d[float], b1: wp.array[float],
-    w2: wp.array2d[float], b2: wp.array[float], w3: wp.array2d[float], b3: wp.array[float],
-    scales: wp.array[float], torque_limit: float,
-    err_hist: wp.array3d[float], vel_hist: wp.array3d[float], ctrl: wp.array2d[float],
+    qpos: wp.array2d[float],
+    qvel: wp.array2d[float],
+    q_target: wp.array2d[float],
+    qadr: int,
+    vadr: int,
+    w0: wp.array2d[float],
+    b0: wp.array[float],
+    w1: wp.array2d[float],
+    b1: wp.array[float],
+    w2: wp.array2d[float],
+    b2: wp.array[float],
+    w3: wp.array2d[float],
+    b3: wp.array[float],
+    scales: wp.array[float],
+    torque_limit: float,
+    err_hist: wp.array3d[float],
+    vel_hist: wp.array3d[float],
+    ctrl: wp.array2d[float],
 ):
     w, j = wp.tid()
     # shift the 400 Hz history (index 0 = now) and insert the current sample
@@ -134,11 +154,29 @@ class NetActuator(ActuatorModel):
         self.err_hist, self.vel_hist = wp.to_torch(self.wp_err_hist), wp.to_torch(self.wp_vel_hist)
 
     def compute(self, sim) -> None:
-        wp.launch(_net_torque_kernel, dim=(sim.num_envs, sim.nu),
-                  inputs=[sim.data.qpos, sim.data.qvel, sim.wp_q_target, sim.joint_qadr, sim.joint_vadr,
-                          *self._params, self._scales, self.torque_limit, self.wp_err_hist, self.wp_vel_hist],
-                  outputs=[sim.data.ctrl], device=sim.wp_device)
+        wp.launch(
+            _net_torque_kernel,
+            dim=(sim.num_envs, sim.nu),
+            inputs=[
+                sim.data.qpos,
+                sim.data.qvel,
+                sim.wp_q_target,
+                sim.joint_qadr,
+                sim.joint_vadr,
+                *self._params,
+                self._scales,
+                self.torque_limit,
+                self.wp_err_hist,
+                self.wp_vel_hist,
+            ],
+            outputs=[sim.data.ctrl],
+            device=sim.wp_device,
+        )
 
     def reset(self, sim, mask) -> None:
-        wp.launch(_reset_history_kernel, dim=(sim.num_envs, sim.nu, HISTORY_LEN),
-                  inputs=[mask, self.wp_err_hist, self.wp_vel_hist], device=sim.wp_device)
+        wp.launch(
+            _reset_history_kernel,
+            dim=(sim.num_envs, sim.nu, HISTORY_LEN),
+            inputs=[mask, self.wp_err_hist, self.wp_vel_hist],
+            device=sim.wp_device,
+        )

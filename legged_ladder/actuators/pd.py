@@ -13,8 +13,14 @@ from legged_ladder.robots import anymal_d
 
 @wp.kernel
 def _pd_torque_kernel(
-    qpos: wp.array2d[float], qvel: wp.array2d[float], q_target: wp.array2d[float],
-    kp: wp.array2d[float], kd: wp.array2d[float], torque_limit: float, qadr: int, vadr: int,
+    qpos: wp.array2d[float],
+    qvel: wp.array2d[float],
+    q_target: wp.array2d[float],
+    kp: wp.array2d[float],
+    kd: wp.array2d[float],
+    torque_limit: float,
+    qadr: int,
+    vadr: int,
     ctrl: wp.array2d[float],
 ):
     w, j = wp.tid()
@@ -42,7 +48,19 @@ class PDActuator(ActuatorModel):
         self.kp, self.kd = wp.to_torch(self.wp_kp), wp.to_torch(self.wp_kd)
 
     def compute(self, sim) -> None:
-        wp.launch(_pd_torque_kernel, dim=(sim.num_envs, sim.nu),
-                  inputs=[sim.data.qpos, sim.data.qvel, sim.wp_q_target, self.wp_kp, self.wp_kd,
-                          float(self.cfg.torque_limit_nm), sim.joint_qadr, sim.joint_vadr],
-                  outputs=[sim.data.ctrl], device=sim.wp_device)
+        wp.launch(
+            _pd_torque_kernel,
+            dim=(sim.num_envs, sim.nu),
+            inputs=[
+                sim.data.qpos,
+                sim.data.qvel,
+                sim.wp_q_target,
+                self.wp_kp,
+                self.wp_kd,
+                float(self.cfg.torque_limit_nm),
+                sim.joint_qadr,
+                sim.joint_vadr,
+            ],
+            outputs=[sim.data.ctrl],
+            device=sim.wp_device,
+        )

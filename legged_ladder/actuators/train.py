@@ -24,8 +24,9 @@ from legged_ladder.actuators.reference import ReferenceDrive, ReferenceDrivePara
 LOG_COLUMNS = ("sequence", "joint_pos_error", "joint_vel", "torque")
 
 
-def excitation_data(num_sequences: int = 256, seconds: float = 8.0, seed: int = 0,
-                    params: ReferenceDriveParams | None = None) -> dict[str, torch.Tensor]:
+def excitation_data(
+    num_sequences: int = 256, seconds: float = 8.0, seed: int = 0, params: ReferenceDriveParams | None = None
+) -> dict[str, torch.Tensor]:
     """Drives the reference model on a 1-DoF bench (random load inertia, gravity-like load, damping)
     with random multisine + step targets; returns [S, T] arrays of position error, velocity, torque."""
     p = params or ReferenceDriveParams()
@@ -63,21 +64,26 @@ def read_log(path: str | Path) -> dict[str, torch.Tensor]:
         reader = csv.DictReader(f)
         missing = [c for c in LOG_COLUMNS if c not in (reader.fieldnames or [])]
         if missing:
-            raise ValueError(f"log file {path} lacks columns {missing}; expected the header "
-                             f"{','.join(LOG_COLUMNS)} (rad, rad/s, Nm; 400 Hz rows, time-ordered per sequence), "
-                             f"got {reader.fieldnames}")
+            raise ValueError(
+                f"log file {path} lacks columns {missing}; expected the header "
+                f"{','.join(LOG_COLUMNS)} (rad, rad/s, Nm; 400 Hz rows, time-ordered per sequence), "
+                f"got {reader.fieldnames}"
+            )
         seqs: dict[str, list[tuple[float, float, float]]] = {}
         for i, row in enumerate(reader, start=2):
             try:
                 seqs.setdefault(row["sequence"], []).append(
-                    (float(row["joint_pos_error"]), float(row["joint_vel"]), float(row["torque"])))
+                    (float(row["joint_pos_error"]), float(row["joint_vel"]), float(row["torque"]))
+                )
             except (TypeError, ValueError) as e:
                 raise ValueError(f"log file {path}, line {i}: not a number in {row}") from e
     if not seqs:
         raise ValueError(f"log file {path} has no samples")
     n = min(len(v) for v in seqs.values())
     if n <= HISTORY_OFFSETS[-1] + 1:
-        raise ValueError(f"log file {path}: sequences need more than {HISTORY_OFFSETS[-1] + 1} samples, shortest has {n}")
+        raise ValueError(
+            f"log file {path}: sequences need more than {HISTORY_OFFSETS[-1] + 1} samples, shortest has {n}"
+        )
     data = torch.tensor([v[:n] for v in seqs.values()], dtype=torch.float32)  # [S, T, 3]
     return {"err": data[..., 0], "vel": data[..., 1], "tau": data[..., 2]}
 
@@ -91,8 +97,14 @@ def samples(data: dict[str, torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor, 
     return err, vel, data["tau"][:, idx].flatten()
 
 
-def fit(data: dict[str, torch.Tensor], epochs: int = 12, batch: int = 2048, lr: float = 2e-3, seed: int = 0,
-        val_fraction: float = 0.15):
+def fit(
+    data: dict[str, torch.Tensor],
+    epochs: int = 12,
+    batch: int = 2048,
+    lr: float = 2e-3,
+    seed: int = 0,
+    val_fraction: float = 0.15,
+):
     """Trains the net on whole sequences, validates on held-out ones; returns (net, val RMSE Nm, val data)."""
     torch.manual_seed(seed)
     s = data["err"].shape[0]
@@ -106,7 +118,7 @@ def fit(data: dict[str, torch.Tensor], epochs: int = 12, batch: int = 2048, lr: 
     for _ in range(epochs):
         perm = torch.randperm(len(tau))
         for i in range(0, len(tau), batch):
-            b = perm[i:i + batch]
+            b = perm[i : i + batch]
             loss = (net(err[b], vel[b]) - tau[b]).pow(2).mean()
             opt.zero_grad()
             loss.backward()

@@ -223,6 +223,9 @@ class TrainCfg:
             model = cfg[key]
             std = model.pop("init_std")
             if key == "actor":
-                model["distribution_cfg"] = {"class_name": "GaussianDistribution", "init_std": std,
-                                             "std_type": "scalar"}
+                model["distribution_cfg"] = {
+                    "class_name": "GaussianDistribution",
+                    "init_std": std,
+                    "std_type": "scalar",
+                }
         return cfg

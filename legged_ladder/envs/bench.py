@@ -77,6 +77,7 @@ def _profile(env, steps: int, act) -> dict:
             finally:
                 _sync(env.device)
                 totals[label] += time.perf_counter() - t0
+
         return wrapper
 
     for label, owner_attr, name in PROFILED_PHASES:
@@ -101,21 +102,38 @@ def _profile(env, steps: int, act) -> dict:
                 setattr(owner, name, own)
     out = {label: round(t / steps * 1e3, 3) for label, t in totals.items()}
     out["step_total"] = round(total / steps * 1e3, 3)
-    out["other"] = round(out["step_total"] - sum(v for k, v in out.items() if k not in ("step_total", "height_scan")), 3)
+    out["other"] = round(
+        out["step_total"] - sum(v for k, v in out.items() if k not in ("step_total", "height_scan")), 3
+    )
     out["profiled_env_steps_per_s"] = round(steps * env.num_envs / total)
     return out
 
 
-def run(task: str, num_envs: int, device: str | None, steps: int, warmup: int, overrides: list[str],
-        raw: bool = True, profile: bool = False) -> dict:
+def run(
+    task: str,
+    num_envs: int,
+    device: str | None,
+    steps: int,
+    warmup: int,
+    overrides: list[str],
+    raw: bool = True,
+    profile: bool = False,
+) -> dict:
     env_cfg, _ = get_cfgs(task)
     apply_overrides(env_cfg, overrides)
     env = make_env(task, env_cfg, num_envs=num_envs, device=device)
     act = random_actions(env)
     sps = timed_steps(env, act, steps, warmup)
-    out = {"task": task, "device": str(env.device), "num_envs": env.num_envs, "foot": env_cfg.asset.foot,
-           "actuator": env_cfg.control.actuator, "overrides": overrides, "env_steps_per_s": round(sps),
-           "bad_world_resets": int(env.bad_world_resets)}
+    out = {
+        "task": task,
+        "device": str(env.device),
+        "num_envs": env.num_envs,
+        "foot": env_cfg.asset.foot,
+        "actuator": env_cfg.control.actuator,
+        "overrides": overrides,
+        "env_steps_per_s": round(sps),
+        "bad_world_resets": int(env.bad_world_resets),
+    }
     if env.device.type == "cuda":
         out["gpu"] = torch.cuda.get_device_name(env.device)
     if profile:
@@ -127,8 +145,9 @@ def run(task: str, num_envs: int, device: str | None, steps: int, warmup: int, o
     return out
 
 
-def train_run(task: str, num_envs: int, device: str | None, iterations: int, overrides: list[str],
-              policy: str | None = None) -> dict:
+def train_run(
+    task: str, num_envs: int, device: str | None, iterations: int, overrides: list[str], policy: str | None = None
+) -> dict:
     """rsl-rl's training loop on the task for 1 + ``iterations`` iterations (the first warms up): collection
     steps/s, learning seconds per iteration and end-to-end steps/s, next to the same env stepped alone with
     random actions (collection over env: what the runner's loop adds). ``policy``: start from these weights
@@ -160,11 +179,20 @@ def train_run(task: str, num_envs: int, device: str | None, iterations: int, ove
     steps = train_cfg.num_steps_per_env * env.num_envs
     with torch.inference_mode():
         env_sps = timed_steps(env, random_actions(env), train_cfg.num_steps_per_env, warmup=1)
-    out = {"task": task, "device": str(env.device), "num_envs": env.num_envs, "iterations": iterations,
-           "policy": policy, "overrides": overrides, "steps_per_iteration": steps,
-           "collection_steps_per_s": round(steps / collect), "learn_s_per_iteration": round(learn, 3),
-           "end_to_end_steps_per_s": round(steps / (collect + learn)), "env_steps_per_s": round(env_sps),
-           "collection_over_env": round(steps / collect / env_sps, 3)}
+    out = {
+        "task": task,
+        "device": str(env.device),
+        "num_envs": env.num_envs,
+        "iterations": iterations,
+        "policy": policy,
+        "overrides": overrides,
+        "steps_per_iteration": steps,
+        "collection_steps_per_s": round(steps / collect),
+        "learn_s_per_iteration": round(learn, 3),
+        "end_to_end_steps_per_s": round(steps / (collect + learn)),
+        "env_steps_per_s": round(env_sps),
+        "collection_over_env": round(steps / collect / env_sps, 3),
+    }
     if env.device.type == "cuda":
         out["gpu"] = torch.cuda.get_device_name(env.device)
     return out
@@ -179,11 +207,19 @@ def main(argv=None) -> dict:
     p.add_argument("--warmup", type=int, default=20)
     p.add_argument("--no_raw", action="store_true", help="skip the raw sim benchmark of the same robot")
     p.add_argument("--profile", action="store_true", help="also print ms per env step of each phase")
-    p.add_argument("--train", type=int, metavar="N", help="instead: N timed iterations of rsl-rl's training loop "
-                   "(after one warm-up) next to the env alone")
+    p.add_argument(
+        "--train",
+        type=int,
+        metavar="N",
+        help="instead: N timed iterations of rsl-rl's training loop (after one warm-up) next to the env alone",
+    )
     p.add_argument("--policy", metavar="FILE", help="--train: start from this checkpoint's weights")
-    p.add_argument("overrides", nargs="*", metavar="section.key=value",
-                   help="env overrides; train ones as train.key=value (--train)")
+    p.add_argument(
+        "overrides",
+        nargs="*",
+        metavar="section.key=value",
+        help="env overrides; train ones as train.key=value (--train)",
+    )
     a = p.parse_args(argv)
     if a.train is not None:
         if a.train < 1:
@@ -193,8 +229,7 @@ def main(argv=None) -> dict:
         return result
     if a.policy:
         p.error("--policy goes with --train")
-    result = run(a.task, a.num_envs, a.device, a.steps, a.warmup, a.overrides, raw=not a.no_raw,
-                 profile=a.profile)
+    result = run(a.task, a.num_envs, a.device, a.steps, a.warmup, a.overrides, raw=not a.no_raw, profile=a.profile)
     print(json.dumps(result))
     return result
 

@@ -5,8 +5,16 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from legged_ladder.envs.base_config import (
-    AlgorithmCfg, AssetSection, DomainRandSection, IPOAlgorithmCfg, LeggedEnvCfg, NoiseSection, RewardScales, RewardsSection,
-    TeacherModelCfg, TrainCfg,
+    AlgorithmCfg,
+    AssetSection,
+    DomainRandSection,
+    IPOAlgorithmCfg,
+    LeggedEnvCfg,
+    NoiseSection,
+    RewardScales,
+    RewardsSection,
+    TeacherModelCfg,
+    TrainCfg,
 )
 from legged_ladder.robots import anymal_d
 from legged_ladder.terrain.generator import TerrainSection
@@ -83,14 +91,19 @@ PPO_PENALTY_SCALE = -1.0  # joint_limits reward scale of the PPO + reward-penalt
 
 def teacher_train_cfg(experiment: str) -> TrainCfg:
     """IPO with the IMU-encoder teacher network (paper: 15,000 epochs of 48 steps)."""
-    cfg = TrainCfg(experiment_name=experiment, max_iterations=15000, actor=TeacherModelCfg(),
-                   critic=TeacherModelCfg(), algorithm=IPOAlgorithmCfg())
+    cfg = TrainCfg(
+        experiment_name=experiment,
+        max_iterations=15000,
+        actor=TeacherModelCfg(),
+        critic=TeacherModelCfg(),
+        algorithm=IPOAlgorithmCfg(),
+    )
     groups = ["policy", "imu", "height_scan", "privileged"]
     cfg.obs_groups = {"actor": list(groups), "critic": list(groups)}
     return cfg
 
 
-def use_ppo_baseline(env_cfg: "LadderEnvCfg", train_cfg: TrainCfg) -> None:
+def use_ppo_baseline(env_cfg: LadderEnvCfg, train_cfg: TrainCfg) -> None:
     """Switches a teacher config to plain PPO with the constraint costs as a reward penalty."""
     base = {f: getattr(train_cfg.algorithm, f) for f in AlgorithmCfg.__dataclass_fields__ if f != "class_name"}
     train_cfg.algorithm = AlgorithmCfg(**base)

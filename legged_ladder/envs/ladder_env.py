@@ -31,8 +31,9 @@ from legged_ladder.utils.math import quat_from_yaw_pitch, quat_rotate_inverse
 
 
 @wp.kernel
-def _record_imu_kernel(sensordata: wp.array2d[float], acc_adr: int, gyro_adr: int, slot: int,
-                       history: wp.array3d[float]):
+def _record_imu_kernel(
+    sensordata: wp.array2d[float], acc_adr: int, gyro_adr: int, slot: int, history: wp.array3d[float]
+):
     w = wp.tid()
     for i in range(3):
         history[w, slot, i] = sensordata[w, acc_adr + i]
@@ -67,8 +68,13 @@ class LadderEnv(LeggedEnv):
     # not in the paper (its teacher sees no base velocity): exact base velocities for ablations, used by no
     # network unless added to train.obs_groups (e.g. the critic's, for an asymmetric actor-critic)
     BASE_VELOCITY_OBS = (("base_lin_vel", 3), ("base_ang_vel", 3))  # base frame, x normalization.lin/ang_vel
-    GROUPS = (("policy", "POLICY_OBS"), ("imu", "IMU_OBS"), ("height_scan", "HEIGHT_OBS"),
-              ("privileged", "PRIVILEGED_OBS"), ("base_velocity", "BASE_VELOCITY_OBS"))
+    GROUPS = (
+        ("policy", "POLICY_OBS"),
+        ("imu", "IMU_OBS"),
+        ("height_scan", "HEIGHT_OBS"),
+        ("privileged", "PRIVILEGED_OBS"),
+        ("base_velocity", "BASE_VELOCITY_OBS"),
+    )
 
     # ------------------------------------------------------------------------------- building
     def _build_sim(self) -> None:
@@ -81,8 +87,13 @@ class LadderEnv(LeggedEnv):
         acc, gyro = (int(mjm.sensor_adr[mjm.sensor(name).id]) for name in ("imu_acc", "imu_gyro"))
 
         def record_imu(sim, substep: int) -> None:
-            wp.launch(_record_imu_kernel, dim=sim.num_envs, inputs=[sim.data.sensordata, acc, gyro, substep],
-                      outputs=[self._wp_imu], device=sim.wp_device)
+            wp.launch(
+                _record_imu_kernel,
+                dim=sim.num_envs,
+                inputs=[sim.data.sensordata, acc, gyro, substep],
+                outputs=[self._wp_imu],
+                device=sim.wp_device,
+            )
 
         self.sim.substep_hooks.append(record_imu)
         self.height_scanner = HeightScanner(self.sim, use_bvh=self.cfg.height_scan_bvh)
@@ -212,7 +223,7 @@ class LadderEnv(LeggedEnv):
         first = self.episode_length_buf[env_ids].max() == 0
         resume = torch.zeros(len(env_ids), dtype=torch.bool, device=self.device)
         if not first and dr.resume_previous_state_prob > 0:
-            resume = (torch.rand(len(env_ids), device=self.device, generator=self.gen) < dr.resume_previous_state_prob)
+            resume = torch.rand(len(env_ids), device=self.device, generator=self.gen) < dr.resume_previous_state_prob
             resume &= self.snapshot_valid[env_ids]
         self._end_episodes(env_ids)  # once for all (logging the two groups apart overwrote the first's metrics)
         fresh, cont = env_ids[~resume], env_ids[resume]
@@ -221,8 +232,9 @@ class LadderEnv(LeggedEnv):
         if len(cont):
             self._resume_previous_state(cont)
         self.snapshot_valid[env_ids] = False
-        self.snapshot_step[env_ids] = torch.randint(1, self.max_episode_length, (len(env_ids),), device=self.device,
-                                                    generator=self.gen)
+        self.snapshot_step[env_ids] = torch.randint(
+            1, self.max_episode_length, (len(env_ids),), device=self.device, generator=self.gen
+        )
         self.joint_vel_hist[env_ids] = 0.0
         self.tracking_err_hist[env_ids] = 0.0
         self.foot_air_time[env_ids] = 0.0
@@ -262,7 +274,7 @@ class LadderEnv(LeggedEnv):
         max_pitch = math.radians(s.max_pitch_deg)
         for _ in range(3):  # the default stance's feet under the pitched base, then the pitch of their treads
             foot_x = base_x[:, None] + stance[None, :, 0] * torch.cos(pitch)[:, None]
-            near = (foot_x[..., None] - edges[:, None, :])  # [m, 4, r + 1]: foot x minus each edge x
+            near = foot_x[..., None] - edges[:, None, :]  # [m, 4, r + 1]: foot x minus each edge x
             close = (near > -s.riser_gap_m) & (near < s.edge_margin_m)  # on the edge or the shank at the riser
             shift = torch.where(close, s.edge_margin_m - near, torch.zeros_like(near)).sum(-1)
             foot_x = foot_x + shift  # onto the upper tread, clear of the edge
@@ -356,5 +368,8 @@ class LadderEnv(LeggedEnv):
 
     def _noise_per_term(self) -> dict[str, float]:
         nz, nm = self.cfg.noise, self.cfg.normalization
-        return {"projected_gravity": nz.gravity, "joint_pos": nz.joint_pos * nm.joint_pos,
-                "joint_vel_history": nz.joint_vel * nm.joint_vel}
+        return {
+            "projected_gravity": nz.gravity,
+            "joint_pos": nz.joint_pos * nm.joint_pos,
+            "joint_vel_history": nz.joint_vel * nm.joint_vel,
+        }

@@ -25,7 +25,11 @@ from legged_ladder.sim import SimConfig, Simulator
 from legged_ladder.terrain.curriculum import TYPES as TERRAIN_TYPES
 from legged_ladder.terrain.generator import GEOM_FIELDS, TerrainGenerator
 from legged_ladder.utils.math import (
-    inclination_from_gravity, quat_from_yaw, quat_rotate_inverse, wrap_to_pi, yaw_from_quat,
+    inclination_from_gravity,
+    quat_from_yaw,
+    quat_rotate_inverse,
+    wrap_to_pi,
+    yaw_from_quat,
 )
 
 TERMINATION_ANGLE_RAD = math.radians(100.0)
@@ -85,8 +89,15 @@ class LeggedEnv(TableIRewards, VecEnv):
     def _sim_config(self) -> SimConfig:
         s = self.cfg.sim
         batched = ("geom_friction", "body_mass") + GEOM_FIELDS
-        return SimConfig(num_envs=self.num_envs, device=s.device, decimation=self.cfg.control.decimation,
-                         nconmax=s.nconmax, njmax=s.njmax, batched_fields=batched, use_graph=s.use_graph)
+        return SimConfig(
+            num_envs=self.num_envs,
+            device=s.device,
+            decimation=self.cfg.control.decimation,
+            nconmax=s.nconmax,
+            njmax=s.njmax,
+            batched_fields=batched,
+            use_graph=s.use_graph,
+        )
 
     def _build_sim(self) -> None:
         c = self.cfg.control
@@ -94,6 +105,7 @@ class LeggedEnv(TableIRewards, VecEnv):
             actuator = PDActuator(PDConfig(c.stiffness_nm_per_rad, c.damping_nms_per_rad, anymal_d.TORQUE_LIMIT_NM))
         elif c.actuator == "net":
             from legged_ladder.actuators.net import DEFAULT_NET, NetActuator
+
             actuator = NetActuator(c.actuator_net_path or DEFAULT_NET, anymal_d.TORQUE_LIMIT_NM)
         else:
             raise ValueError(f"unknown control.actuator {c.actuator!r}; available: ['pd', 'net']")
@@ -102,19 +114,23 @@ class LeggedEnv(TableIRewards, VecEnv):
         self.sim = Simulator(self.mjm, self._sim_config(), actuator=actuator)
         init, cmd = self.cfg.init_state, self.cfg.commands
         self.standing_base_height_m = anymal_d.standing_base_height_m(self.mjm)
-        self.spawn_base_height_m = (self.standing_base_height_m + init.spawn_clearance_m
-                                    if init.base_height_m is None else init.base_height_m)
-        self.goal_base_height_m = self.standing_base_height_m if cmd.goal_base_height_m is None else cmd.goal_base_height_m
+        self.spawn_base_height_m = (
+            self.standing_base_height_m + init.spawn_clearance_m if init.base_height_m is None else init.base_height_m
+        )
+        self.goal_base_height_m = (
+            self.standing_base_height_m if cmd.goal_base_height_m is None else cmd.goal_base_height_m
+        )
         sim = self.sim
         self.base_id = sim.body_id("base")
         self.foot_ids = torch.tensor([sim.body_id(b) for b in anymal_d.FOOT_BODIES], device=sim.device)
-        self.foot_geom_ids = [i for i in range(self.mjm.ngeom)
-                              if self.mjm.geom_bodyid[i] in self.foot_ids.tolist()]
-        self.foot_geom_body = torch.tensor([self.foot_ids.tolist().index(self.mjm.geom_bodyid[i])
-                                            for i in self.foot_geom_ids], device=sim.device)
+        self.foot_geom_ids = [i for i in range(self.mjm.ngeom) if self.mjm.geom_bodyid[i] in self.foot_ids.tolist()]
+        self.foot_geom_body = torch.tensor(
+            [self.foot_ids.tolist().index(self.mjm.geom_bodyid[i]) for i in self.foot_geom_ids], device=sim.device
+        )
         self._foot_sensors = [sim.sensor(f"{leg}_foot_contact") for leg in anymal_d.LEGS]
-        self._leg_sensors = ([sim.sensor(f"{leg}_thigh_contact") for leg in anymal_d.LEGS]
-                             + [sim.sensor(f"{leg}_shank_contact") for leg in anymal_d.LEGS])
+        self._leg_sensors = [sim.sensor(f"{leg}_thigh_contact") for leg in anymal_d.LEGS] + [
+            sim.sensor(f"{leg}_shank_contact") for leg in anymal_d.LEGS
+        ]
         self._base_sensor = sim.sensor("base_contact")
         self.terrain.bind(sim, torch.Generator(device=sim.device).manual_seed(int(self.cfg.env.seed) + 1))
 
@@ -153,15 +169,18 @@ class LeggedEnv(TableIRewards, VecEnv):
         self.extras: dict = {"log": {}}
 
     def _prepare_rewards(self) -> None:
-        scales = dataclasses.asdict(self.cfg.rewards.scales) if dataclasses.is_dataclass(
-            self.cfg.rewards.scales) else dict(self.cfg.rewards.scales)
+        scales = (
+            dataclasses.asdict(self.cfg.rewards.scales)
+            if dataclasses.is_dataclass(self.cfg.rewards.scales)
+            else dict(self.cfg.rewards.scales)
+        )
         self.reward_scales, self.reward_functions = {}, {}
         for name, scale in scales.items():
             if scale == 0:
                 continue
             fn = getattr(self, f"_reward_{name}", None)
             if fn is None:
-                known = sorted(a[len("_reward_"):] for a in dir(self) if a.startswith("_reward_"))
+                known = sorted(a[len("_reward_") :] for a in dir(self) if a.startswith("_reward_"))
                 raise ValueError(f"reward scale {name!r} has no _reward_{name} method; known rewards: {known}")
             self.reward_scales[name] = float(scale) * self.dt
             self.reward_functions[name] = fn
@@ -195,8 +214,9 @@ class LeggedEnv(TableIRewards, VecEnv):
     def step(self, actions: torch.Tensor):
         clip = self.cfg.normalization.clip_actions
         if actions.shape != (self.num_envs, self.num_actions):
-            raise ValueError(f"actions must have shape ({self.num_envs}, {self.num_actions}), "
-                             f"got {tuple(actions.shape)}")
+            raise ValueError(
+                f"actions must have shape ({self.num_envs}, {self.num_actions}), got {tuple(actions.shape)}"
+            )
         self.actions = actions.to(self.device).clamp(-clip, clip)
         self.last_last_q_target = self.last_q_target
         self.last_q_target = self.q_target
@@ -295,9 +315,12 @@ class LeggedEnv(TableIRewards, VecEnv):
         self._bad_check[:] = [0, total]
         share = new / (steps * self.num_envs)
         if share > self.cfg.sim.bad_world_warn_share:
-            warnings.warn(f"{new} worlds blew up (state overflow or NaN) in the last {steps} steps, {share:.2%} of "
-                          f"world-steps: they were reset; check pushes, external forces, gains and sim.njmax/nconmax",
-                          RuntimeWarning, stacklevel=2)
+            warnings.warn(
+                f"{new} worlds blew up (state overflow or NaN) in the last {steps} steps, {share:.2%} of "
+                f"world-steps: they were reset; check pushes, external forces, gains and sim.njmax/nconmax",
+                RuntimeWarning,
+                stacklevel=2,
+            )
 
     def _spawn_states(self, env_ids: torch.Tensor, yaw: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         s, m = self.cfg.init_state, len(env_ids)
@@ -324,7 +347,8 @@ class LeggedEnv(TableIRewards, VecEnv):
         """New goals, terrain and spawn states for ``env_ids`` (their episodes were ended already)."""
         c = self.cfg.commands
         spawn_yaw, self.goal_pos_w[env_ids], self.goal_yaw[env_ids] = self.terrain.reset(
-            env_ids, c.goal_distance_m, self.goal_base_height_m)
+            env_ids, c.goal_distance_m, self.goal_base_height_m
+        )
         qpos, qvel = self._spawn_states(env_ids, spawn_yaw)
         self._start_episodes(env_ids, qpos, qvel)
 
@@ -342,8 +366,14 @@ class LeggedEnv(TableIRewards, VecEnv):
         # the very first reset ends no episode; a cut one (started at a random length) does not say how
         # well the robot does at its level, so promoting or demoting on it would undo a resumed curriculum
         scored = self._scored(env_ids)
-        self.terrain.end_episodes(env_ids, self.goal_reached_ever[env_ids], self.goal_dist[env_ids],
-                                  self.start_goal_dist[env_ids], self.height_gained(env_ids), scored)
+        self.terrain.end_episodes(
+            env_ids,
+            self.goal_reached_ever[env_ids],
+            self.goal_dist[env_ids],
+            self.start_goal_dist[env_ids],
+            self.height_gained(env_ids),
+            scored,
+        )
 
     def _from_the_start(self, env_ids: torch.Tensor) -> torch.Tensor:
         """Which ending episodes began at the task's start (the per-type metrics count only these)."""
@@ -497,15 +527,21 @@ class LeggedEnv(TableIRewards, VecEnv):
     def _noise_per_term(self) -> dict[str, float]:
         """Uniform noise amplitude of the noisy policy terms (in observation units, i.e. scaled)."""
         nz, nm = self.cfg.noise, self.cfg.normalization
-        return {"projected_gravity": nz.gravity, "base_lin_vel": nz.lin_vel * nm.lin_vel,
-                "base_ang_vel": nz.ang_vel * nm.ang_vel, "joint_pos": nz.joint_pos * nm.joint_pos,
-                "joint_vel": nz.joint_vel * nm.joint_vel}
+        return {
+            "projected_gravity": nz.gravity,
+            "base_lin_vel": nz.lin_vel * nm.lin_vel,
+            "base_ang_vel": nz.ang_vel * nm.ang_vel,
+            "joint_pos": nz.joint_pos * nm.joint_pos,
+            "joint_vel": nz.joint_vel * nm.joint_vel,
+        }
 
     def _noise_scales(self) -> torch.Tensor:
         """Noise amplitude per policy observation entry."""
         per_term = self._noise_per_term()
-        return torch.cat([torch.full((size,), per_term.get(name, 0.0)) for name, size in self.POLICY_OBS]).to(
-            self.device) * self.cfg.noise.noise_level
+        return (
+            torch.cat([torch.full((size,), per_term.get(name, 0.0)) for name, size in self.POLICY_OBS]).to(self.device)
+            * self.cfg.noise.noise_level
+        )
 
     def _group(self, terms) -> torch.Tensor:
         parts = []
@@ -525,8 +561,9 @@ class LeggedEnv(TableIRewards, VecEnv):
                 self._noise_vec = self._noise_scales()
             u = torch.rand(groups["policy"].shape, device=self.device, generator=self.gen)  # seeded with the env
             groups["policy"] = groups["policy"] + (u * 2 - 1) * self._noise_vec
-        self.obs = TensorDict({k: v.clamp(-clip, clip) for k, v in groups.items()}, batch_size=[self.num_envs],
-                              device=self.device)
+        self.obs = TensorDict(
+            {k: v.clamp(-clip, clip) for k, v in groups.items()}, batch_size=[self.num_envs], device=self.device
+        )
 
     def _observation_groups(self) -> dict[str, torch.Tensor]:
         """Every group of GROUPS from its terms (a subclass may derive some groups from others)."""
@@ -551,4 +588,3 @@ class LeggedEnv(TableIRewards, VecEnv):
 
     def load_state_dict(self, state: dict) -> None:
         self.terrain.load_state_dict(state["terrain"])
-

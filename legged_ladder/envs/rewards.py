@@ -31,8 +31,7 @@ class TableIRewards:
         # is no cost, and squared with this coefficient it would be 800x legged_gym's dof_acc penalty
         # (2e-4 vs 2.5e-7) and swamp every other term (~50 per step under random actions), so we read it
         # as the magnitude |qdd_i|, which is of the size of the qd_i^2 term.
-        return (0.01 * self.joint_torque.square() + self.joint_vel.square()
-                + 0.2 * self.joint_acc.abs()).sum(-1)
+        return (0.01 * self.joint_torque.square() + self.joint_vel.square() + 0.2 * self.joint_acc.abs()).sum(-1)
 
     def _reward_action_rate(self) -> torch.Tensor:
         # -0.01 sum (q*_t - q*_{t-1})^2

@@ -97,8 +97,7 @@ class DistillationTrainCfg:
     student: BeliefStudentModelCfg = field(default_factory=BeliefStudentModelCfg)
     teacher: TeacherModelCfg = field(default_factory=TeacherModelCfg)
     algorithm: DistillationAlgorithmCfg = field(default_factory=DistillationAlgorithmCfg)
-    obs_groups: dict = field(default_factory=lambda: {"student": list(STUDENT_GROUPS),
-                                                      "teacher": list(TEACHER_GROUPS)})
+    obs_groups: dict = field(default_factory=lambda: {"student": list(STUDENT_GROUPS), "teacher": list(TEACHER_GROUPS)})
     logger: str | dict = "tensorboard"
     check_for_nan: bool = True
     save_every_min: float = 5.0
@@ -110,8 +109,7 @@ class DistillationTrainCfg:
         cfg.pop("teacher_checkpoint")
         for key in ("student", "teacher"):
             std = cfg[key].pop("init_std")
-            cfg[key]["distribution_cfg"] = {"class_name": "GaussianDistribution", "init_std": std,
-                                            "std_type": "scalar"}
+            cfg[key]["distribution_cfg"] = {"class_name": "GaussianDistribution", "init_std": std, "std_type": "scalar"}
         return cfg
 
 

@@ -19,8 +19,11 @@ from legged_ladder.envs.ladder_env import LadderEnv
 
 class StudentLadderEnv(LadderEnv):
     STUDENT_LADDER_OBS = (("ladder_state", 6), ("ladder_pose", 4))
-    GROUPS = LadderEnv.GROUPS + (("student_policy", "POLICY_OBS"), ("student_imu", "IMU_OBS"),
-                                 ("student_ladder", "STUDENT_LADDER_OBS"))
+    GROUPS = LadderEnv.GROUPS + (
+        ("student_policy", "POLICY_OBS"),
+        ("student_imu", "IMU_OBS"),
+        ("student_ladder", "STUDENT_LADDER_OBS"),
+    )
     TEACHER_GROUPS = tuple(g for g, _ in LadderEnv.GROUPS)
 
     def _init_buffers(self) -> None:
@@ -37,24 +40,43 @@ class StudentLadderEnv(LadderEnv):
         nz, nm = self.cfg.student_noise, self.cfg.normalization
         deg = math.radians(1.0)
         per_term = {
-            "goal_direction": nz.goal_direction_step, "goal_distance": nz.goal_distance_m_step,
-            "heading_error": nz.heading_error_step, "projected_gravity": nz.projected_gravity_step,
+            "goal_direction": nz.goal_direction_step,
+            "goal_distance": nz.goal_distance_m_step,
+            "heading_error": nz.heading_error_step,
+            "projected_gravity": nz.projected_gravity_step,
             "joint_pos": nz.joint_pos_rad_step * nm.joint_pos,
             "joint_vel_history": nz.joint_vel_rad_s_step * nm.joint_vel,
             "tracking_error_history": nz.joint_pos_rad_step,
         }
         policy = torch.cat([torch.full((size,), per_term.get(name, 0.0)) for name, size in self.POLICY_OBS])
         samples = self.sim.decimation  # IMU samples per policy step
-        imu = torch.tensor([nz.imu_acc_m_s2_step / 10.0] * 3 + [nz.imu_gyro_rad_s_step * nm.ang_vel] * 3).repeat(samples)
+        imu = torch.tensor([nz.imu_acc_m_s2_step / 10.0] * 3 + [nz.imu_gyro_rad_s_step * nm.ang_vel] * 3).repeat(
+            samples
+        )
         # s_l: present, theta (rad), width, radius, spacing, rungs / 10 (presence and count are known exactly)
         pos, yaw = nz.ladder_position_m_step, nz.ladder_yaw_deg_step * deg
         ladder_step = torch.tensor([0.0] * 6 + [pos, pos, pos, yaw])
         pos, yaw = nz.ladder_position_m_episode, nz.ladder_yaw_deg_episode * deg
-        ladder_episode = torch.tensor([0.0, nz.ladder_theta_deg_episode * deg, nz.ladder_width_m_episode,
-                                       nz.ladder_radius_m_episode, nz.ladder_spacing_m_episode, 0.0,
-                                       pos, pos, pos, yaw])
-        scaled = {"student_policy": policy, "student_imu": imu, "student_ladder": ladder_step,
-                  "ladder_episode": ladder_episode}
+        ladder_episode = torch.tensor(
+            [
+                0.0,
+                nz.ladder_theta_deg_episode * deg,
+                nz.ladder_width_m_episode,
+                nz.ladder_radius_m_episode,
+                nz.ladder_spacing_m_episode,
+                0.0,
+                pos,
+                pos,
+                pos,
+                yaw,
+            ]
+        )
+        scaled = {
+            "student_policy": policy,
+            "student_imu": imu,
+            "student_ladder": ladder_step,
+            "ladder_episode": ladder_episode,
+        }
         return {k: v.to(self.device) * nz.noise_level for k, v in scaled.items()}
 
     def _begin_episodes(self, env_ids: torch.Tensor) -> None:
@@ -76,8 +98,11 @@ class StudentLadderEnv(LadderEnv):
         clip = self.cfg.normalization.clip_observations
         ladder = groups["privileged"][:, self._ladder_slice]
         on = ladder[:, :1] > 0  # no ladder: the channel stays zero, as for the teacher
-        for group, source in (("student_policy", groups["policy"]), ("student_imu", groups["imu"]),
-                              ("student_ladder", ladder)):
+        for group, source in (
+            ("student_policy", groups["policy"]),
+            ("student_imu", groups["imu"]),
+            ("student_ladder", ladder),
+        ):
             value = source.clamp(-clip, clip)
             u = torch.rand(value.shape, device=self.device, generator=self.gen) * 2 - 1
             noisy = value + u * self._student_noise[group]

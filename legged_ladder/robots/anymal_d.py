@@ -6,11 +6,10 @@ body at the foot centre; ``build_spec`` adds the chosen foot's geoms there, so a
 
 from __future__ import annotations
 
+import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
-
-import math
 
 import mujoco
 import numpy as np
@@ -45,12 +44,13 @@ def soft_joint_limits(lower=SOFT_JOINT_POS_LOWER_RAD, upper=SOFT_JOINT_POS_UPPER
     """(lower, upper) [12] in JOINT_NAMES order from the left legs' (HAA, HFE, KFE) ranges."""
     lo, hi = [], []
     for leg in LEGS:
-        l, h = list(lower), list(upper)
+        leg_lo, leg_hi = list(lower), list(upper)
         if leg[0] == "R":  # right legs mirror the HAA range
-            l[0], h[0] = -upper[0], -lower[0]
-        lo += l
-        hi += h
+            leg_lo[0], leg_hi[0] = -upper[0], -lower[0]
+        lo += leg_lo
+        hi += leg_hi
     return np.array(lo, dtype=np.float64), np.array(hi, dtype=np.float64)
+
 
 # Robot geoms collide with terrain only: robot contype=1/conaffinity=0, terrain contype=0/conaffinity=1.
 TERRAIN_CONTYPE, TERRAIN_CONAFFINITY = 0, 1
@@ -58,15 +58,20 @@ TERRAIN_CONTYPE, TERRAIN_CONAFFINITY = 0, 1
 
 def default_joint_pos() -> np.ndarray:
     """Default standing joint positions (12,) in JOINT_NAMES order."""
-    return np.array([DEFAULT_JOINT_POS[j][0 if leg[1] == "F" else 1]
-                     for leg in LEGS for j in JOINTS_PER_LEG], dtype=np.float64)
+    return np.array(
+        [DEFAULT_JOINT_POS[j][0 if leg[1] == "F" else 1] for leg in LEGS for j in JOINTS_PER_LEG], dtype=np.float64
+    )
 
 
 def _add_ball_foot(spec: mujoco.MjSpec) -> None:
     for leg in LEGS:
         spec.body(f"{leg}_FOOT").add_geom(
-            name=f"{leg}_foot", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[BALL_FOOT_RADIUS_M, 0, 0],
-            density=0, rgba=[0.15, 0.15, 0.15, 1])  # massless: the shank's 0.796 kg includes the foot
+            name=f"{leg}_foot",
+            type=mujoco.mjtGeom.mjGEOM_SPHERE,
+            size=[BALL_FOOT_RADIUS_M, 0, 0],
+            density=0,
+            rgba=[0.15, 0.15, 0.15, 1],
+        )  # massless: the shank's 0.796 kg includes the foot
 
 
 @dataclass(frozen=True)
@@ -94,11 +99,22 @@ TERRAIN_GROUP = 2  # geom group of all terrain geoms: the height scan's rays see
 def add_flat_ground(spec: mujoco.MjSpec, friction: float = 1.0) -> None:
     """An infinite ground plane at z = 0 that the robot collides with."""
     spec.worldbody.add_geom(
-        name="ground", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05], group=TERRAIN_GROUP,
-        contype=TERRAIN_CONTYPE, conaffinity=TERRAIN_CONAFFINITY, friction=[friction, 0.005, 0.0001],
-        rgba=[0.5, 0.55, 0.6, 1])
-    spec.worldbody.add_light(name="sun", pos=[0, 0, 6], dir=[0.3, 0.3, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL,
-                             diffuse=[0.8, 0.8, 0.8])
+        name="ground",
+        type=mujoco.mjtGeom.mjGEOM_PLANE,
+        size=[0, 0, 0.05],
+        group=TERRAIN_GROUP,
+        contype=TERRAIN_CONTYPE,
+        conaffinity=TERRAIN_CONAFFINITY,
+        friction=[friction, 0.005, 0.0001],
+        rgba=[0.5, 0.55, 0.6, 1],
+    )
+    spec.worldbody.add_light(
+        name="sun",
+        pos=[0, 0, 6],
+        dir=[0.3, 0.3, -1],
+        type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL,
+        diffuse=[0.8, 0.8, 0.8],
+    )
 
 
 def build_spec(foot: str = "ball", ground: bool = True) -> mujoco.MjSpec:
@@ -136,7 +152,7 @@ def lowest_robot_point_z(mjm: mujoco.MjModel, qpos: np.ndarray) -> float:
             z = pos[2] - abs(rot[2, 2]) * size[1] - size[0]
         elif kind == mujoco.mjtGeom.mjGEOM_MESH:
             m = mjm.geom_dataid[g]
-            verts = mjm.mesh_vert[mjm.mesh_vertadr[m]:mjm.mesh_vertadr[m] + mjm.mesh_vertnum[m]]
+            verts = mjm.mesh_vert[mjm.mesh_vertadr[m] : mjm.mesh_vertadr[m] + mjm.mesh_vertnum[m]]
             z = float((verts @ rot.T)[:, 2].min() + pos[2])
         else:
             center, half = mjm.geom_aabb[g, :3], mjm.geom_aabb[g, 3:]

@@ -96,8 +96,10 @@ def hook_mesh(p: HookParams, sections: int = 96) -> trimesh.Trimesh:
     half = math.radians(p.mouth_angle_deg) / 2
     mouth = math.radians(p.mouth_direction_deg)
     # the C: a ring minus a wedge (convex for mouths up to 180 deg) for the mouth
-    ring = trimesh.boolean.difference([_cylinder_y(r_out, p.width_m, (cx, cz), sections),
-                                       _cylinder_y(r_in, 2 * p.width_m, (cx, cz), sections)], engine="manifold")
+    ring = trimesh.boolean.difference(
+        [_cylinder_y(r_out, p.width_m, (cx, cz), sections), _cylinder_y(r_in, 2 * p.width_m, (cx, cz), sections)],
+        engine="manifold",
+    )
     a0 = mouth + half  # the finger tip: the C's end after the mouth
     if p.mouth_angle_deg > 0:
         ang = np.linspace(mouth - half, mouth + half, 16)
@@ -115,14 +117,18 @@ def hook_mesh(p: HookParams, sections: int = 96) -> trimesh.Trimesh:
         parts.append(_cylinder_y(r_bead, p.width_m, (cx + rc * math.cos(tip), cz + rc * math.sin(tip))))
     if p.spur_length_m > 0:  # a block behind the pocket, opposite the mouth
         back = mouth + math.pi
-        c = np.array([cx + (r_out + p.spur_length_m / 2) * math.cos(back), cz + (r_out + p.spur_length_m / 2) * math.sin(back)])
+        c = np.array(
+            [cx + (r_out + p.spur_length_m / 2) * math.cos(back), cz + (r_out + p.spur_length_m / 2) * math.sin(back)]
+        )
         spur = trimesh.creation.box([p.spur_length_m + p.thickness_m, 0.98 * p.width_m, p.thickness_m])
         spur.apply_transform(trimesh.transformations.rotation_matrix(-back, [0, 1, 0]))
         spur.apply_translation([c[0], 0, c[1]])
         parts.append(spur)
     # stem from the C's top up to the shank's end
     z0 = cz + r_mid
-    stem = trimesh.creation.cylinder(radius=p.stem_radius_m, segment=[[cx, 0, z0], [cx, 0, p.stem_height_m]], sections=32)
+    stem = trimesh.creation.cylinder(
+        radius=p.stem_radius_m, segment=[[cx, 0, z0], [cx, 0, p.stem_height_m]], sections=32
+    )
     parts.append(stem)
     mesh = trimesh.boolean.union(parts, engine="manifold")
     if not mesh.is_watertight:
@@ -139,8 +145,13 @@ def opening_radius(mesh: trimesh.Trimesh, p: HookParams) -> float:
     return float(np.min(np.hypot(pts[:, 0] - cx, pts[:, 2] - cz)))
 
 
-def convex_hulls(p: HookParams, cache_dir: Path = MESH_CACHE, max_hulls: int = 8,
-                 max_hull_vertices: int = 32, threshold: float = 0.05) -> list[Path]:
+def convex_hulls(
+    p: HookParams,
+    cache_dir: Path = MESH_CACHE,
+    max_hulls: int = 8,
+    max_hull_vertices: int = 32,
+    threshold: float = 0.05,
+) -> list[Path]:
     """CoACD hulls of the hook as .obj files, computed once per parameter hash and then read from disk."""
     folder = Path(cache_dir) / f"hook_{p.key()}"
     meta = folder / "params.json"
@@ -151,9 +162,15 @@ def convex_hulls(p: HookParams, cache_dir: Path = MESH_CACHE, max_hulls: int = 8
 
     coacd.set_log_level("error")
     mesh = cached_hook_mesh(p, cache_dir)
-    parts = coacd.run_coacd(coacd.Mesh(mesh.vertices, mesh.faces), threshold=threshold,
-                            max_convex_hull=max_hulls, max_ch_vertex=max_hull_vertices,
-                            decimate=True, preprocess_mode="off", seed=0)
+    parts = coacd.run_coacd(
+        coacd.Mesh(mesh.vertices, mesh.faces),
+        threshold=threshold,
+        max_convex_hull=max_hulls,
+        max_ch_vertex=max_hull_vertices,
+        decimate=True,
+        preprocess_mode="off",
+        seed=0,
+    )
     folder.mkdir(parents=True, exist_ok=True)
     paths = []
     for i, (v, f) in enumerate(parts):
@@ -187,29 +204,45 @@ def with_opening(p: HookParams, radius_m: float) -> HookParams:
     return replace(p, opening_radius_m=radius_m)
 
 
-def add_hook_foot(spec, p: HookParams, legs=("LF", "RF", "LH", "RH"), cache_dir: Path = MESH_CACHE,
-                  tag: str = "hook") -> None:
+def add_hook_foot(
+    spec, p: HookParams, legs=("LF", "RF", "LH", "RH"), cache_dir: Path = MESH_CACHE, tag: str = "hook"
+) -> None:
     """Puts the hook into the ``<leg>_FOOT`` bodies: CoACD hulls as collision geoms (massless) and the full
     mesh as a visual geom carrying the hook's mass (volume x HOOK_DENSITY_KG_M3) and inertia. The hook's
     mass comes on top of the shank's 0.796 kg (which includes the ball foot it replaces)."""
     import mujoco
 
     full = cached_hook_mesh(p, cache_dir)
-    spec.add_mesh(name=f"{tag}_visual", uservert=full.vertices.flatten().tolist(),
-                  userface=full.faces.flatten().tolist())
+    spec.add_mesh(
+        name=f"{tag}_visual", uservert=full.vertices.flatten().tolist(), userface=full.faces.flatten().tolist()
+    )
     hulls = [trimesh.load(path, force="mesh") for path in convex_hulls(p, cache_dir)]
     for i, hull in enumerate(hulls):
-        spec.add_mesh(name=f"{tag}_hull{i}", uservert=hull.vertices.flatten().tolist(),
-                      userface=hull.faces.flatten().tolist())
+        spec.add_mesh(
+            name=f"{tag}_hull{i}", uservert=hull.vertices.flatten().tolist(), userface=hull.faces.flatten().tolist()
+        )
     mass = float(full.volume * HOOK_DENSITY_KG_M3)
     for leg in legs:
         free_the_pocket(spec, leg, p)
         body = spec.body(f"{leg}_FOOT")
         for i in range(len(hulls)):
-            body.add_geom(name=f"{leg}_foot" if i == 0 else f"{leg}_foot_hull{i}", type=mujoco.mjtGeom.mjGEOM_MESH,
-                          meshname=f"{tag}_hull{i}", density=0, rgba=[0.2, 0.2, 0.25, 1])
-        body.add_geom(name=f"{leg}_hook_visual", type=mujoco.mjtGeom.mjGEOM_MESH, meshname=f"{tag}_visual",
-                      contype=0, conaffinity=0, group=1, mass=mass, rgba=[0.3, 0.3, 0.35, 1])
+            body.add_geom(
+                name=f"{leg}_foot" if i == 0 else f"{leg}_foot_hull{i}",
+                type=mujoco.mjtGeom.mjGEOM_MESH,
+                meshname=f"{tag}_hull{i}",
+                density=0,
+                rgba=[0.2, 0.2, 0.25, 1],
+            )
+        body.add_geom(
+            name=f"{leg}_hook_visual",
+            type=mujoco.mjtGeom.mjGEOM_MESH,
+            meshname=f"{tag}_visual",
+            contype=0,
+            conaffinity=0,
+            group=1,
+            mass=mass,
+            rgba=[0.3, 0.3, 0.35, 1],
+        )
 
 
 def free_the_pocket(spec, leg: str, p: HookParams, clearance_m: float = POCKET_CLEARANCE_M) -> float:
@@ -227,7 +260,7 @@ def free_the_pocket(spec, leg: str, p: HookParams, clearance_m: float = POCKET_C
         return 0.0
     # |w - t axis| = need for the trim t >= 0 (the larger root: the end moves back up the axis)
     along = float(w @ axis)
-    trim = along + math.sqrt(along ** 2 - float(w @ w) + need ** 2)
+    trim = along + math.sqrt(along**2 - float(w @ w) + need**2)
     geom.fromto = np.concatenate([start, end - trim * axis])
     return trim
 
@@ -236,8 +269,13 @@ def _register_variants() -> None:
     from legged_ladder.robots.anymal_d import FootSpec, register_foot
 
     for name, params in HOOK_VARIANTS.items():
-        register_foot(FootSpec(name, (lambda spec, p=params, n=name: add_hook_foot(spec, p, tag=n)),
-                               f"hooked end effector {name!r} ({params.opening_radius_m * 100:.2f} cm opening)"))
+        register_foot(
+            FootSpec(
+                name,
+                (lambda spec, p=params, n=name: add_hook_foot(spec, p, tag=n)),
+                f"hooked end effector {name!r} ({params.opening_radius_m * 100:.2f} cm opening)",
+            )
+        )
 
 
 _register_variants()

@@ -8,7 +8,8 @@ joints and a torsional spring about the rung axis (a leg holds the foot's orient
 gravity). The foot is seated on the rung (hooks:
 the rung in the pocket; the ball: on top of it) by a 20 N seating force, then a force along the test
 direction ramps up to ``--max_force``; the force at which the foot has moved 2 cm from its seat is
-what it held (or 30 degrees of rotation: the foot rolled off). For a ladder at angle theta, tension pulls the foot away from the ladder plane,
+what it held (or 30 degrees of rotation: the foot rolled off). For a ladder at angle theta, tension pulls
+the foot away from the ladder plane,
 n = (-sin theta, 0, cos theta) (the leg pulling the body in), and shear pushes it down along the ladder,
 -d = (-cos theta, 0, -sin theta) (the leg carrying weight). Each test direction is also tilted over a fan
 (default -60..+60 deg in the x-z plane) and the worst direction counts: the paper asks for "passively stable
@@ -71,19 +72,36 @@ def _model(foot: str) -> mujoco.MjModel:
     spec.option.gravity = [0, 0, 0]
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
     spec.option.impratio = 10
-    spec.worldbody.add_geom(name="rung", type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[0.025, 0.3, 0],
-                            quat=[math.sqrt(0.5), -math.sqrt(0.5), 0, 0], contype=TERRAIN_CONTYPE,
-                            conaffinity=TERRAIN_CONAFFINITY, friction=[1.0, 0.005, 0.0001])
+    spec.worldbody.add_geom(
+        name="rung",
+        type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+        size=[0.025, 0.3, 0],
+        quat=[math.sqrt(0.5), -math.sqrt(0.5), 0, 0],
+        contype=TERRAIN_CONTYPE,
+        conaffinity=TERRAIN_CONAFFINITY,
+        friction=[1.0, 0.005, 0.0001],
+    )
     probe = spec.worldbody.add_body(name="P_FOOT", pos=[0, 0, 0.2])
     probe.add_joint(name="slide_x", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[1, 0, 0])
     probe.add_joint(name="slide_z", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0, 0, 1])
-    probe.add_joint(name="hinge_y", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 1, 0],
-                    stiffness=HOLD_STIFFNESS_NM_PER_RAD, damping=HOLD_DAMPING_NMS_PER_RAD)
-    probe.add_geom(name="probe_mass", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.05, 0, 0], mass=1.0,
-                   contype=0, conaffinity=0)
+    probe.add_joint(
+        name="hinge_y",
+        type=mujoco.mjtJoint.mjJNT_HINGE,
+        axis=[0, 1, 0],
+        stiffness=HOLD_STIFFNESS_NM_PER_RAD,
+        damping=HOLD_DAMPING_NMS_PER_RAD,
+    )
+    probe.add_geom(
+        name="probe_mass", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[0.05, 0, 0], mass=1.0, contype=0, conaffinity=0
+    )
     if foot == "ball":
-        probe.add_geom(name="P_foot", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[BALL_FOOT_RADIUS_M, 0, 0],
-                       density=0, friction=[1.0, 0.005, 0.0001])
+        probe.add_geom(
+            name="P_foot",
+            type=mujoco.mjtGeom.mjGEOM_SPHERE,
+            size=[BALL_FOOT_RADIUS_M, 0, 0],
+            density=0,
+            friction=[1.0, 0.005, 0.0001],
+        )
     else:
         if foot not in HOOK_VARIANTS:
             raise ValueError(f"unknown foot {foot!r}; choose 'ball' or one of {sorted(HOOK_VARIANTS)}")
@@ -114,17 +132,29 @@ def _seat(foot: str, radius: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return pos, np.tile(u, (n, 1))
 
 
-def screen(foot: str, radii=(0.020, 0.025, 0.030, 0.035), thetas=(70.0, 80.0, 90.0), tests=("tension", "shear"),
-           max_force_n: float = DEFAULT_MAX_FORCE_N, ramp_s: float = 1.5, settle_s: float = 0.3,
-           device: str = "cpu", pull_offsets_deg=DEFAULT_PULL_OFFSETS_DEG) -> ScreenResult:
+def screen(
+    foot: str,
+    radii=(0.020, 0.025, 0.030, 0.035),
+    thetas=(70.0, 80.0, 90.0),
+    tests=("tension", "shear"),
+    max_force_n: float = DEFAULT_MAX_FORCE_N,
+    ramp_s: float = 1.5,
+    settle_s: float = 0.3,
+    device: str = "cpu",
+    pull_offsets_deg=DEFAULT_PULL_OFFSETS_DEG,
+) -> ScreenResult:
     """``pull_offsets_deg`` tilts each test direction by these angles (in the x-z plane) as extra cases."""
     cases = [(r, t, k, o) for r in radii for t in thetas for k in tests for o in pull_offsets_deg]
     n = len(cases)
     radius = np.array([c[0] for c in cases])
     theta = np.radians([c[1] for c in cases])
     # test direction angle in the x-z plane: tension along the ladder normal, shear down along the ladder
-    ang = np.array([(math.pi / 2 + t if k == "tension" else math.pi + t) + math.radians(o)
-                    for (_, _, k, o), t in zip(cases, theta)])
+    ang = np.array(
+        [
+            (math.pi / 2 + t if k == "tension" else math.pi + t) + math.radians(o)
+            for (_, _, k, o), t in zip(cases, theta)
+        ]
+    )
     direction = np.stack([np.cos(ang), np.sin(ang)], -1)
     mjm = _model(foot)
     with wp.ScopedDevice(device):
@@ -154,13 +184,15 @@ def screen(foot: str, radii=(0.020, 0.025, 0.030, 0.035), thetas=(70.0, 80.0, 90
             if i == settle_steps - 1:
                 seated = qpos.clone()
             elif seated is not None:
-                moved = ((qpos[:, :2] - seated[:, :2]).norm(dim=-1) > FAIL_DISPLACEMENT_M) | \
-                    ((qpos[:, 2] - seated[:, 2]).abs() > FAIL_ROTATION_RAD)
+                moved = ((qpos[:, :2] - seated[:, :2]).norm(dim=-1) > FAIL_DISPLACEMENT_M) | (
+                    (qpos[:, 2] - seated[:, 2]).abs() > FAIL_ROTATION_RAD
+                )
                 new = moved & ~failed
                 held[new] = f
                 failed |= moved
-    return ScreenResult(foot, radius, np.degrees(theta), np.array([c[2] for c in cases]), held.numpy(),
-                        np.array([c[3] for c in cases]))
+    return ScreenResult(
+        foot, radius, np.degrees(theta), np.array([c[2] for c in cases]), held.numpy(), np.array([c[3] for c in cases])
+    )
 
 
 def summary(res: ScreenResult, radius_m: float, test: str) -> float:
@@ -182,9 +214,14 @@ def table(results: list[ScreenResult], required_n: float | None = None) -> str:
     """``required_n``: mark each tension figure + (grips) or - (does not)."""
     radii = sorted(set(results[0].radius_m.round(4)))
     offsets = ", ".join(f"{o:+.0f}" for o in sorted(set(results[0].offset_deg)))
-    lines = ["held force (N): worst of pull directions tilted by " + offsets + " deg, mean over ladder angles "
-             + ", ".join(f"{t:.0f}" for t in sorted(set(results[0].theta_deg.round()))) + " deg; tension / shear",
-             f"{'foot':<12}" + "".join(f"  r={100 * r:.1f}cm T/S    " for r in radii)]
+    lines = [
+        "held force (N): worst of pull directions tilted by "
+        + offsets
+        + " deg, mean over ladder angles "
+        + ", ".join(f"{t:.0f}" for t in sorted(set(results[0].theta_deg.round())))
+        + " deg; tension / shear",
+        f"{'foot':<12}" + "".join(f"  r={100 * r:.1f}cm T/S    " for r in radii),
+    ]
     for res in results:
         row = f"{res.foot:<12}"
         for r in radii:
@@ -226,13 +263,20 @@ def main(argv=None) -> list[ScreenResult]:
     p.add_argument("--out", default="hook_screen.png")
     p.add_argument("--max_force", type=float, default=DEFAULT_MAX_FORCE_N)
     p.add_argument("--device", default="cpu")
-    p.add_argument("--pull_offsets", type=float, nargs="*", default=list(DEFAULT_PULL_OFFSETS_DEG),
-                   help="tilts (deg) of the test directions: a fan for passive stability over angles")
+    p.add_argument(
+        "--pull_offsets",
+        type=float,
+        nargs="*",
+        default=list(DEFAULT_PULL_OFFSETS_DEG),
+        help="tilts (deg) of the test directions: a fan for passive stability over angles",
+    )
     a = p.parse_args(argv)
     results = []
     for i, foot in enumerate(a.feet):
-        print(f"screening {foot} ({i + 1}/{len(a.feet)}){'; the first compiles warp kernels' if i == 0 else ''}",
-              flush=True)
+        print(
+            f"screening {foot} ({i + 1}/{len(a.feet)}){'; the first compiles warp kernels' if i == 0 else ''}",
+            flush=True,
+        )
         results.append(screen(foot, max_force_n=a.max_force, device=a.device, pull_offsets_deg=tuple(a.pull_offsets)))
     required = required_tension_n()
     print(table(results, required))

@@ -55,7 +55,7 @@ class SagittalLegIK:
         d_min = (self.l1 - self.l2).abs() + margin_m
         d_c = torch.minimum(torch.maximum(d, d_min), d_max)
         # |foot - hfe|^2 = l1^2 + l2^2 + 2 l1 l2 cos(kfe - (alpha - beta))
-        c = ((d_c ** 2 - self.l1 ** 2 - self.l2 ** 2) / (2 * self.l1 * self.l2)).clamp(-1.0, 1.0)
+        c = ((d_c**2 - self.l1**2 - self.l2**2) / (2 * self.l1 * self.l2)).clamp(-1.0, 1.0)
         kfe = (self.alpha - self.beta) + self.knee_sign * torch.acos(c)
         foot_t = self.thigh + self._rot(self.shank.expand_as(rel), kfe)  # foot in the thigh frame (hfe = 0)
         angle = lambda v: torch.atan2(v[..., 0], v[..., 1])

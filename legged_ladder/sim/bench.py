@@ -7,7 +7,8 @@
 The robot stands on flat ground and receives random joint targets around the standing pose each policy
 step (uniform +-``--target_noise`` rad), as a policy's actions would. ``--hooks_on_rungs`` instead hangs
 the hook robot with all four hooks seated on two round 2.5 cm rungs (the densest climbing contact) and
-reports the contact demand per world (broadphase pairs, contacts, constraint rows) against the env's pool. Figures are taken after a warm-up
+reports the contact demand per world (broadphase pairs, contacts, constraint rows) against the env's pool.
+Figures are taken after a warm-up
 that compiles the kernels and records the graphs. One policy step = ``decimation`` physics steps.
 """
 
@@ -32,8 +33,9 @@ def standing_qpos(mjm) -> torch.Tensor:
     return qpos
 
 
-def run(num_envs: int, device: str | None, steps: int, warmup: int, foot: str, target_noise: float,
-        use_graph: bool = True) -> dict:
+def run(
+    num_envs: int, device: str | None, steps: int, warmup: int, foot: str, target_noise: float, use_graph: bool = True
+) -> dict:
     sim = Simulator(build_model(foot), SimConfig(num_envs=num_envs, device=device, use_graph=use_graph))
     qpos0 = standing_qpos(sim.mjm).to(sim.device)
     q_default = qpos0[7:]
@@ -57,11 +59,18 @@ def run(num_envs: int, device: str | None, steps: int, warmup: int, foot: str, t
     elapsed = time.perf_counter() - t0
     policy_sps = steps * num_envs / elapsed
     return {
-        "device": str(sim.device), "gpu": torch.cuda.get_device_name(sim.device) if sim.device.type == "cuda" else None,
-        "num_envs": num_envs, "foot": foot, "decimation": sim.decimation, "graph": use_graph,
-        "policy_steps_per_s": round(policy_sps), "physics_steps_per_s": round(policy_sps * sim.decimation),
-        "realtime_factor": round(policy_sps * sim.dt), "bad_world_steps": int(sim.total_bad),
-        "solver_warnings": int(sim.total_solver_warnings), "mean_base_height_m": float(sim.qpos[:, 2].mean()),
+        "device": str(sim.device),
+        "gpu": torch.cuda.get_device_name(sim.device) if sim.device.type == "cuda" else None,
+        "num_envs": num_envs,
+        "foot": foot,
+        "decimation": sim.decimation,
+        "graph": use_graph,
+        "policy_steps_per_s": round(policy_sps),
+        "physics_steps_per_s": round(policy_sps * sim.decimation),
+        "realtime_factor": round(policy_sps * sim.dt),
+        "bad_world_steps": int(sim.total_bad),
+        "solver_warnings": int(sim.total_solver_warnings),
+        "mean_base_height_m": float(sim.qpos[:, 2].mean()),
         "last_step_bad": int(health.bad.sum()),
     }
 
@@ -88,9 +97,15 @@ def hooks_on_rungs_model(press_m: float = 0.0005, foot: str = "hook"):
             rot = d.xmat[body].reshape(3, 3)
             pocket = d.xpos[body] + rot @ p.pocket_centre_m
             seats.append(pocket + rot[:, 2] * (p.opening_radius_m - 0.025 + press_m))
-        spec.worldbody.add_geom(name=f"rung_{pair[0]}", type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[0.025, 0.5, 0],
-                                pos=np.mean(seats, 0), quat=[np.sqrt(0.5), np.sqrt(0.5), 0, 0],
-                                contype=anymal_d.TERRAIN_CONTYPE, conaffinity=anymal_d.TERRAIN_CONAFFINITY)
+        spec.worldbody.add_geom(
+            name=f"rung_{pair[0]}",
+            type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+            size=[0.025, 0.5, 0],
+            pos=np.mean(seats, 0),
+            quat=[np.sqrt(0.5), np.sqrt(0.5), 0, 0],
+            contype=anymal_d.TERRAIN_CONTYPE,
+            conaffinity=anymal_d.TERRAIN_CONAFFINITY,
+        )
     return spec.compile(), torch.as_tensor(d.qpos.copy(), dtype=torch.float32)
 
 
@@ -111,10 +126,17 @@ def contact_demand(num_envs: int, device: str | None, steps: int, nconmax: int, 
         peak["pairs"] = max(peak["pairs"], int(sim.data.ncollision.numpy()[0]) / num_envs)
         peak["contacts"] = max(peak["contacts"], int(sim.nacon[0]) / num_envs)
         peak["rows"] = max(peak["rows"], int(wp.to_torch(sim.data.nefc).max()))
-    return {"device": str(sim.device), "num_envs": num_envs, "nconmax": nconmax, "njmax": njmax,
-            "max_pairs_per_world": peak["pairs"], "max_contacts_per_world": peak["contacts"],
-            "max_constraint_rows": peak["rows"], "lost_state_world_steps": lost,
-            "base_height_m": float(sim.qpos[:, 2].mean())}
+    return {
+        "device": str(sim.device),
+        "num_envs": num_envs,
+        "nconmax": nconmax,
+        "njmax": njmax,
+        "max_pairs_per_world": peak["pairs"],
+        "max_contacts_per_world": peak["contacts"],
+        "max_constraint_rows": peak["rows"],
+        "lost_state_world_steps": lost,
+        "base_height_m": float(sim.qpos[:, 2].mean()),
+    }
 
 
 def main(argv=None) -> None:
@@ -126,8 +148,11 @@ def main(argv=None) -> None:
     p.add_argument("--foot", default="ball")
     p.add_argument("--target_noise", type=float, default=0.1, help="rad, uniform around the standing pose")
     p.add_argument("--no_graph", action="store_true", help="launch kernels one by one (for comparison)")
-    p.add_argument("--hooks_on_rungs", action="store_true",
-                   help="contact demand per world with four hooks seated on rungs, against the env's pool")
+    p.add_argument(
+        "--hooks_on_rungs",
+        action="store_true",
+        help="contact demand per world with four hooks seated on rungs, against the env's pool",
+    )
     a = p.parse_args(argv)
     if a.hooks_on_rungs:
         from legged_ladder.envs.base_config import SimSection

@@ -8,8 +8,8 @@ given states, carries per-world model parameters and reports worlds whose state 
 from __future__ import annotations
 
 import re
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Callable, Sequence
 
 import mujoco
 import mujoco_warp as mjw
@@ -20,13 +20,18 @@ import warp as wp
 from legged_ladder.actuators import ActuatorModel, PDActuator
 from legged_ladder.utils.math import quat_to_mat
 
-
 # Overflows that lose constraints or contacts: the world's state is wrong and must be reset.
 # ITERATIONS / LS_ITERATIONS only say that the solver stopped early; they are counted, not acted on.
 LOST_STATE_OVERFLOWS = int(
-    mjw.OverflowType.NEFC | mjw.OverflowType.NJMAX_NNZ | mjw.OverflowType.BROADPHASE
-    | mjw.OverflowType.NARROWPHASE | mjw.OverflowType.CCD | mjw.OverflowType.HFIELD
-    | mjw.OverflowType.NVMAX | mjw.OverflowType.EPA_HORIZON)
+    mjw.OverflowType.NEFC
+    | mjw.OverflowType.NJMAX_NNZ
+    | mjw.OverflowType.BROADPHASE
+    | mjw.OverflowType.NARROWPHASE
+    | mjw.OverflowType.CCD
+    | mjw.OverflowType.HFIELD
+    | mjw.OverflowType.NVMAX
+    | mjw.OverflowType.EPA_HORIZON
+)
 SOLVER_OVERFLOWS = int(mjw.OverflowType.ITERATIONS | mjw.OverflowType.LS_ITERATIONS)
 
 # Fields that set_const recomputes from a batched input must be batched too, or every world writes
@@ -52,8 +57,7 @@ def resolve_device(device: str | None) -> str:
         raise ValueError(f"unknown device {device!r}; use 'cpu', 'cuda', 'cuda:N' or 'auto'")
     index = int(match.group(1) or 0)
     if index >= n_cuda:
-        raise ValueError(f"device {device!r} requested but {n_cuda} CUDA device(s) are available; "
-                         "use 'cpu' or 'auto'")
+        raise ValueError(f"device {device!r} requested but {n_cuda} CUDA device(s) are available; use 'cpu' or 'auto'")
     return f"cuda:{index}"
 
 
@@ -79,8 +83,15 @@ class Health:
 
 
 @wp.kernel
-def _write_state_kernel(mask: wp.array[bool], qpos_in: wp.array2d[float], qvel_in: wp.array2d[float],
-                        nq: int, nv: int, qpos: wp.array2d[float], qvel: wp.array2d[float]):
+def _write_state_kernel(
+    mask: wp.array[bool],
+    qpos_in: wp.array2d[float],
+    qvel_in: wp.array2d[float],
+    nq: int,
+    nv: int,
+    qpos: wp.array2d[float],
+    qvel: wp.array2d[float],
+):
     w = wp.tid()
     if mask[w]:
         for i in range(nq):
@@ -97,9 +108,13 @@ class Simulator:
     warp kernels) run after each physics substep inside the graph, e.g. to record IMU samples at 400 Hz.
     """
 
-    def __init__(self, mjm: mujoco.MjModel, cfg: SimConfig | None = None,
-                 actuator: ActuatorModel | None = None,
-                 substep_hooks: Sequence[Callable[["Simulator", int], None]] = ()):
+    def __init__(
+        self,
+        mjm: mujoco.MjModel,
+        cfg: SimConfig | None = None,
+        actuator: ActuatorModel | None = None,
+        substep_hooks: Sequence[Callable[[Simulator, int], None]] = (),
+    ):
         cfg = cfg or SimConfig()
         if int(cfg.num_envs) < 1:
             raise ValueError(f"num_envs must be >= 1, got {cfg.num_envs}")
@@ -130,8 +145,11 @@ class Simulator:
         if not (np.all(np.diff(mjm.jnt_qposadr[trn]) == 1) and np.all(np.diff(mjm.jnt_dofadr[trn]) == 1)):
             raise ValueError("actuated joints must have contiguous qpos/qvel addresses in actuator order")
 
-        self.wp_q_target = wp.array(np.tile(mjm.qpos0[self.joint_qadr:self.joint_qadr + self.nu],
-                                            (self.num_envs, 1)), dtype=float, device=self.wp_device)
+        self.wp_q_target = wp.array(
+            np.tile(mjm.qpos0[self.joint_qadr : self.joint_qadr + self.nu], (self.num_envs, 1)),
+            dtype=float,
+            device=self.wp_device,
+        )
         self._wp_reset_mask = wp.zeros(self.num_envs, dtype=bool, device=self.wp_device)
         self._wp_reset_qpos = wp.zeros((self.num_envs, self.nq), dtype=float, device=self.wp_device)
         self._wp_reset_qvel = wp.zeros((self.num_envs, self.nv), dtype=float, device=self.wp_device)
@@ -172,8 +190,8 @@ class Simulator:
         self.q_target = t(self.wp_q_target)  # [N, nu] joint position targets (rad)
         self._reset_mask, self._reset_qpos = t(self._wp_reset_mask), t(self._wp_reset_qpos)
         self._reset_qvel = t(self._wp_reset_qvel)
-        self.joint_pos = self.qpos[:, self.joint_qadr:self.joint_qadr + self.nu]
-        self.joint_vel = self.qvel[:, self.joint_vadr:self.joint_vadr + self.nu]
+        self.joint_pos = self.qpos[:, self.joint_qadr : self.joint_qadr + self.nu]
+        self.joint_vel = self.qvel[:, self.joint_vadr : self.joint_vadr + self.nu]
 
     def sensor(self, name: str) -> torch.Tensor:
         """Zero-copy [N, dim] view of one named sensor's slice of sensordata."""
@@ -182,7 +200,7 @@ class Simulator:
             names = [self.mjm.sensor(i).name for i in range(self.mjm.nsensor)]
             raise KeyError(f"unknown sensor {name!r}; the model has {names}")
         adr, dim = int(self.mjm.sensor_adr[sid]), int(self.mjm.sensor_dim[sid])
-        return self.sensordata[:, adr:adr + dim]
+        return self.sensordata[:, adr : adr + dim]
 
     def body_id(self, name: str) -> int:
         bid = mujoco.mj_name2id(self.mjm, mujoco.mjtObj.mjOBJ_BODY, name)
@@ -203,8 +221,10 @@ class Simulator:
         After editing body_mass/inertia, geom_size or other set_const inputs, call ``set_const()``.
         """
         if name not in self.batched_fields:
-            raise ValueError(f"model field {name!r} is not per-world; add it to SimConfig.batched_fields "
-                             f"(now {list(self.batched_fields)})")
+            raise ValueError(
+                f"model field {name!r} is not per-world; add it to SimConfig.batched_fields "
+                f"(now {list(self.batched_fields)})"
+            )
         return wp.to_torch(getattr(self.model, name))
 
     def sync_static_geoms(self, env_ids: torch.Tensor, geom_ids: torch.Tensor) -> None:
@@ -233,9 +253,13 @@ class Simulator:
     def _reset_worlds(self) -> None:
         m, d = self.model, self.data
         mjw.reset_data(m, d, reset=self._wp_reset_mask)
-        wp.launch(_write_state_kernel, dim=self.num_envs,
-                  inputs=[self._wp_reset_mask, self._wp_reset_qpos, self._wp_reset_qvel, self.nq, self.nv],
-                  outputs=[d.qpos, d.qvel], device=self.wp_device)
+        wp.launch(
+            _write_state_kernel,
+            dim=self.num_envs,
+            inputs=[self._wp_reset_mask, self._wp_reset_qpos, self._wp_reset_qvel, self.nq, self.nv],
+            outputs=[d.qpos, d.qvel],
+            device=self.wp_device,
+        )
         self.actuator.reset(self, self._wp_reset_mask)
         mjw.forward(m, d)  # derived quantities (poses, sensors, contacts) of the new states
 
@@ -291,8 +315,11 @@ class Simulator:
         qpos = torch.as_tensor(qpos, dtype=torch.float32, device=self.device)
         if qpos.shape[-1] != self.nq:
             raise ValueError(f"qpos must have {self.nq} columns, got shape {tuple(qpos.shape)}")
-        qvel = (torch.zeros(self.nv, device=self.device) if qvel is None
-                else torch.as_tensor(qvel, dtype=torch.float32, device=self.device))
+        qvel = (
+            torch.zeros(self.nv, device=self.device)
+            if qvel is None
+            else torch.as_tensor(qvel, dtype=torch.float32, device=self.device)
+        )
         if qvel.shape[-1] != self.nv:
             raise ValueError(f"qvel must have {self.nv} columns, got shape {tuple(qvel.shape)}")
         self._reset_mask.zero_()

@@ -9,8 +9,16 @@ TYPES = ("rough", "ladder")
 
 
 class TerrainCurriculum:
-    def __init__(self, num_envs: int, num_levels: int, ladder_fraction: float, initial_max_level: int,
-                 enabled: bool, device, gen: torch.Generator):
+    def __init__(
+        self,
+        num_envs: int,
+        num_levels: int,
+        ladder_fraction: float,
+        initial_max_level: int,
+        enabled: bool,
+        device,
+        gen: torch.Generator,
+    ):
         if num_levels < 1:
             raise ValueError(f"num_levels must be >= 1, got {num_levels}")
         if not 0.0 <= ladder_fraction <= 1.0:

@@ -65,18 +65,29 @@ class TerrainGenerator:
     def add_geoms(self, spec: mujoco.MjSpec) -> None:
         self._rough_names = add_rough_geoms(spec, self.cfg, self._rng)
         lad = self.cfg.ladder
-        self._ladder_names = add_ladder_geoms(spec, lad.max_rungs, self.cfg.friction,
-                                              lad.riser_rungs if lad.has_risers else 0) if self.has_ladders else None
+        self._ladder_names = (
+            add_ladder_geoms(spec, lad.max_rungs, self.cfg.friction, lad.riser_rungs if lad.has_risers else 0)
+            if self.has_ladders
+            else None
+        )
 
     def bind(self, sim, gen: torch.Generator) -> None:
         self.sim, self.gen, dev = sim, gen, sim.device
         self.rough = RoughTerrain(self.cfg, sim, self._rough_names, gen)
         self.ladder = LadderTerrain(sim, self._ladder_names, self.cfg.ladder.max_rungs) if self.has_ladders else None
-        self.curriculum = TerrainCurriculum(self.num_envs, self.cfg.num_levels, self.cfg.ladder_fraction,
-                                            self.cfg.initial_max_level, self.cfg.curriculum, dev, gen)
+        self.curriculum = TerrainCurriculum(
+            self.num_envs,
+            self.cfg.num_levels,
+            self.cfg.ladder_fraction,
+            self.cfg.initial_max_level,
+            self.cfg.curriculum,
+            dev,
+            gen,
+        )
         self.flat = self.rough.flat  # delta_f: flat ground (rough-type worlds without boxes)
-        self.geom_ids = self.rough.geom_ids if self.ladder is None else torch.cat([self.rough.geom_ids,
-                                                                                   self.ladder.all_ids])
+        self.geom_ids = (
+            self.rough.geom_ids if self.ladder is None else torch.cat([self.rough.geom_ids, self.ladder.all_ids])
+        )
 
     @property
     def is_ladder(self) -> torch.Tensor:
@@ -94,14 +105,14 @@ class TerrainGenerator:
         angle = self._rand(m) * 2 * math.pi
         lo, hi = goal_distance_m
         dist = lo + (hi - lo) * self._rand(m)
-        goal = torch.stack([dist * torch.cos(angle), dist * torch.sin(angle),
-                            torch.full_like(dist, goal_base_height_m)], -1)
+        goal = torch.stack(
+            [dist * torch.cos(angle), dist * torch.sin(angle), torch.full_like(dist, goal_base_height_m)], -1
+        )
         goal_yaw = (self._rand(m) * 2 - 1) * math.pi
         spawn_yaw = (self._rand(m) * 2 - 1) * math.pi
         rough_ids = env_ids[~ladder]
         if len(rough_ids):
-            self.rough.sample(rough_ids, goal[~ladder, :2], progress[~ladder],
-                              flat_fraction=cfg.flat_fraction)
+            self.rough.sample(rough_ids, goal[~ladder, :2], progress[~ladder], flat_fraction=cfg.flat_fraction)
         if self.has_ladders:
             lad_ids = env_ids[ladder]
             self.ladder.park(env_ids[~ladder])
@@ -129,8 +140,15 @@ class TerrainGenerator:
             raise ValueError(f"fixed ladders: need one per world ({self.num_envs}), got {batch.length_m.shape[0]}")
         self.fixed_ladders = batch
 
-    def end_episodes(self, env_ids: torch.Tensor, reached: torch.Tensor, final_dist: torch.Tensor,
-                     start_dist: torch.Tensor, height_gained: torch.Tensor, scored: torch.Tensor) -> None:
+    def end_episodes(
+        self,
+        env_ids: torch.Tensor,
+        reached: torch.Tensor,
+        final_dist: torch.Tensor,
+        start_dist: torch.Tensor,
+        height_gained: torch.Tensor,
+        scored: torch.Tensor,
+    ) -> None:
         """Curriculum update for finished episodes; those with ``scored`` False keep their level.
         Rough worlds: promoted on the goal, demoted when they end farther than failure_distance_fraction
         of the start distance. Ladder worlds: promoted on the goal or on climbing

@@ -19,8 +19,9 @@ RAY_ORIGIN_Z_M = 10.0  # above every terrain piece (ladders top out near 3 m)
 
 
 class HeightScanner:
-    def __init__(self, sim, length_m: float = 2.0, width_m: float = 1.0, resolution_m: float = 0.1,
-                 use_bvh: bool = True):
+    def __init__(
+        self, sim, length_m: float = 2.0, width_m: float = 1.0, resolution_m: float = 0.1, use_bvh: bool = True
+    ):
         self.sim = sim
         nx, ny = int(round(length_m / resolution_m)) + 1, int(round(width_m / resolution_m)) + 1
         xs = torch.linspace(-length_m / 2, length_m / 2, nx)
@@ -45,8 +46,15 @@ class HeightScanner:
         if use_bvh:
             with wp.ScopedDevice(dev):
                 self._rc = mjw.create_render_context(
-                    sim.mjm, nworld=n, cam_res=(1, 1), render_rgb=False, render_depth=False, use_textures=False,
-                    enabled_geom_groups=[TERRAIN_GROUP], cam_active=[])
+                    sim.mjm,
+                    nworld=n,
+                    cam_res=(1, 1),
+                    render_rgb=False,
+                    render_depth=False,
+                    use_textures=False,
+                    enabled_geom_groups=[TERRAIN_GROUP],
+                    cam_active=[],
+                )
 
     def scan(self, base_pos: torch.Tensor, base_yaw: torch.Tensor) -> torch.Tensor:
         """Terrain height (m, world z) under each grid point, [num_envs, num_rays]; -inf-free (a miss
@@ -59,8 +67,17 @@ class HeightScanner:
         with wp.ScopedDevice(self.sim.wp_device):
             if self._rc is not None:
                 mjw.refit_bvh(self.sim.model, self.sim.data, self._rc)  # terrain geoms move on resets
-            mjw.rays(self.sim.model, self.sim.data, self._pnt, self._vec, self._group, True, self._exclude,
-                     self._dist, self._geomid, self._normal, rc=self._rc)
+            mjw.rays(
+                self.sim.model,
+                self.sim.data,
+                self._pnt,
+                self._vec,
+                self._group,
+                True,
+                self._exclude,
+                self._dist,
+                self._geomid,
+                self._normal,
+                rc=self._rc,
+            )
         return torch.where(self.dist >= 0, RAY_ORIGIN_Z_M - self.dist, torch.zeros_like(self.dist))
-
-

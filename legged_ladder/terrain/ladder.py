@@ -26,6 +26,7 @@ import torch
 
 from legged_ladder.robots.anymal_d import TERRAIN_CONAFFINITY, TERRAIN_CONTYPE, TERRAIN_GROUP
 from legged_ladder.utils.math import quat_from_yaw_pitch
+
 PARKED_Z_M = -20.0
 RAIL_HALF_WIDTH_M, RAIL_HALF_DEPTH_M = 0.015, 0.03
 RAIL_HALF_LENGTH_M = 1.6  # rails are fixed 3.2 m boxes: a shorter ladder's rails run on below ground
@@ -137,46 +138,69 @@ class LadderRanges:
         if not (0.0 < min(self.theta_deg) and max(self.theta_deg) <= 90.0):
             raise ValueError(f"ladder.theta_deg={self.theta_deg} must lie in (0, 90]")
         if min(self.length_m) <= max(self.spacing_m):
-            raise ValueError(f"ladder.length_m={self.length_m} must exceed the largest spacing "
-                             f"{max(self.spacing_m)} (a ladder needs a rung)")
+            raise ValueError(
+                f"ladder.length_m={self.length_m} must exceed the largest spacing "
+                f"{max(self.spacing_m)} (a ladder needs a rung)"
+            )
         if not self.spacing_m[0] <= self.spacing_easy_max_m <= self.spacing_m[1]:
-            raise ValueError(f"ladder.spacing_easy_max_m={self.spacing_easy_max_m} must lie in spacing_m="
-                             f"{self.spacing_m}")
+            raise ValueError(
+                f"ladder.spacing_easy_max_m={self.spacing_easy_max_m} must lie in spacing_m={self.spacing_m}"
+            )
         if min(self.spacing_m) <= 2 * max(self.rung_major_m[1], self.rung_minor_m):
             raise ValueError(f"ladder.spacing_m={self.spacing_m} must exceed the rung diameter")
         if self.risers_until_progress < 0 or not 0 <= self.riser_rungs < self.max_rungs:
-            raise ValueError(f"ladder.risers_until_progress={self.risers_until_progress} must be >= 0 and "
-                             f"riser_rungs={self.riser_rungs} in [0, max_rungs={self.max_rungs})")
+            raise ValueError(
+                f"ladder.risers_until_progress={self.risers_until_progress} must be >= 0 and "
+                f"riser_rungs={self.riser_rungs} in [0, max_rungs={self.max_rungs})"
+            )
 
     @property
     def has_risers(self) -> bool:
         return self.risers_until_progress > 0 and self.riser_rungs > 0
 
 
-def add_ladder_geoms(spec: mujoco.MjSpec, max_rungs: int, friction: float = 1.0,
-                     riser_rungs: int = 0) -> dict[str, list[str]]:
+def add_ladder_geoms(
+    spec: mujoco.MjSpec, max_rungs: int, friction: float = 1.0, riser_rungs: int = 0
+) -> dict[str, list[str]]:
     """Adds the parked ladder geoms (rung stadium parts, rails, platform, ``riser_rungs`` riser boards);
     returns their names by role."""
-    kw = dict(contype=TERRAIN_CONTYPE, conaffinity=TERRAIN_CONAFFINITY, group=TERRAIN_GROUP,
-              friction=[friction, 0.005, 0.0001], pos=[0, 0, PARKED_Z_M])
+    kw = dict(
+        contype=TERRAIN_CONTYPE,
+        conaffinity=TERRAIN_CONAFFINITY,
+        group=TERRAIN_GROUP,
+        friction=[friction, 0.005, 0.0001],
+        pos=[0, 0, PARKED_Z_M],
+    )
     wood, steel = [0.6, 0.45, 0.3, 1], [0.7, 0.7, 0.75, 1]
     names = {"rung_cyl_a": [], "rung_cyl_b": [], "rung_box": [], "rail": [], "platform": [], "riser": []}
     for i in range(max_rungs):
         for part in ("a", "b"):
             name = f"ladder_rung{i}_cyl_{part}"
-            spec.worldbody.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[0.025, 0.5, 0],
-                                    quat=list(_CYL_QUAT_Y), rgba=steel, **kw)
+            spec.worldbody.add_geom(
+                name=name,
+                type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+                size=[0.025, 0.5, 0],
+                quat=list(_CYL_QUAT_Y),
+                rgba=steel,
+                **kw,
+            )
             names[f"rung_cyl_{part}"].append(name)
         name = f"ladder_rung{i}_box"
         spec.worldbody.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.01, 0.5, 0.025], rgba=steel, **kw)
         names["rung_box"].append(name)
     for side in ("left", "right"):
         name = f"ladder_rail_{side}"
-        spec.worldbody.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_BOX,
-                                size=[RAIL_HALF_LENGTH_M, RAIL_HALF_WIDTH_M, RAIL_HALF_DEPTH_M], rgba=steel, **kw)
+        spec.worldbody.add_geom(
+            name=name,
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=[RAIL_HALF_LENGTH_M, RAIL_HALF_WIDTH_M, RAIL_HALF_DEPTH_M],
+            rgba=steel,
+            **kw,
+        )
         names["rail"].append(name)
-    spec.worldbody.add_geom(name="ladder_platform", type=mujoco.mjtGeom.mjGEOM_BOX, size=list(PLATFORM_HALF_SIZE_M),
-                            rgba=wood, **kw)
+    spec.worldbody.add_geom(
+        name="ladder_platform", type=mujoco.mjtGeom.mjGEOM_BOX, size=list(PLATFORM_HALF_SIZE_M), rgba=wood, **kw
+    )
     names["platform"].append("ladder_platform")
     for i in range(riser_rungs):
         name = f"ladder_riser{i}"
@@ -208,7 +232,7 @@ class LadderBatch:
     def num_rungs(self) -> torch.Tensor:
         return num_rungs(self.length_m, self.spacing_m)
 
-    def take(self, idx: torch.Tensor) -> "LadderBatch":
+    def take(self, idx: torch.Tensor) -> LadderBatch:
         """The ladders at ``idx``."""
         return LadderBatch(**{k: getattr(self, k)[idx] for k in LadderBatch.__dataclass_fields__})
 
@@ -254,18 +278,25 @@ def sample_ladders(ranges: LadderRanges, progress: torch.Tensor, gen: torch.Gene
     else:
         risers = torch.zeros(m, dtype=torch.bool, device=dev)
     return LadderBatch(
-        length_m=length, theta_deg=theta, width_m=lerp(ranges.width_m, u()),
-        spacing_m=spacing, rung_major_m=lerp(ranges.rung_major_m, p),
+        length_m=length,
+        theta_deg=theta,
+        width_m=lerp(ranges.width_m, u()),
+        spacing_m=spacing,
+        rung_major_m=lerp(ranges.rung_major_m, p),
         rung_minor_m=torch.full((m,), ranges.rung_minor_m, device=dev),
-        platform_gap_m=gap_lo + (MAX_PLATFORM_GAP_M - gap_lo) * u(), foot_x_m=lerp(ranges.foot_x_m, u()),
-        risers=risers)
+        platform_gap_m=gap_lo + (MAX_PLATFORM_GAP_M - gap_lo) * u(),
+        foot_x_m=lerp(ranges.foot_x_m, u()),
+        risers=risers,
+    )
 
 
 def stack_params(params: list[LadderParams], device) -> LadderBatch:
     """A LadderBatch from explicit (validated) LadderParams, e.g. for evaluation grids and tests."""
     t = lambda name: torch.tensor([getattr(p, name) for p in params], dtype=torch.float32, device=device)
-    return LadderBatch(**{name: t(name) for name in LadderBatch.__dataclass_fields__ if name != "risers"},
-                       risers=torch.tensor([p.risers for p in params], dtype=torch.bool, device=device))
+    return LadderBatch(
+        **{name: t(name) for name in LadderBatch.__dataclass_fields__ if name != "risers"},
+        risers=torch.tensor([p.risers for p in params], dtype=torch.bool, device=device),
+    )
 
 
 class LadderTerrain:
@@ -343,7 +374,7 @@ class LadderTerrain:
         n = lad.num_rungs[:, None]
         idx = torch.arange(k, device=env_ids.device)[None]
         front = centers[:, :k, 0] - a  # [m, k]
-        nxt = centers[:, 1:k + 1, 0] - a
+        nxt = centers[:, 1 : k + 1, 0] - a
         plat_edge = (lad.top()[:, 0] + lad.platform_gap_m)[:, None]
         back = torch.where(idx + 1 >= n, plat_edge.expand(m, k), nxt)
         top = centers[:, :k, 2] + b
@@ -361,8 +392,17 @@ class LadderTerrain:
         """The paper's ladder state s_l: [present, L_theta (rad), L_width, L_radius, L_space, n_rungs]
         (zeros without a ladder); L_radius is the rung's horizontal semi-axis (its radius for cylinders)."""
         p, on = self.params, self.present.float()
-        return torch.stack([on, torch.deg2rad(p.theta_deg) * on, p.width_m * on, p.rung_major_m * on,
-                            p.spacing_m * on, p.num_rungs.clamp(min=0).float() * on], -1)
+        return torch.stack(
+            [
+                on,
+                torch.deg2rad(p.theta_deg) * on,
+                p.width_m * on,
+                p.rung_major_m * on,
+                p.spacing_m * on,
+                p.num_rungs.clamp(min=0).float() * on,
+            ],
+            -1,
+        )
 
     def tread_edges(self, env_ids: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """The staircase of riser ladders ``env_ids``: the near edge x of each tread [m, max_rungs] (the
@@ -371,7 +411,9 @@ class LadderTerrain:
         sub = p.take(env_ids)
         centres = sub.rung_centers(r)
         used = torch.arange(r, device=env_ids.device)[None] < sub.num_rungs[:, None]
-        front = torch.where(used, centres[..., 0] - sub.rung_major_m[:, None], torch.full_like(centres[..., 0], math.inf))
+        front = torch.where(
+            used, centres[..., 0] - sub.rung_major_m[:, None], torch.full_like(centres[..., 0], math.inf)
+        )
         return front, centres[..., 2] + sub.rung_minor_m[:, None], sub.top()[:, 0] + sub.platform_gap_m
 
     def staircase_height(self, env_ids: torch.Tensor, x: torch.Tensor, edges=None) -> torch.Tensor:

@@ -30,18 +30,34 @@ def _draw_ladder(ax, lad, i: int) -> None:
     ax.plot([foot[0], top[0]], [foot[2], top[2]], color="0.6", lw=2, zorder=1, label="rails")
     a, b = float(lad.rung_major_m[i]), float(lad.rung_minor_m[i])
     for c in lad.rung_centers(12)[i, : int(lad.num_rungs[i])].numpy():
-        ax.add_patch(mpatches.FancyBboxPatch((c[0] - a + b, c[2] - b), 2 * (a - b), 2 * b,
-                                             boxstyle=f"round,pad=0,rounding_size={b}", color="tab:blue", zorder=2))
+        ax.add_patch(
+            mpatches.FancyBboxPatch(
+                (c[0] - a + b, c[2] - b),
+                2 * (a - b),
+                2 * b,
+                boxstyle=f"round,pad=0,rounding_size={b}",
+                color="tab:blue",
+                zorder=2,
+            )
+        )
     plat = lad.platform_top_center()[i].numpy()
     hx = PLATFORM_HALF_SIZE_M[0]
     ax.add_patch(mpatches.Rectangle((plat[0] - hx, 0), 2 * hx, plat[2], color="burlywood", zorder=0))
     gap = float(lad.platform_gap_m[i])
-    ax.annotate(f"gap {100 * gap:.0f} cm", (top[0] + gap / 2, top[2]), (top[0] - 0.9, top[2] + 0.25),
-                fontsize=7, arrowprops={"arrowstyle": "->", "lw": 0.6})
+    ax.annotate(
+        f"gap {100 * gap:.0f} cm",
+        (top[0] + gap / 2, top[2]),
+        (top[0] - 0.9, top[2] + 0.25),
+        fontsize=7,
+        arrowprops={"arrowstyle": "->", "lw": 0.6},
+    )
     ax.axhline(0, color="k", lw=0.8)
-    ax.set_title(f"θ={float(lad.theta_deg[i]):.0f}°, L={float(lad.length_m[i]):.2f} m, "
-                 f"{int(lad.num_rungs[i])} rungs\nspace={100 * float(lad.spacing_m[i]):.1f} cm, "
-                 f"a={100 * a:.1f} cm, b={100 * b:.1f} cm", fontsize=7)
+    ax.set_title(
+        f"θ={float(lad.theta_deg[i]):.0f}°, L={float(lad.length_m[i]):.2f} m, "
+        f"{int(lad.num_rungs[i])} rungs\nspace={100 * float(lad.spacing_m[i]):.1f} cm, "
+        f"a={100 * a:.1f} cm, b={100 * b:.1f} cm",
+        fontsize=7,
+    )
     ax.set_aspect("equal")
     ax.set_xlim(-0.2, 4.2)
     ax.set_ylim(-0.1, 3.4)
@@ -70,8 +86,11 @@ def _draw_rough(ax, cfg, half, slope, layout, i: int, goal) -> None:
     ax.set_ylim(-a - 1, a + 1)
     ax.set_aspect("equal")
     ax.tick_params(labelsize=6)
-    ax.set_title(f"max slope {math.degrees(float(layout['tilt'][i].max())):.0f}°, "
-                 f"max box {100 * float((layout['pos'][i, ~slope, 2] + half[~slope, 2]).max()):.0f} cm", fontsize=7)
+    ax.set_title(
+        f"max slope {math.degrees(float(layout['tilt'][i].max())):.0f}°, "
+        f"max box {100 * float((layout['pos'][i, ~slope, 2] + half[~slope, 2]).max()):.0f} cm",
+        fontsize=7,
+    )
 
 
 def render(out: str, levels=(0.0, 0.33, 0.66, 1.0), seed: int = 0, cfg: TerrainSection | None = None) -> None:

@@ -40,16 +40,30 @@ def add_rough_geoms(spec: mujoco.MjSpec, cfg, rng: np.random.Generator) -> list[
     sizes, slopes = rough_half_sizes(cfg, rng)
     for i, (size, slope) in enumerate(zip(sizes, slopes)):
         name = f"terrain_{'slope' if slope else 'box'}_{i}"
-        spec.worldbody.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_BOX, size=size.tolist(),
-                                pos=[0, 0, PARKED_Z_M], contype=TERRAIN_CONTYPE, group=TERRAIN_GROUP,
-                                conaffinity=TERRAIN_CONAFFINITY, friction=[cfg.friction, 0.005, 0.0001],
-                                rgba=[0.45, 0.4, 0.35, 1] if not slope else [0.4, 0.45, 0.35, 1])
+        spec.worldbody.add_geom(
+            name=name,
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=size.tolist(),
+            pos=[0, 0, PARKED_Z_M],
+            contype=TERRAIN_CONTYPE,
+            group=TERRAIN_GROUP,
+            conaffinity=TERRAIN_CONAFFINITY,
+            friction=[cfg.friction, 0.005, 0.0001],
+            rgba=[0.45, 0.4, 0.35, 1] if not slope else [0.4, 0.45, 0.35, 1],
+        )
         names.append(name)
     return names
 
 
-def sample_rough_layout(cfg, half_sizes: torch.Tensor, is_slope: torch.Tensor, goals_xy: torch.Tensor,
-                        difficulty: torch.Tensor, flat_fraction: float, gen: torch.Generator) -> dict:
+def sample_rough_layout(
+    cfg,
+    half_sizes: torch.Tensor,
+    is_slope: torch.Tensor,
+    goals_xy: torch.Tensor,
+    difficulty: torch.Tensor,
+    flat_fraction: float,
+    gen: torch.Generator,
+) -> dict:
     """Box/slope poses for m worlds: flat with probability ``flat_fraction``, else boxes scattered in
     [-a, a]^2 clear of the spawn point and the goal, top heights and slope angles scaled by ``difficulty``
     in [0, 1]. Returns geom ``pos`` [m, K, 3], ``quat`` [m, K, 4] and the ``rough`` flag [m]."""
@@ -68,14 +82,21 @@ def sample_rough_layout(cfg, half_sizes: torch.Tensor, is_slope: torch.Tensor, g
     top = h_lo + (h_hi - h_lo) * diff * rand(m, k)
     yaw = rand(m, k) * 2 * math.pi
     s_lo, s_hi = cfg.slope_deg
-    tilt = torch.where(is_slope[None], torch.deg2rad(s_lo + (s_hi - s_lo) * diff * rand(m, k)),
-                       torch.zeros(m, k, device=dev))
+    tilt = torch.where(
+        is_slope[None], torch.deg2rad(s_lo + (s_hi - s_lo) * diff * rand(m, k)), torch.zeros(m, k, device=dev)
+    )
     # a slope's top face (half height hz) passes through the ground at its centre and rises to +x
     hz = half_sizes[None, :, 2]
     z = torch.where(is_slope[None], -hz / torch.cos(tilt), top - hz)
     z = torch.where(placed, z, torch.full_like(z, PARKED_Z_M))
-    return {"pos": torch.stack([pick[..., 0], pick[..., 1], z], dim=-1), "quat": quat_from_yaw_pitch(yaw, -tilt),
-            "rough": rough, "tilt": tilt, "yaw": yaw, "placed": placed}
+    return {
+        "pos": torch.stack([pick[..., 0], pick[..., 1], z], dim=-1),
+        "quat": quat_from_yaw_pitch(yaw, -tilt),
+        "rough": rough,
+        "tilt": tilt,
+        "yaw": yaw,
+        "placed": placed,
+    }
 
 
 class RoughTerrain:
@@ -98,16 +119,18 @@ class RoughTerrain:
         self.geom_pos[ids, self.geom_ids[None].expand_as(ids), 2] = PARKED_Z_M
         self.flat[env_ids] = False
 
-    def sample(self, env_ids: torch.Tensor, goals_xy: torch.Tensor, difficulty: torch.Tensor,
-               flat_fraction: float = 0.0) -> None:
+    def sample(
+        self, env_ids: torch.Tensor, goals_xy: torch.Tensor, difficulty: torch.Tensor, flat_fraction: float = 0.0
+    ) -> None:
         """New terrain for ``env_ids``: flat with probability ``flat_fraction``, else boxes and slopes
         scaled by ``difficulty`` in [0, 1] (box height and slope angle); nothing within
         ``clear_radius_m`` of the spawn or the goal."""
         m, k = len(env_ids), len(self.geom_ids)
         if m == 0:
             return
-        layout = sample_rough_layout(self.cfg, self.half_sizes, self.is_slope, goals_xy, difficulty,
-                                     flat_fraction, self.gen)
+        layout = sample_rough_layout(
+            self.cfg, self.half_sizes, self.is_slope, goals_xy, difficulty, flat_fraction, self.gen
+        )
         self.flat[env_ids] = ~layout["rough"]
         ids, gids = env_ids[:, None].expand(m, k), self.geom_ids[None].expand(m, k)
         self.geom_pos[ids, gids] = layout["pos"]

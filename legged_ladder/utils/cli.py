@@ -26,13 +26,22 @@ def add_common_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--run_name", default=None, help="suffix of the run folder")
     p.add_argument("--load_run", default=None, help="run folder name under the experiment (default: latest)")
     p.add_argument("--checkpoint", type=int, default=None, help="iteration of model_<it>.pt (default: latest)")
-    p.add_argument("--algorithm", choices=["default", "ppo"], default="default",
-                   help="ppo: plain PPO with the constraint costs as a reward penalty (teacher tasks use IPO)")
-    p.add_argument("--headless", action="store_true",
-                   help="accepted for legged_gym compatibility; training never opens a viewer")
-    p.add_argument("overrides", nargs="*", metavar="section.key=value",
-                   help="config overrides: env ones as 'rewards.scales.joints=-0.002', train ones as "
-                        "'train.algorithm.learning_rate=3e-4'")
+    p.add_argument(
+        "--algorithm",
+        choices=["default", "ppo"],
+        default="default",
+        help="ppo: plain PPO with the constraint costs as a reward penalty (teacher tasks use IPO)",
+    )
+    p.add_argument(
+        "--headless", action="store_true", help="accepted for legged_gym compatibility; training never opens a viewer"
+    )
+    p.add_argument(
+        "overrides",
+        nargs="*",
+        metavar="section.key=value",
+        help="config overrides: env ones as 'rewards.scales.joints=-0.002', train ones as "
+        "'train.algorithm.learning_rate=3e-4'",
+    )
 
 
 def task_cfgs(args: argparse.Namespace):
@@ -49,6 +58,7 @@ def task_cfgs(args: argparse.Namespace):
     env_cfg, train_cfg = get_cfgs(args.task)
     if getattr(args, "algorithm", "default") == "ppo" and hasattr(env_cfg, "constraints"):
         from legged_ladder.envs.ladder_config import use_ppo_baseline
+
         use_ppo_baseline(env_cfg, train_cfg)
     env_over, train_over = split_overrides(args.overrides)
     apply_overrides(env_cfg, env_over)
@@ -63,7 +73,9 @@ def task_cfgs(args: argparse.Namespace):
 def split_overrides(overrides: list[str]) -> tuple[list[str], list[str]]:
     env, train = [], []
     for item in overrides:
-        (train if item.startswith("train.") else env).append(item[len("train."):] if item.startswith("train.") else item)
+        (train if item.startswith("train.") else env).append(
+            item[len("train.") :] if item.startswith("train.") else item
+        )
     return env, train
 
 
@@ -83,15 +95,18 @@ def find_checkpoint(experiment: str, load_run: str | None = None, checkpoint: in
     runs = sorted(p for p in exp_dir.iterdir() if p.is_dir()) if exp_dir.is_dir() else []
     runs = [r for r in runs if list(r.glob("model_*.pt"))]
     if not runs:
-        raise FileNotFoundError(f"no run with checkpoints under {exp_dir}; train first "
-                                f"(python legged_ladder/train.py --task ...) or set LEGGED_LADDER_LOG_ROOT")
+        raise FileNotFoundError(
+            f"no run with checkpoints under {exp_dir}; train first "
+            f"(python legged_ladder/train.py --task ...) or set LEGGED_LADDER_LOG_ROOT"
+        )
     if load_run in (None, "-1"):
         run = runs[-1]
     else:
         run = exp_dir / load_run
         if run not in runs:
-            raise FileNotFoundError(f"run {load_run!r} not found under {exp_dir}; runs with checkpoints: "
-                                    f"{[r.name for r in runs]}")
+            raise FileNotFoundError(
+                f"run {load_run!r} not found under {exp_dir}; runs with checkpoints: {[r.name for r in runs]}"
+            )
     its = checkpoint_iterations(run)
     it = its[-1] if checkpoint in (None, -1) else checkpoint
     if it not in its:
@@ -119,13 +134,18 @@ def teacher_path(given: str, task: str) -> Path:
         its = checkpoint_iterations(path)
         path = path / "slim.pt" if (path / "slim.pt").is_file() or not its else path / f"model_{its[-1]}.pt"
     if not path.is_file():
-        raise FileNotFoundError(f"teacher checkpoint {str(path)!r} of {task} does not exist: train the teacher first "
-                                f"(python legged_ladder/train.py --task={task.replace('student', 'teacher')}) or pass "
-                                f"--teacher FILE_OR_RUN_DIR")
+        raise FileNotFoundError(
+            f"teacher checkpoint {str(path)!r} of {task} does not exist: train the teacher first "
+            f"(python legged_ladder/train.py --task={task.replace('student', 'teacher')}) or pass "
+            f"--teacher FILE_OR_RUN_DIR"
+        )
     return path
 
 
 def announce_build(task: str, num_envs, device) -> None:
     """One line before the (silent, possibly minutes long) env build and first kernel compile."""
-    print(f"building {task} with {num_envs or 'its default number of'} worlds on {device or 'the default device'} "
-          f"(a first run compiles warp kernels into ~/.cache/warp: minutes on a CPU, once)", flush=True)
+    print(
+        f"building {task} with {num_envs or 'its default number of'} worlds on {device or 'the default device'} "
+        f"(a first run compiles warp kernels into ~/.cache/warp: minutes on a CPU, once)",
+        flush=True,
+    )

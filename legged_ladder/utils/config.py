@@ -66,6 +66,7 @@ def revalidate(cfg: Any) -> None:
 def _checked(path: str, old: Any, value: Any) -> Any:
     """``value`` for a field whose default is ``old``, converted where that is lossless (int -> float,
     list -> tuple); a value of another type, or a tuple of another length, is an error naming the key."""
+
     def fail(what: str):
         raise ValueError(f"config override {path}={value!r}: {what}")
 
@@ -103,10 +104,16 @@ def _checked(path: str, old: Any, value: Any) -> Any:
 
 # keys whose value must be positive (path: what it is)
 POSITIVE_KEYS = {
-    "env.num_envs": "worlds", "env.episode_length_s": "episode length", "control.decimation": "substeps",
-    "commands.goal_radius_m": "goal radius", "max_iterations": "iterations", "num_steps_per_env": "steps per env",
-    "save_interval": "save interval", "algorithm.num_learning_epochs": "epochs",
-    "algorithm.num_mini_batches": "mini-batches", "algorithm.learning_rate": "learning rate",
+    "env.num_envs": "worlds",
+    "env.episode_length_s": "episode length",
+    "control.decimation": "substeps",
+    "commands.goal_radius_m": "goal radius",
+    "max_iterations": "iterations",
+    "num_steps_per_env": "steps per env",
+    "save_interval": "save interval",
+    "algorithm.num_learning_epochs": "epochs",
+    "algorithm.num_mini_batches": "mini-batches",
+    "algorithm.learning_rate": "learning rate",
 }
 
 

@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import copy
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any
 
 
 @dataclass(frozen=True)
@@ -58,8 +59,8 @@ def make_env(name: str, env_cfg=None, **overrides):
 def make_runner(env, train_cfg, log_dir: str | None):
     """The rsl-rl runner of ``train_cfg`` for ``env`` (both checkpoint the env's curriculum state): an
     OnPolicyRunner, or for a student config (one with a ``student`` model) a DistillationRunner."""
-    from rsl_rl_ext.runners import EnvStateDistillationRunner, EnvStateOnPolicyRunner
     from legged_ladder.utils.config import to_dict
+    from rsl_rl_ext.runners import EnvStateDistillationRunner, EnvStateOnPolicyRunner
 
     cfg = train_cfg.to_rsl_rl() if hasattr(train_cfg, "to_rsl_rl") else to_dict(train_cfg)
     runner = EnvStateDistillationRunner if is_student(train_cfg) else EnvStateOnPolicyRunner

@@ -22,9 +22,11 @@ class VideoRecorder:
         try:
             self.renderer = mujoco.Renderer(self.mjm, height, width)
         except Exception as e:  # no usable OpenGL
-            raise RuntimeError(f"offscreen rendering failed with MUJOCO_GL={os.environ.get('MUJOCO_GL')!r}: {e}. "
-                               "Install an OpenGL backend (EGL: libegl1, or OSMesa: libosmesa6) and set "
-                               "MUJOCO_GL=egl or MUJOCO_GL=osmesa before mujoco is imported") from e
+            raise RuntimeError(
+                f"offscreen rendering failed with MUJOCO_GL={os.environ.get('MUJOCO_GL')!r}: {e}. "
+                "Install an OpenGL backend (EGL: libegl1, or OSMesa: libosmesa6) and set "
+                "MUJOCO_GL=egl or MUJOCO_GL=osmesa before mujoco is imported"
+            ) from e
         self.camera = mujoco.MjvCamera()
         self.camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
         self.camera.trackbodyid = env.base_id
@@ -56,9 +58,14 @@ class VideoRecorder:
         if scene.ngeom >= scene.maxgeom:
             return
         radius = self.env.cfg.commands.goal_radius_m
-        mujoco.mjv_initGeom(scene.geoms[scene.ngeom], mujoco.mjtGeom.mjGEOM_SPHERE, np.array([radius, 0, 0]),
-                            self.env.goal_pos_w[0].cpu().numpy().astype(np.float64), np.eye(3).flatten(),
-                            np.array([0.1, 0.9, 0.2, 0.6], dtype=np.float32))
+        mujoco.mjv_initGeom(
+            scene.geoms[scene.ngeom],
+            mujoco.mjtGeom.mjGEOM_SPHERE,
+            np.array([radius, 0, 0]),
+            self.env.goal_pos_w[0].cpu().numpy().astype(np.float64),
+            np.eye(3).flatten(),
+            np.array([0.1, 0.9, 0.2, 0.6], dtype=np.float32),
+        )
         scene.ngeom += 1
 
     def close(self) -> None:

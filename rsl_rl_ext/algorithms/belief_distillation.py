@@ -19,20 +19,30 @@ from rsl_rl.algorithms import Distillation
 
 
 class BeliefDistillation(Distillation):
-    def __init__(self, student, teacher, storage, reconstruction_coef: float = 0.5,
-                 reconstruction_terms: list | tuple | None = None, **kwargs) -> None:
+    def __init__(
+        self,
+        student,
+        teacher,
+        storage,
+        reconstruction_coef: float = 0.5,
+        reconstruction_terms: list | tuple | None = None,
+        **kwargs,
+    ) -> None:
         super().__init__(student, teacher, storage, **kwargs)
         if kwargs.get("use_mixed_precision"):
             raise ValueError("BeliefDistillation does not support use_mixed_precision (its update runs in float32)")
         if not hasattr(student, "reconstruction_target"):
-            raise TypeError(f"BeliefDistillation needs a student with a decoder (BeliefStudentModel), got "
-                            f"{type(student).__name__}")
+            raise TypeError(
+                f"BeliefDistillation needs a student with a decoder (BeliefStudentModel), got {type(student).__name__}"
+            )
         self.reconstruction_coef = reconstruction_coef
         terms = [(str(n), int(k)) for n, k in (reconstruction_terms or [])]
         size = student.reconstruction_dim
         if terms and sum(k for _, k in terms) != size:
-            raise ValueError(f"reconstruction_terms {terms} cover {sum(k for _, k in terms)} entries; the "
-                             f"reconstruction target has {size}")
+            raise ValueError(
+                f"reconstruction_terms {terms} cover {sum(k for _, k in terms)} entries; the "
+                f"reconstruction target has {size}"
+            )
         self.reconstruction_terms = terms
 
     def update(self) -> dict[str, float]:

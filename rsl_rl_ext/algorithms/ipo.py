@@ -39,11 +39,22 @@ from tensordict import TensorDict
 
 
 class IPO(PPO):
-    def __init__(self, actor, critic, storage, cost_names: list[str] | tuple[str, ...] = ("cost",),
-                 cost_targets: list[float] | tuple[float, ...] = (0.0,), barrier_t: float = 2.0,
-                 barrier_eps: float = 0.02, slack_abs: float = 0.005, slack_rel: float = 0.2,
-                 cost_gamma: float | None = None, cost_lam: float | None = None, cost_value_coef: float = 1.0,
-                 **kwargs) -> None:
+    def __init__(
+        self,
+        actor,
+        critic,
+        storage,
+        cost_names: list[str] | tuple[str, ...] = ("cost",),
+        cost_targets: list[float] | tuple[float, ...] = (0.0,),
+        barrier_t: float = 2.0,
+        barrier_eps: float = 0.02,
+        slack_abs: float = 0.005,
+        slack_rel: float = 0.2,
+        cost_gamma: float | None = None,
+        cost_lam: float | None = None,
+        cost_value_coef: float = 1.0,
+        **kwargs,
+    ) -> None:
         super().__init__(actor, critic, storage, **kwargs)
         if len(cost_names) != len(cost_targets):
             raise ValueError(f"cost_names {list(cost_names)} and cost_targets {list(cost_targets)} differ in length")
@@ -82,11 +93,15 @@ class IPO(PPO):
             raise KeyError("IPO needs per-step constraint costs in extras['costs'] ([num_envs, K])")
         names = extras.get("cost_names")
         if names is not None and tuple(names) != self.cost_names:
-            raise ValueError(f"the env's cost columns are {list(names)}; IPO was configured for {list(self.cost_names)}")
+            raise ValueError(
+                f"the env's cost columns are {list(names)}; IPO was configured for {list(self.cost_names)}"
+            )
         costs = extras["costs"].to(self.device).float()
         if costs.shape[-1] != self.num_costs:
-            raise ValueError(f"extras['costs'] has {costs.shape[-1]} columns, IPO is configured for "
-                             f"{self.num_costs}: {list(self.cost_names)}")
+            raise ValueError(
+                f"extras['costs'] has {costs.shape[-1]} columns, IPO is configured for "
+                f"{self.num_costs}: {list(self.cost_names)}"
+            )
         step = self.storage.step
         self.raw_cost_buf[step] = costs  # J_Ck: what the env measured, without the bootstrap below
         if "time_outs" in extras:  # bootstrap costs on time-outs, as PPO does for rewards
@@ -114,8 +129,11 @@ class IPO(PPO):
             self.cost_rate /= self.gpu_world_size
         slack = torch.maximum(torch.full_like(self.cost_rate, self.slack_abs), self.slack_rel * self.cost_rate)
         proposal = torch.maximum(self.cost_targets, self.cost_rate + slack)
-        self.thresholds = torch.where(torch.isnan(self.thresholds), proposal,
-                                      torch.maximum(self.cost_targets, torch.minimum(self.thresholds, proposal)))
+        self.thresholds = torch.where(
+            torch.isnan(self.thresholds),
+            proposal,
+            torch.maximum(self.cost_targets, torch.minimum(self.thresholds, proposal)),
+        )
 
     # ------------------------------------------------------------------------------------ update
     def barrier(self, j_hat: torch.Tensor) -> torch.Tensor:
@@ -132,9 +150,14 @@ class IPO(PPO):
         st = self.storage
         costs_adv = (self.cost_return_buf - self.cost_value_buf).flatten(0, 1)
         costs_adv = (costs_adv - costs_adv.mean(0, keepdim=True)) / (costs_adv.std(0, keepdim=True) + 1e-8)
-        return self._update(st.observations.flatten(0, 1), st.actions_log_prob.flatten(0, 1).squeeze(-1),
-                            st.actions.flatten(0, 1), costs_adv, self.cost_return_buf.flatten(0, 1),
-                            (st.num_envs * st.num_transitions_per_env) // self.num_mini_batches)
+        return self._update(
+            st.observations.flatten(0, 1),
+            st.actions_log_prob.flatten(0, 1).squeeze(-1),
+            st.actions.flatten(0, 1),
+            costs_adv,
+            self.cost_return_buf.flatten(0, 1),
+            (st.num_envs * st.num_transitions_per_env) // self.num_mini_batches,
+        )
 
     def _update(self, obs_flat, old_logp, actions, costs_adv, costs_ret, mini) -> dict[str, float]:
         """One pass of PPO's update (epochs x mini-batches) with the constraint barrier and cost critic."""
@@ -149,7 +172,7 @@ class IPO(PPO):
         for _ in range(self.num_learning_epochs):
             perm = torch.randperm(mini * self.num_mini_batches, device=self.device)
             for i in range(self.num_mini_batches):
-                idx = perm[i * mini:(i + 1) * mini]
+                idx = perm[i * mini : (i + 1) * mini]
                 ob = obs_flat[idx]
                 self.actor(ob, stochastic_output=True)
                 logp = self.actor.get_output_log_prob(actions[idx])
@@ -177,7 +200,9 @@ class IPO(PPO):
                 values = self.critic(ob)
                 if self.use_clipped_value_loss:
                     v_clip = values_flat[idx] + (values - values_flat[idx]).clamp(-self.clip_param, self.clip_param)
-                    value_loss = torch.max((values - returns_flat[idx]).pow(2), (v_clip - returns_flat[idx]).pow(2)).mean()
+                    value_loss = torch.max(
+                        (values - returns_flat[idx]).pow(2), (v_clip - returns_flat[idx]).pow(2)
+                    ).mean()
                 else:
                     value_loss = (returns_flat[idx] - values).pow(2).mean()
                 # constraint surrogate: J^_k = J_k + d_k E[max(ratio A^_Ck, clip(ratio) A^_Ck)] (pessimistic
@@ -190,8 +215,13 @@ class IPO(PPO):
                 j_hat = self.cost_rate + thresholds * torch.max(r * a_c, r_clip * a_c).mean(0)
                 barrier = self.barrier(j_hat)
                 cost_value_loss = (self.cost_critic(ob) - costs_ret[idx]).pow(2).mean()
-                loss = (surrogate + self.value_loss_coef * value_loss - self.entropy_coef * entropy.mean()
-                        + barrier.sum() + self.cost_value_coef * cost_value_loss)
+                loss = (
+                    surrogate
+                    + self.value_loss_coef * value_loss
+                    - self.entropy_coef * entropy.mean()
+                    + barrier.sum()
+                    + self.cost_value_coef * cost_value_loss
+                )
                 self.optimizer.zero_grad()
                 loss.backward()
                 if self.is_multi_gpu:
@@ -245,8 +275,11 @@ class IPO(PPO):
     def save(self) -> dict:
         saved = super().save()
         saved["cost_critic_state_dict"] = self.cost_critic.state_dict()
-        saved["ipo_state"] = {"thresholds": self.thresholds.cpu(), "cost_rate": self.cost_rate.cpu(),
-                              "cost_names": list(self.cost_names)}
+        saved["ipo_state"] = {
+            "thresholds": self.thresholds.cpu(),
+            "cost_rate": self.cost_rate.cpu(),
+            "cost_names": list(self.cost_names),
+        }
         return saved
 
     def load(self, loaded_dict: dict, load_cfg: dict | None, strict: bool) -> bool:

@@ -28,14 +28,24 @@ from tensordict import TensorDict
 class _BeliefParts(nn.Module):
     """Everything around the RNN, shared by the training model and its exports."""
 
-    def __init__(self, slices: dict[str, tuple[int, int]], obs_dim: int, encoder_hidden_dims, imu_encoder_dim: int,
-                 extero_encoder_dim: int, rnn_hidden_dim: int, activation: str) -> None:
+    def __init__(
+        self,
+        slices: dict[str, tuple[int, int]],
+        obs_dim: int,
+        encoder_hidden_dims,
+        imu_encoder_dim: int,
+        extero_encoder_dim: int,
+        rnn_hidden_dim: int,
+        activation: str,
+    ) -> None:
         super().__init__()
         (self.i0, self.i1), (self.e0, self.e1) = slices["imu"], slices["extero"]
-        self.imu_encoder = MLP(self.i1 - self.i0, imu_encoder_dim, list(encoder_hidden_dims), activation,
-                               last_activation=activation)
-        self.extero_encoder = MLP(self.e1 - self.e0, extero_encoder_dim, list(encoder_hidden_dims), activation,
-                                  last_activation=activation)
+        self.imu_encoder = MLP(
+            self.i1 - self.i0, imu_encoder_dim, list(encoder_hidden_dims), activation, last_activation=activation
+        )
+        self.extero_encoder = MLP(
+            self.e1 - self.e0, extero_encoder_dim, list(encoder_hidden_dims), activation, last_activation=activation
+        )
         self.gate = nn.Linear(rnn_hidden_dim, extero_encoder_dim)
         self.belief = nn.Linear(rnn_hidden_dim, extero_encoder_dim)
         keep = [j for j in range(obs_dim) if not (self.i0 <= j < self.i1 or self.e0 <= j < self.e1)]
@@ -43,8 +53,8 @@ class _BeliefParts(nn.Module):
 
     def rnn_input(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Normalized observations -> (RNN input, [proprioception, IMU code], ladder code)."""
-        pi = torch.cat([x.index_select(-1, self.proprio_index), self.imu_encoder(x[..., self.i0: self.i1])], dim=-1)
-        e = self.extero_encoder(x[..., self.e0: self.e1])
+        pi = torch.cat([x.index_select(-1, self.proprio_index), self.imu_encoder(x[..., self.i0 : self.i1])], dim=-1)
+        e = self.extero_encoder(x[..., self.e0 : self.e1])
         return torch.cat([pi, e], dim=-1), pi, e
 
     def head_input(self, pi: torch.Tensor, e: torch.Tensor, h: torch.Tensor) -> torch.Tensor:
@@ -55,21 +65,36 @@ class _BeliefParts(nn.Module):
 class BeliefStudentModel(MLPModel):
     is_recurrent: bool = True
 
-    def __init__(self, obs: TensorDict, obs_groups: dict[str, list[str]], obs_set: str, output_dim: int,
-                 hidden_dims: tuple[int, ...] = (512, 256, 128), activation: str = "elu",
-                 obs_normalization: bool = True, distribution_cfg: dict | None = None,
-                 imu_group: str = "student_imu", extero_group: str = "student_ladder",
-                 reconstruction_group: str = "privileged", encoder_hidden_dims: tuple[int, ...] = (64,),
-                 imu_encoder_dim: int = 32, extero_encoder_dim: int = 32, rnn_type: str = "gru",
-                 rnn_hidden_dim: int = 256, rnn_num_layers: int = 1,
-                 decoder_hidden_dims: tuple[int, ...] = (256, 128)) -> None:
+    def __init__(
+        self,
+        obs: TensorDict,
+        obs_groups: dict[str, list[str]],
+        obs_set: str,
+        output_dim: int,
+        hidden_dims: tuple[int, ...] = (512, 256, 128),
+        activation: str = "elu",
+        obs_normalization: bool = True,
+        distribution_cfg: dict | None = None,
+        imu_group: str = "student_imu",
+        extero_group: str = "student_ladder",
+        reconstruction_group: str = "privileged",
+        encoder_hidden_dims: tuple[int, ...] = (64,),
+        imu_encoder_dim: int = 32,
+        extero_encoder_dim: int = 32,
+        rnn_type: str = "gru",
+        rnn_hidden_dim: int = 256,
+        rnn_num_layers: int = 1,
+        decoder_hidden_dims: tuple[int, ...] = (256, 128),
+    ) -> None:
         groups = obs_groups[obs_set]
         for role, g in (("imu_group", imu_group), ("extero_group", extero_group)):
             if g not in groups:
                 raise ValueError(f"{role} {g!r} is not among the {obs_set!r} groups {groups}")
         if reconstruction_group not in obs.keys():
-            raise ValueError(f"reconstruction_group {reconstruction_group!r} is not an observation group of this "
-                             f"env: {sorted(obs.keys())}")
+            raise ValueError(
+                f"reconstruction_group {reconstruction_group!r} is not an observation group of this "
+                f"env: {sorted(obs.keys())}"
+            )
         if rnn_type not in ("gru", "lstm"):
             raise ValueError(f"rnn_type {rnn_type!r}: choose 'gru' or 'lstm'")
         slices, start = {}, 0
@@ -83,12 +108,19 @@ class BeliefStudentModel(MLPModel):
         obs_dim = start
         # [proprioception, IMU code, ladder code]: the RNN's input and, with the belief for the ladder code,
         # the action MLP's (read by _get_latent_dim inside MLPModel.__init__)
-        self._head_dim = obs_dim - (slices["imu"][1] - slices["imu"][0]) - (slices["extero"][1] - slices["extero"][0]) \
-            + imu_encoder_dim + extero_encoder_dim
-        super().__init__(obs, obs_groups, obs_set, output_dim, hidden_dims, activation, obs_normalization,
-                         distribution_cfg)
-        self.parts = _BeliefParts(slices, obs_dim, encoder_hidden_dims, imu_encoder_dim, extero_encoder_dim,
-                                  rnn_hidden_dim, activation)
+        self._head_dim = (
+            obs_dim
+            - (slices["imu"][1] - slices["imu"][0])
+            - (slices["extero"][1] - slices["extero"][0])
+            + imu_encoder_dim
+            + extero_encoder_dim
+        )
+        super().__init__(
+            obs, obs_groups, obs_set, output_dim, hidden_dims, activation, obs_normalization, distribution_cfg
+        )
+        self.parts = _BeliefParts(
+            slices, obs_dim, encoder_hidden_dims, imu_encoder_dim, extero_encoder_dim, rnn_hidden_dim, activation
+        )
         self.rnn = RNN(self._head_dim, rnn_hidden_dim, rnn_num_layers, rnn_type)
         self.reconstruction_group = reconstruction_group
         self.reconstruction_dim = obs[reconstruction_group].shape[-1]
@@ -99,11 +131,14 @@ class BeliefStudentModel(MLPModel):
     def _get_latent_dim(self) -> int:
         return self._head_dim
 
-    def get_latent(self, obs: TensorDict, masks: torch.Tensor | None = None,
-                   hidden_state: HiddenState = None) -> torch.Tensor:
+    def get_latent(
+        self, obs: TensorDict, masks: torch.Tensor | None = None, hidden_state: HiddenState = None
+    ) -> torch.Tensor:
         if masks is not None:
-            raise NotImplementedError("BeliefStudentModel runs step by step (distillation); padded trajectory "
-                                      "batches (recurrent PPO) are not supported")
+            raise NotImplementedError(
+                "BeliefStudentModel runs step by step (distillation); padded trajectory "
+                "batches (recurrent PPO) are not supported"
+            )
         x = self.obs_normalizer(torch.cat([obs[g] for g in self.obs_groups], dim=-1))
         z, pi, e = self.parts.rnn_input(x)
         h = self.rnn(z, masks, hidden_state).squeeze(0)
@@ -146,8 +181,9 @@ class _StudentExport(nn.Module):
         self.parts = copy.deepcopy(model.parts).cpu()
         self.rnn = copy.deepcopy(model.rnn.rnn).cpu()
         self.mlp = copy.deepcopy(model.mlp).cpu()
-        self.deterministic_output = (model.distribution.as_deterministic_output_module()
-                                     if model.distribution is not None else nn.Identity())
+        self.deterministic_output = (
+            model.distribution.as_deterministic_output_module() if model.distribution is not None else nn.Identity()
+        )
         self.input_size = model.obs_dim
         self.is_lstm = isinstance(self.rnn, nn.LSTM)
         self.hidden_size, self.num_layers = self.rnn.hidden_size, self.rnn.num_layers

@@ -18,12 +18,22 @@ from tensordict import TensorDict
 
 
 class TeacherMLPModel(MLPModel):
-    def __init__(self, obs: TensorDict, obs_groups: dict[str, list[str]], obs_set: str, output_dim: int,
-                 encoder_group: str = "imu", encoder_hidden_dims: tuple[int, ...] = (64,),
-                 encoder_output_dim: int = 32, encoder_activation: str = "elu", **kwargs) -> None:
+    def __init__(
+        self,
+        obs: TensorDict,
+        obs_groups: dict[str, list[str]],
+        obs_set: str,
+        output_dim: int,
+        encoder_group: str = "imu",
+        encoder_hidden_dims: tuple[int, ...] = (64,),
+        encoder_output_dim: int = 32,
+        encoder_activation: str = "elu",
+        **kwargs,
+    ) -> None:
         if encoder_group not in obs_groups[obs_set]:
-            raise ValueError(f"encoder group {encoder_group!r} is not among the {obs_set!r} groups "
-                             f"{obs_groups[obs_set]}")
+            raise ValueError(
+                f"encoder group {encoder_group!r} is not among the {obs_set!r} groups {obs_groups[obs_set]}"
+            )
         # where the encoded group sits in the concatenated observation (needed by _get_latent_dim)
         start = 0
         for group in obs_groups[obs_set]:
@@ -33,8 +43,13 @@ class TeacherMLPModel(MLPModel):
         self._enc_start, self._enc_stop = start, start + obs[encoder_group].shape[-1]
         self._enc_out = encoder_output_dim
         super().__init__(obs, obs_groups, obs_set, output_dim, **kwargs)
-        self.encoder = MLP(self._enc_stop - self._enc_start, encoder_output_dim, list(encoder_hidden_dims),
-                           encoder_activation, last_activation=encoder_activation)
+        self.encoder = MLP(
+            self._enc_stop - self._enc_start,
+            encoder_output_dim,
+            list(encoder_hidden_dims),
+            encoder_activation,
+            last_activation=encoder_activation,
+        )
 
     def _get_latent_dim(self) -> int:
         return self.obs_dim - (self._enc_stop - self._enc_start) + self._enc_out
@@ -66,15 +81,18 @@ class _TeacherExport(nn.Module):
         self.obs_normalizer = copy.deepcopy(model.obs_normalizer)
         self.encoder = copy.deepcopy(model.encoder)
         self.mlp = copy.deepcopy(model.mlp)
-        self.deterministic_output = (model.distribution.as_deterministic_output_module()
-                                     if model.distribution is not None else nn.Identity())
+        self.deterministic_output = (
+            model.distribution.as_deterministic_output_module() if model.distribution is not None else nn.Identity()
+        )
         self.enc_start, self.enc_stop = model._enc_start, model._enc_stop
         self.input_size = model.obs_dim
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         x = self.obs_normalizer(x)
-        x = torch.cat([x[..., : self.enc_start], self.encoder(x[..., self.enc_start: self.enc_stop]),
-                       x[..., self.enc_stop:]], dim=-1)
+        x = torch.cat(
+            [x[..., : self.enc_start], self.encoder(x[..., self.enc_start : self.enc_stop]), x[..., self.enc_stop :]],
+            dim=-1,
+        )
         return self.deterministic_output(self.mlp(x))
 
     @torch.jit.export
