@@ -163,3 +163,11 @@ def test_ipo_rejects_cost_columns_of_other_names():
         ValueError, match=r"cost columns are \['joint_torque'\]; IPO was configured for \['overshoot'\]"
     ):
         runner.learn(1)
+
+
+@pytest.mark.parametrize("option", ["use_mixed_precision", "normalize_advantage_per_mini_batch"])
+def test_ipo_refuses_ppo_options_its_update_would_drop(option):
+    cfg = runner_cfg("rsl_rl_ext.algorithms:IPO")
+    cfg["algorithm"][option] = True
+    with pytest.raises(ValueError, match=f"IPO does not support {option}"):
+        OnPolicyRunner(ToyConstrainedEnv(), cfg, log_dir=None, device="cpu")

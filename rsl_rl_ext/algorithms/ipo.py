@@ -56,6 +56,7 @@ class IPO(PPO):
         **kwargs,
     ) -> None:
         super().__init__(actor, critic, storage, **kwargs)
+        self._refuse_unsupported_options()
         if len(cost_names) != len(cost_targets):
             raise ValueError(f"cost_names {list(cost_names)} and cost_targets {list(cost_targets)} differ in length")
         self.cost_names = tuple(cost_names)
@@ -81,6 +82,24 @@ class IPO(PPO):
         self.cost_value_buf = torch.zeros(t, n, k, device=dev)
         self.cost_return_buf = torch.zeros(t, n, k, device=dev)
         self._step = 0
+
+    def _refuse_unsupported_options(self) -> None:
+        """IPO's update is its own pass over feed-forward mini-batches (the barrier needs each mini-batch's
+        ratios and cost advantages, for which PPO's update has no hook): PPO options that live only in PPO's
+        update would be dropped silently, so they are refused here."""
+        unsupported = {
+            "symmetry_cfg (symmetry augmentation)": self.symmetry is not None,
+            "rnd_cfg (random network distillation)": self.rnd is not None,
+            "use_mixed_precision": self.use_mixed_precision,
+            "normalize_advantage_per_mini_batch": self.normalize_advantage_per_mini_batch,
+            "a recurrent actor or critic": self.actor.is_recurrent or self.critic.is_recurrent,
+        }
+        used = [name for name, on in unsupported.items() if on]
+        if used:
+            raise ValueError(
+                f"IPO does not support {', '.join(used)}: its update handles feed-forward actor and critic "
+                "without these PPO options; use PPO (class_name 'PPO') for them"
+            )
 
     # ------------------------------------------------------------------------------------ rollout
     def act(self, obs: TensorDict) -> torch.Tensor:
