@@ -162,7 +162,10 @@ def test_imu_history_holds_eight_400hz_samples(teacher_env):
 def test_constraint_costs_zero_inside_and_growing_outside(teacher_env):
     env = teacher_env
     saved = env.joint_pos, env.joint_vel, env.q_target
+    demand = env.sim.actuator.peak_demand
+    saved_demand = demand.clone()
     try:
+        demand.zero_()
         env.joint_pos = env.default_joint_pos.repeat(4, 1)
         env.joint_vel = torch.zeros(4, 12)
         env.q_target = env.joint_pos.clone()
@@ -175,12 +178,27 @@ def test_constraint_costs_zero_inside_and_growing_outside(teacher_env):
         costs = env.constraint_costs()
         torch.testing.assert_close(costs[1:3, 0], torch.tensor([0.1, 0.3]))
         assert costs[3, 1].item() == pytest.approx(1.0)
-        assert costs[3, 2].item() == pytest.approx(max(0.0, 2.0 * 9.5 - 80.0))
-        env.q_target = env.joint_pos + 1.2  # 96 Nm commanded on every joint
-        env.joint_vel = torch.zeros(4, 12)
-        assert env.constraint_costs()[0, 2].item() == pytest.approx(12 * (96.0 - 80.0), rel=1e-5)
+        demand[0] = 96.0  # the actuator asked for 96 Nm on every joint (it applies at most 80)
+        demand[1, 3] = 79.0
+        costs = env.constraint_costs()
+        assert costs[0, 2].item() == pytest.approx(12 * (96.0 - 80.0), rel=1e-5)
+        assert (costs[1:, 2] == 0).all()
     finally:
         env.joint_pos, env.joint_vel, env.q_target = saved
+        demand[:] = saved_demand
+
+
+def test_peak_demand_is_the_largest_unclipped_torque_of_the_step(sim4, stand):
+    """The PD actuator records |kp (q* - q) - kd qd| before its 80 Nm clip, the largest over the step."""
+    act = sim4.actuator
+    sim4.q_target[:] = torch.as_tensor(stand[7:], dtype=torch.float32) + 1.2  # kp 1.2 rad = 96 Nm at first
+    sim4.step()
+    assert (act.peak_demand[:, :] > 80.0).all() and (sim4.ctrl.abs() <= 80.0 + 1e-4).all()
+    first = act.cfg.stiffness_nm_per_rad * 1.2
+    assert act.peak_demand.max().item() == pytest.approx(first, rel=0.05)
+    sim4.q_target[:] = sim4.qpos[:, 7:]  # targets at the joints: this step's peak, not the last one's 96 Nm
+    sim4.step()
+    assert (act.peak_demand < 80.0).all()
 
 
 def test_violation_rates_count_the_steps_beyond_each_limit(teacher_env):

@@ -15,7 +15,7 @@ import torch
 import torch.nn as nn
 import warp as wp
 
-from legged_ladder.actuators.base import ActuatorModel
+from legged_ladder.actuators.base import ActuatorModel, record_demand
 from legged_ladder.robots import anymal_d
 
 HISTORY_OFFSETS = (0, 4, 8)  # samples back at 400 Hz: t, t - 0.01 s, t - 0.02 s
@@ -94,9 +94,11 @@ def _net_torque_kernel(
     b3: wp.array[float],
     scales: wp.array[float],
     torque_limit: float,
+    first_substep: int,
     err_hist: wp.array3d[float],
     vel_hist: wp.array3d[float],
     ctrl: wp.array2d[float],
+    peak_demand: wp.array2d[float],
 ):
     w, j = wp.tid()
     # shift the 400 Hz history (index 0 = now) and insert the current sample
@@ -122,7 +124,9 @@ def _net_torque_kernel(
     out = b3[0]
     for i in range(HIDDEN):
         out += w3[0, i] * h2[i]
-    ctrl[w, j] = wp.clamp(out * scales[2], -torque_limit, torque_limit)
+    tau = out * scales[2]
+    ctrl[w, j] = wp.clamp(tau, -torque_limit, torque_limit)
+    record_demand(tau, first_substep, peak_demand, w, j)
 
 
 @wp.kernel
@@ -141,6 +145,7 @@ class NetActuator(ActuatorModel):
         self.torque_limit = float(torque_limit_nm)
 
     def bind(self, sim) -> None:
+        super().bind(sim)
         dev = sim.wp_device
         layers = [m for m in self.net.layers if isinstance(m, nn.Linear)]
         self._params = []
@@ -153,7 +158,7 @@ class NetActuator(ActuatorModel):
         self.wp_vel_hist = wp.zeros(shape, dtype=float, device=dev)
         self.err_hist, self.vel_hist = wp.to_torch(self.wp_err_hist), wp.to_torch(self.wp_vel_hist)
 
-    def compute(self, sim) -> None:
+    def compute(self, sim, substep: int) -> None:
         wp.launch(
             _net_torque_kernel,
             dim=(sim.num_envs, sim.nu),
@@ -166,10 +171,11 @@ class NetActuator(ActuatorModel):
                 *self._params,
                 self._scales,
                 self.torque_limit,
+                int(substep == 0),
                 self.wp_err_hist,
                 self.wp_vel_hist,
             ],
-            outputs=[sim.data.ctrl],
+            outputs=[sim.data.ctrl, self.wp_peak_demand],
             device=sim.wp_device,
         )
 

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 import warp as wp
 
-from legged_ladder.actuators.base import ActuatorModel
+from legged_ladder.actuators.base import ActuatorModel, record_demand
 from legged_ladder.robots import anymal_d
 
 
@@ -21,11 +21,14 @@ def _pd_torque_kernel(
     torque_limit: float,
     qadr: int,
     vadr: int,
+    first_substep: int,
     ctrl: wp.array2d[float],
+    peak_demand: wp.array2d[float],
 ):
     w, j = wp.tid()
     tau = kp[w, j] * (q_target[w, j] - qpos[w, qadr + j]) - kd[w, j] * qvel[w, vadr + j]
     ctrl[w, j] = wp.clamp(tau, -torque_limit, torque_limit)
+    record_demand(tau, first_substep, peak_demand, w, j)
 
 
 @dataclass
@@ -42,12 +45,13 @@ class PDActuator(ActuatorModel):
         self.cfg = cfg or PDConfig()
 
     def bind(self, sim) -> None:
+        super().bind(sim)
         n, nu = sim.num_envs, sim.nu
         self.wp_kp = wp.array(np.full((n, nu), self.cfg.stiffness_nm_per_rad), dtype=float, device=sim.wp_device)
         self.wp_kd = wp.array(np.full((n, nu), self.cfg.damping_nms_per_rad), dtype=float, device=sim.wp_device)
         self.kp, self.kd = wp.to_torch(self.wp_kp), wp.to_torch(self.wp_kd)
 
-    def compute(self, sim) -> None:
+    def compute(self, sim, substep: int) -> None:
         wp.launch(
             _pd_torque_kernel,
             dim=(sim.num_envs, sim.nu),
@@ -60,7 +64,8 @@ class PDActuator(ActuatorModel):
                 float(self.cfg.torque_limit_nm),
                 sim.joint_qadr,
                 sim.joint_vadr,
+                int(substep == 0),
             ],
-            outputs=[sim.data.ctrl],
+            outputs=[sim.data.ctrl, self.wp_peak_demand],
             device=sim.wp_device,
         )

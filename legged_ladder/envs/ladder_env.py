@@ -170,13 +170,13 @@ class LadderEnv(LeggedEnv):
 
     def constraint_costs(self) -> torch.Tensor:
         """[N, 3] per-step violations: joint position outside its soft range (rad), joint speed above the
-        drive limit (rad/s), commanded PD torque above the peak torque (Nm); summed over joints, 0 inside."""
-        c, ctrl = self.cfg.constraints, self.cfg.control
+        drive limit (rad/s), and the torque the actuator in use (PD or network) demanded, before the drive's
+        clip, above the peak torque (Nm; the largest of the step's substeps); summed over joints, 0 inside."""
+        c = self.cfg.constraints
         q, qd = self.joint_pos, self.joint_vel
         pos = ((self.soft_pos_lower - q).clamp(min=0) + (q - self.soft_pos_upper).clamp(min=0)).sum(-1)
         vel = (qd.abs() - c.joint_vel_limit_rad_s).clamp(min=0).sum(-1)
-        tau_cmd = ctrl.stiffness_nm_per_rad * (self.q_target - q) - ctrl.damping_nms_per_rad * qd
-        tau = (tau_cmd.abs() - c.joint_torque_limit_nm).clamp(min=0).sum(-1)
+        tau = (self.sim.actuator.peak_demand - c.joint_torque_limit_nm).clamp(min=0).sum(-1)
         return torch.stack([pos, vel, tau], -1)
 
     def _reward_joint_limits(self) -> torch.Tensor:

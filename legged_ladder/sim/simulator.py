@@ -245,7 +245,7 @@ class Simulator:
     # ------------------------------------------------------------------------------------ stepping
     def _substeps(self) -> None:
         for i in range(self.decimation):
-            self.actuator.compute(self)
+            self.actuator.compute(self, i)
             mjw.step(self.model, self.data)
             for hook in self.substep_hooks:
                 hook(self, i)
