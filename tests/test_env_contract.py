@@ -61,7 +61,7 @@ def test_misspelled_reward_scale_fails_at_start_up():
         apply_overrides(env_cfg, ["rewards.scales.position_trackin=2.0"])
     env_cfg.rewards.scales = dict(dataclasses.asdict(env_cfg.rewards.scales), position_trackin=2.0)
     env_cfg.env.num_envs, env_cfg.sim.device = 2, "cpu"
-    with pytest.raises(ValueError, match="reward scale 'position_trackin' has no _reward_position_trackin"):
+    with pytest.raises(ValueError, match="reward scale 'position_trackin' names no term of envs/mdp/rewards.py"):
         LeggedEnv(env_cfg)
 
 

@@ -7,7 +7,7 @@ import pytest
 import torch
 
 from legged_ladder import train
-from legged_ladder.envs import LadderEnv
+from legged_ladder.envs import LadderEnv, mdp
 from legged_ladder.envs.base_config import RewardScales
 from legged_ladder.utils.math import wrap_to_pi
 
@@ -70,7 +70,7 @@ def test_position_tracking(state):
     env.base_lin_vel_b = torch.tensor([[1.0, 0, 0], [0, 1.2, 0], [0.5, 0, 0], [2.0, 0, 0]])
     env.at_goal = torch.tensor([False, False, False, True])
     # 1.0 toward the goal, 0.3 over speed; 1.2 sideways, 0.5 over; 0.5 under the limit; at the goal: 1.5
-    torch.testing.assert_close(env._reward_position_tracking(), torch.tensor([1.0 - 0.09, -0.25, 0.5, 1.5]))
+    torch.testing.assert_close(mdp.rewards.position_tracking(env), torch.tensor([1.0 - 0.09, -0.25, 0.5, 1.5]))
 
 
 def test_heading_tracking_across_the_wrap(state):
@@ -79,17 +79,17 @@ def test_heading_tracking_across_the_wrap(state):
     assert err[0].item() == pytest.approx(6.2 - 2 * math.pi, abs=1e-5)
     env.heading_error, env.goal_dist = err, torch.tensor([0.1, 0.0, 0.0, 1.0])
     expected = torch.exp(-10 * err**2) * torch.exp(-4 * env.goal_dist**2)
-    torch.testing.assert_close(env._reward_heading_tracking(), expected)
-    assert env._reward_heading_tracking()[0] > 0.89  # nearly aligned across +-pi, not 2 pi apart
+    torch.testing.assert_close(mdp.rewards.heading_tracking(env), expected)
+    assert mdp.rewards.heading_tracking(env)[0] > 0.89  # nearly aligned across +-pi, not 2 pi apart
 
 
 def test_base_motion_and_joints(state):
     env = state
     env.base_lin_vel_b = torch.tensor([[0, 0, 1.0]] * 4)
     env.base_ang_vel_b = torch.tensor([[1.0, 0, 5.0]] * 4)  # yaw rate is not penalized
-    torch.testing.assert_close(env._reward_base_motion()[0], torch.tensor(math.exp(-1) + math.exp(-0.5)))
+    torch.testing.assert_close(mdp.rewards.base_motion(env)[0], torch.tensor(math.exp(-1) + math.exp(-0.5)))
     env.joint_torque[0, 0], env.joint_vel[0, 1], env.joint_acc[0, 2] = 10.0, 2.0, -5.0
-    assert env._reward_joints()[0].item() == pytest.approx(0.01 * 100 + 4 + 0.2 * 5)
+    assert mdp.rewards.joints(env)[0].item() == pytest.approx(0.01 * 100 + 4 + 0.2 * 5)
 
 
 def test_action_rate_and_smoothness(state):
@@ -98,8 +98,8 @@ def test_action_rate_and_smoothness(state):
     env.last_last_q_target = q0.repeat(4, 1)
     env.last_q_target = (q0 + 0.1).repeat(4, 1)
     env.q_target = (q0 + 0.3).repeat(4, 1)
-    assert env._reward_action_rate()[0].item() == pytest.approx(12 * 0.2**2)
-    assert env._reward_action_smoothness()[0].item() == pytest.approx(12 * (0.3 - 0.2) ** 2)
+    assert mdp.rewards.action_rate(env)[0].item() == pytest.approx(12 * 0.2**2)
+    assert mdp.rewards.action_smoothness(env)[0].item() == pytest.approx(12 * (0.3 - 0.2) ** 2)
 
 
 def test_foot_slippage_discounts_low_friction(state):
@@ -107,7 +107,7 @@ def test_foot_slippage_discounts_low_friction(state):
     env.foot_contact = torch.tensor([[True, True, False, False]] * 4)
     env.foot_vel = torch.tensor([[[0.3, 0.4, 0.0]] * 4] * 4)  # 0.5 m/s each
     env.foot_friction = torch.tensor([[0.3, 1.0, 0.3, 1.0]] * 4)
-    assert env._reward_foot_slippage()[0].item() == pytest.approx(0.5 * 0.2 + 0.5)
+    assert mdp.rewards.foot_slippage(env)[0].item() == pytest.approx(0.5 * 0.2 + 0.5)
 
 
 def test_orientation_stand_still_and_collisions(state):
@@ -115,17 +115,17 @@ def test_orientation_stand_still_and_collisions(state):
     env.projected_gravity = torch.tensor([[0.1, 0.2, -0.97]] * 4)
     env.terrain_flat = torch.tensor([True, True, False, True])
     env.at_goal = torch.tensor([True, False, True, True])
-    torch.testing.assert_close(env._reward_flat_orientation(), torch.tensor([0.05 * 9, 0.05, 0.0, 0.05 * 9]))
+    torch.testing.assert_close(mdp.rewards.flat_orientation(env), torch.tensor([0.05 * 9, 0.05, 0.0, 0.05 * 9]))
     env.q_target = env.default_joint_pos.repeat(4, 1)
     env.q_target[:, :2] += 0.1
-    torch.testing.assert_close(env._reward_stand_still(), torch.tensor([0.2, 0.0, 0.0, 0.2]))
+    torch.testing.assert_close(mdp.rewards.stand_still(env), torch.tensor([0.2, 0.0, 0.0, 0.2]))
     env.foot_contact = torch.tensor([[True, False, True, False]] * 4)
-    torch.testing.assert_close(env._reward_stand_still_contact(), torch.tensor([2.0, 0.0, 2.0, 2.0]))
+    torch.testing.assert_close(mdp.rewards.stand_still_contact(env), torch.tensor([2.0, 0.0, 2.0, 2.0]))
     env.leg_contact = torch.zeros(4, 8, dtype=torch.bool)
     env.leg_contact[0, :3] = True
     env.base_contact = torch.tensor([True, False, False, False])
-    torch.testing.assert_close(env._reward_collision(), torch.tensor([3.0, 0, 0, 0]))
-    torch.testing.assert_close(env._reward_base_collision(), torch.tensor([1.0, 0, 0, 0]))
+    torch.testing.assert_close(mdp.rewards.collision(env), torch.tensor([3.0, 0, 0, 0]))
+    torch.testing.assert_close(mdp.rewards.base_collision(env), torch.tensor([1.0, 0, 0, 0]))
 
 
 def test_observation_groups_sizes_and_documented_order(teacher_env):
@@ -169,18 +169,18 @@ def test_constraint_costs_zero_inside_and_growing_outside(teacher_env):
         env.joint_pos = env.default_joint_pos.repeat(4, 1)
         env.joint_vel = torch.zeros(4, 12)
         env.q_target = env.joint_pos.clone()
-        assert (env.constraint_costs() == 0).all()
+        assert (mdp.costs.constraint_costs(env) == 0).all()
         env.joint_pos = env.joint_pos.clone()
         env.joint_pos[1, 1] = env.soft_pos_upper[1] + 0.1
         env.joint_pos[2, 1] = env.soft_pos_upper[1] + 0.3
         env.q_target = env.joint_pos.clone()
         env.joint_vel[3, 4] = -9.5
-        costs = env.constraint_costs()
+        costs = mdp.costs.constraint_costs(env)
         torch.testing.assert_close(costs[1:3, 0], torch.tensor([0.1, 0.3]))
         assert costs[3, 1].item() == pytest.approx(1.0)
         demand[0] = 96.0  # the actuator asked for 96 Nm on every joint (it applies at most 80)
         demand[1, 3] = 79.0
-        costs = env.constraint_costs()
+        costs = mdp.costs.constraint_costs(env)
         assert costs[0, 2].item() == pytest.approx(12 * (96.0 - 80.0), rel=1e-5)
         assert (costs[1:, 2] == 0).all()
     finally:
@@ -282,7 +282,7 @@ def test_termination_beyond_100_degrees(teacher_env, axis, deg, terminated):
     env.episode_length_buf[1] = 3
     _, _, dones, extras = env.step(torch.zeros(4, 12))
     assert bool(dones[1]) == terminated and not extras["time_outs"][1]
-    assert env._reward_termination()[1].item() == float(terminated)  # the tip-over penalty's indicator
+    assert mdp.rewards.termination(env)[1].item() == float(terminated)  # the tip-over penalty's indicator
 
 
 def test_time_outs_are_not_penalized_as_tip_overs(teacher_env):
@@ -290,7 +290,7 @@ def test_time_outs_are_not_penalized_as_tip_overs(teacher_env):
     env.episode_length_buf[:] = env.max_episode_length - 1
     _, _, dones, extras = env.step(torch.zeros(4, 12))
     assert dones.all() and extras["time_outs"].all()
-    assert (env._reward_termination() == 0).all()
+    assert (mdp.rewards.termination(env) == 0).all()
     assert env.reward_scales["termination"] == pytest.approx(-5.0)  # the ladder tasks' default per tip-over
 
 

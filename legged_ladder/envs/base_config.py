@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from legged_ladder.envs.costs import COST_NAMES
+from legged_ladder.envs.mdp.costs import COST_NAMES
 from legged_ladder.robots import anymal_d
 from legged_ladder.terrain.generator import TerrainSection
 from legged_ladder.utils.config import to_dict
@@ -75,7 +75,8 @@ class DomainRandSection:
 
 @dataclass
 class RewardScales:
-    """Table I of the paper: each coefficient multiplies ``_reward_<name>``, then the policy dt."""
+    """Table I of the paper: each coefficient multiplies the term ``<name>`` of envs/mdp/rewards.py, then
+    the policy dt."""
 
     position_tracking: float = 3.0
     heading_tracking: float = 0.5

@@ -22,8 +22,8 @@ import numpy as np
 import torch
 import warp as wp
 
-from legged_ladder.envs.costs import COST_NAMES
 from legged_ladder.envs.legged_env import LeggedEnv
+from legged_ladder.envs.mdp.costs import COST_NAMES, constraint_costs
 from legged_ladder.robots import anymal_d
 from legged_ladder.robots.leg_ik import SagittalLegIK
 from legged_ladder.terrain.height_scan import HeightScanner
@@ -147,7 +147,7 @@ class LadderEnv(LeggedEnv):
         base = self.base_id
         foot_pos = self.sim.xpos[:, self.foot_ids] - self.sim.xpos[:, base, None]
         self.foot_pos_b = quat_rotate_inverse(self.sim.xquat[:, base, None].expand(-1, 4, -1), foot_pos)
-        self.costs = self.constraint_costs()
+        self.costs = constraint_costs(self)
 
     def _advance_state(self, env_ids: torch.Tensor | None = None) -> None:
         super()._advance_state(env_ids)
@@ -167,21 +167,6 @@ class LadderEnv(LeggedEnv):
             self.snapshot_qpos[take] = self.sim.qpos[take]
             self.snapshot_qvel[take] = self.sim.qvel[take]
             self.snapshot_valid |= take
-
-    def constraint_costs(self) -> torch.Tensor:
-        """[N, 3] per-step violations: joint position outside its soft range (rad), joint speed above the
-        drive limit (rad/s), and the torque the actuator in use (PD or network) demanded, before the drive's
-        clip, above the peak torque (Nm; the largest of the step's substeps); summed over joints, 0 inside."""
-        c = self.cfg.constraints
-        q, qd = self.joint_pos, self.joint_vel
-        pos = ((self.soft_pos_lower - q).clamp(min=0) + (q - self.soft_pos_upper).clamp(min=0)).sum(-1)
-        vel = (qd.abs() - c.joint_vel_limit_rad_s).clamp(min=0).sum(-1)
-        tau = (self.sim.actuator.peak_demand - c.joint_torque_limit_nm).clamp(min=0).sum(-1)
-        return torch.stack([pos, vel, tau], -1)
-
-    def _reward_joint_limits(self) -> torch.Tensor:
-        """The constraint costs as a reward penalty (PPO baseline; IPO handles them as constraints)."""
-        return self.costs.sum(-1)
 
     def step(self, actions: torch.Tensor):
         obs, rew, dones, extras = super().step(actions)
@@ -320,16 +305,6 @@ class LadderEnv(LeggedEnv):
         self.start_base_z[env_ids] = start_z
 
     # ---------------------------------------------------------------------------- observations
-    def _obs_joint_vel_history(self):
-        return self.joint_vel_hist.flatten(1) * self.cfg.normalization.joint_vel
-
-    def _obs_tracking_error_history(self):
-        return self.tracking_err_hist.flatten(1)
-
-    def _obs_imu_history(self):
-        h = self.imu_history
-        return torch.cat([h[..., :3] / 10.0, h[..., 3:] * self.cfg.normalization.ang_vel], -1).flatten(1)
-
     def _update_terrain_flat(self) -> None:
         """delta_f is local here (see ``_compute_observations``), not a flag of the world."""
 
@@ -342,29 +317,6 @@ class LadderEnv(LeggedEnv):
         foot = self.terrain_z[:, self._footprint]
         self.terrain_flat = (foot.amax(-1) - foot.amin(-1)) < self.cfg.flat_max_spread_m
         super()._compute_observations()
-
-    def _obs_height_scan(self):
-        return (self.terrain_z - self.base_pos[:, 2:3]).clamp(-3.0, 3.0)
-
-    def _obs_body_contact(self):
-        return torch.cat([self.base_contact[:, None], self.leg_contact, self.foot_contact], -1).float()
-
-    def _obs_external_force_feet(self):
-        return self.external_force_feet.flatten(1) / 10.0
-
-    def _obs_foot_air_time(self):
-        return self.foot_air_time
-
-    def _obs_foot_pos_base(self):
-        return self.foot_pos_b.flatten(1)
-
-    def _obs_ladder_state(self):
-        s = self.terrain.ladder_state().clone()
-        s[:, 5] /= 10.0
-        return s
-
-    def _obs_ladder_pose(self):
-        return self.terrain.ladder_pose_b(self.base_pos, self.base_quat, self.base_yaw)
 
     def _noise_per_term(self) -> dict[str, float]:
         nz, nm = self.cfg.noise, self.cfg.normalization

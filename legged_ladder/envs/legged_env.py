@@ -2,9 +2,9 @@
 
 Every world spawns its robot at its own origin (worlds never interact, so no env grid is needed) and
 commands a random goal position and heading; the terrain sample of each world lives in batched model
-fields. legged_gym habits: rewards are ``_reward_<name>`` methods enabled by non-zero
-``cfg.rewards.scales.<name>`` and multiplied by the policy dt; observation terms are ``_obs_<name>``
-methods listed with their sizes in ``POLICY_OBS``/``PRIVILEGED_OBS`` (the documented order).
+fields. Rewards are the functions of ``envs/mdp/rewards.py`` enabled by a non-zero ``cfg.rewards.scales.<name>``
+and multiplied by the policy dt; observation terms are the functions of ``envs/mdp/observations.py``, listed
+with their sizes in the class's ``POLICY_OBS``/``PRIVILEGED_OBS``/... (the documented order of each group).
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from tensordict import TensorDict
 
 from legged_ladder.actuators import PDActuator, PDConfig
 from legged_ladder.envs.base_config import LeggedEnvCfg
-from legged_ladder.envs.rewards import TableIRewards
+from legged_ladder.envs.mdp import OBSERVATIONS, REWARDS
 from legged_ladder.robots import anymal_d
 from legged_ladder.sim import SimConfig, Simulator
 from legged_ladder.terrain.curriculum import TYPES as TERRAIN_TYPES
@@ -35,7 +35,7 @@ from legged_ladder.utils.math import (
 TERMINATION_ANGLE_RAD = math.radians(100.0)
 
 
-class LeggedEnv(TableIRewards, VecEnv):
+class LeggedEnv(VecEnv):
     """ANYmal D walking to goals on flat ground and rough boxes/slopes (task ``anymal_d_rough``)."""
 
     # (name, size): concatenated in this order into the "policy" and "privileged" observation groups
@@ -178,12 +178,12 @@ class LeggedEnv(TableIRewards, VecEnv):
         for name, scale in scales.items():
             if scale == 0:
                 continue
-            fn = getattr(self, f"_reward_{name}", None)
-            if fn is None:
-                known = sorted(a[len("_reward_") :] for a in dir(self) if a.startswith("_reward_"))
-                raise ValueError(f"reward scale {name!r} has no _reward_{name} method; known rewards: {known}")
+            if name not in REWARDS:
+                raise ValueError(
+                    f"reward scale {name!r} names no term of envs/mdp/rewards.py; known: {sorted(REWARDS)}"
+                )
             self.reward_scales[name] = float(scale) * self.dt
-            self.reward_functions[name] = fn
+            self.reward_functions[name] = REWARDS[name]
         self.episode_sums = {name: torch.zeros(self.num_envs, device=self.device) for name in self.reward_scales}
 
     def _randomize_model_params(self) -> None:
@@ -462,67 +462,13 @@ class LeggedEnv(TableIRewards, VecEnv):
         total = torch.zeros(self.num_envs, device=self.device)
         self.reward_terms = {}  # this step's scaled term per reward name (for inspection and the tests)
         for name, fn in self.reward_functions.items():
-            term = torch.where(self.bad_buf, 0.0, fn() * self.reward_scales[name])  # a bad world's state is NaN
+            term = torch.where(self.bad_buf, 0.0, fn(self) * self.reward_scales[name])  # a bad world's state is NaN
             total += term
             self.episode_sums[name] += term
             self.reward_terms[name] = term
         if self.cfg.rewards.only_positive_rewards:
             total.clamp_(min=0.0)
         return total
-
-    def _obs_goal_direction(self):
-        return self.goal_dir_b
-
-    def _obs_goal_distance(self):
-        return self.goal_dist[:, None].clamp(max=self.cfg.normalization.goal_distance_clip_m)
-
-    def _obs_heading_error(self):
-        return torch.stack([torch.sin(self.heading_error), torch.cos(self.heading_error)], -1)
-
-    def _obs_projected_gravity(self):
-        return self.projected_gravity
-
-    def _obs_base_lin_vel(self):
-        return self.base_lin_vel_b * self.cfg.normalization.lin_vel
-
-    def _obs_base_ang_vel(self):
-        return self.base_ang_vel_b * self.cfg.normalization.ang_vel
-
-    def _obs_joint_pos(self):
-        return (self.joint_pos - self.default_joint_pos) * self.cfg.normalization.joint_pos
-
-    def _obs_joint_vel(self):
-        return self.joint_vel * self.cfg.normalization.joint_vel
-
-    def _obs_actions(self):
-        return self.actions
-
-    def _obs_standing_mode(self):
-        return self.at_goal.float()[:, None]
-
-    def _obs_foot_contact(self):
-        return self.foot_contact.float()
-
-    def _obs_foot_contact_force(self):
-        return self.foot_contact_force.flatten(1) / 100.0
-
-    def _obs_leg_contact(self):
-        return self.leg_contact.float()
-
-    def _obs_base_contact(self):
-        return self.base_contact.float()[:, None]
-
-    def _obs_foot_friction(self):
-        return self.foot_friction
-
-    def _obs_added_base_mass(self):
-        return self.added_base_mass[:, None]
-
-    def _obs_external_wrench_base(self):
-        return self.external_wrench_base / 10.0
-
-    def _obs_terrain_flat(self):
-        return self.terrain_flat.float()[:, None]
 
     def _noise_per_term(self) -> dict[str, float]:
         """Uniform noise amplitude of the noisy policy terms (in observation units, i.e. scaled)."""
@@ -546,7 +492,7 @@ class LeggedEnv(TableIRewards, VecEnv):
     def _group(self, terms) -> torch.Tensor:
         parts = []
         for name, size in terms:
-            value = getattr(self, f"_obs_{name}")()
+            value = OBSERVATIONS[name](self)
             if value.shape[-1] != size:
                 raise RuntimeError(f"observation term {name!r} has size {value.shape[-1]}, documented {size}")
             parts.append(value)

@@ -1,0 +1,117 @@
+"""Table I of the paper, one function per term (symbols of Table II), registered under its name.
+
+Each function takes the env and returns the bracketed term per world; the table's coefficient is the default
+scale in ``RewardScales`` (a term runs where its scale is non-zero) and the env multiplies by the policy dt.
+All quantities come from the env's state buffers, updated after every policy step (``LeggedEnv._update_state``).
+Two terms are not in the table: ``termination`` (legged_gym's tip-over penalty, see its comment) and
+``joint_limits`` (the PPO baseline's penalty). A new reward: a function here with ``@reward`` and a scale.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import torch
+
+REWARDS: dict[str, Callable[..., torch.Tensor]] = {}
+
+
+def reward(fn: Callable[..., torch.Tensor]) -> Callable[..., torch.Tensor]:
+    """Registers ``fn`` as the reward term named like the function."""
+    REWARDS[fn.__name__] = fn
+    return fn
+
+
+@reward
+def position_tracking(env) -> torch.Tensor:
+    # 3 (not delta_goal (v_b . p_goal_hat - v_over^2) + 1.5 delta_goal)
+    v_over = (env.base_lin_vel_b.norm(dim=-1) - env.cfg.rewards.max_speed_m_s).clamp(min=0.0)
+    toward = (env.base_lin_vel_b * env.goal_dir_b).sum(-1)
+    return torch.where(env.at_goal, torch.full_like(toward, 1.5), toward - v_over.square())
+
+
+@reward
+def heading_tracking(env) -> torch.Tensor:
+    # 0.5 exp(-10 (psi_goal - psi_b)^2) exp(-4 |p_goal|^2); heading error wrapped to [-pi, pi]
+    return torch.exp(-10.0 * env.heading_error.square()) * torch.exp(-4.0 * env.goal_dist.square())
+
+
+@reward
+def base_motion(env) -> torch.Tensor:
+    # 0.2 (exp(-v_bz^2) + exp(-0.5 (roll_rate^2 + pitch_rate^2)))
+    w = env.base_ang_vel_b
+    return torch.exp(-env.base_lin_vel_b[:, 2].square()) + torch.exp(-0.5 * (w[:, 0].square() + w[:, 1].square()))
+
+
+@reward
+def joints(env) -> torch.Tensor:
+    # -0.001 sum_i (0.01 tau_i^2 + qd_i^2 + 0.2 |qdd_i|). The paper prints "0.2 qdd_i": a signed sum
+    # is no cost, and squared with this coefficient it would be 800x legged_gym's dof_acc penalty
+    # (2e-4 vs 2.5e-7) and swamp every other term (~50 per step under random actions), so we read it
+    # as the magnitude |qdd_i|, which is of the size of the qd_i^2 term.
+    return (0.01 * env.joint_torque.square() + env.joint_vel.square() + 0.2 * env.joint_acc.abs()).sum(-1)
+
+
+@reward
+def action_rate(env) -> torch.Tensor:
+    # -0.01 sum (q*_t - q*_{t-1})^2
+    return (env.q_target - env.last_q_target).square().sum(-1)
+
+
+@reward
+def action_smoothness(env) -> torch.Tensor:
+    # -0.01 sum (q*_{t-2} - 2 q*_{t-1} + q*_t)^2
+    return (env.last_last_q_target - 2 * env.last_q_target + env.q_target).square().sum(-1)
+
+
+@reward
+def foot_slippage(env) -> torch.Tensor:
+    # -0.25 sum_feet c_k |v_k| (1 - 0.8 * 1(mu_k < 0.5))
+    low_mu = (env.foot_friction < 0.5).float()
+    return (env.foot_contact.float() * env.foot_vel.norm(dim=-1) * (1.0 - 0.8 * low_mu)).sum(-1)
+
+
+@reward
+def flat_orientation(env) -> torch.Tensor:
+    # -delta_f (g_x^2 + g_y^2)(1 + 8 delta_goal)
+    g = env.projected_gravity
+    return env.terrain_flat.float() * (g[:, 0].square() + g[:, 1].square()) * (1.0 + 8.0 * env.at_goal.float())
+
+
+@reward
+def stand_still(env) -> torch.Tensor:
+    # -0.5 delta_f delta_goal sum |q*_i - q_i0|
+    dev = (env.q_target - env.default_joint_pos).abs().sum(-1)
+    return env.terrain_flat.float() * env.at_goal.float() * dev
+
+
+@reward
+def stand_still_contact(env) -> torch.Tensor:
+    # -0.5 delta_goal sum_feet (not c_k)
+    return env.at_goal.float() * (~env.foot_contact).float().sum(-1)
+
+
+@reward
+def collision(env) -> torch.Tensor:
+    # -0.1 sum_{thighs, shanks} c_k
+    return env.leg_contact.float().sum(-1)
+
+
+@reward
+def base_collision(env) -> torch.Tensor:
+    # -c_base
+    return env.base_contact.float()
+
+
+@reward
+def termination(env) -> torch.Tensor:
+    # not in Table I: 1 on the step an episode ends by tipping beyond 100 deg (time-outs excluded).
+    # Without a cost on falling, lunging toward the goal (position_tracking paid at once) and falling
+    # out-earns standing still, and the ladder teacher settles there (README, Status).
+    return env.tipped_buf.float()
+
+
+@reward
+def joint_limits(env) -> torch.Tensor:
+    # not in Table I: the IPO constraint costs as a reward penalty (the PPO baseline, ladder_teacher_ppo)
+    return env.costs.sum(-1)
