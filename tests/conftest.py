@@ -77,7 +77,7 @@ def resume_world():
 
     def resume(env, world: int) -> None:
         prob = env.cfg.domain_rand.resume_previous_state_prob
-        env.snapshot_valid[world] = True
+        env.snapshot.valid[world] = True
         env.cfg.domain_rand.resume_previous_state_prob = 1.0
         try:
             env.reset_idx(torch.tensor([world]))

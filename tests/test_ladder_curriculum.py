@@ -265,8 +265,8 @@ def test_a_resumed_episode_measures_its_climb_from_the_original_start(staircase_
     env = staircase_env
     env.reset_worlds(torch.arange(8))
     start = env.start_base_z[0].item()
-    env.snapshot_qpos[0] = env.sim.qpos[0]
-    env.snapshot_qpos[0, 2] = start + 0.5  # the snapshot is half a metre up the ladder
+    env.snapshot.qpos[0] = env.sim.qpos[0]
+    env.snapshot.qpos[0, 2] = start + 0.5  # the snapshot is half a metre up the ladder
     env.episode_length_buf[0] = env.episode_steps[0] = 5
     resume_world(env, 0)
     assert env.start_base_z[0].item() == pytest.approx(start)

@@ -152,7 +152,7 @@ def test_imu_history_holds_eight_400hz_samples(teacher_env):
     env.reset_idx(torch.arange(4))
     for _ in range(25):  # the robot spawns 1 cm above the ground: let it land (free fall reads no gravity)
         env.step(0.05 * torch.randn(4, 12))
-    h = env.imu_history  # [N, 8, 6]: acc, gyro per substep, oldest first
+    h = env.imu.samples  # [N, 8, 6]: acc, gyro per substep, oldest first
     assert h.shape == (4, 8, 6)
     for w in range(4):
         assert len({round(v, 6) for v in h[w, :, 3].tolist()}) == 8  # 8 distinct gyro samples
@@ -307,14 +307,14 @@ def test_randomization_stays_in_its_ranges(teacher_env):
 
 def test_resets_can_resume_the_previous_episode(teacher_env, resume_world):
     env = teacher_env
-    env.snapshot_qpos[0] = env.sim.qpos[0]
-    env.snapshot_qpos[0, 0] += 0.3  # a recognizable snapshot
+    env.snapshot.qpos[0] = env.sim.qpos[0]
+    env.snapshot.qpos[0, 0] += 0.3  # a recognizable snapshot
     env.episode_length_buf[0] = 5
     goal = env.goal_pos_w[0].clone()
     resume_world(env, 0)
-    torch.testing.assert_close(env.sim.qpos[0], env.snapshot_qpos[0])
+    torch.testing.assert_close(env.sim.qpos[0], env.snapshot.qpos[0])
     torch.testing.assert_close(env.goal_pos_w[0], goal)  # same terrain and goal
-    assert env.episode_length_buf[0] == 0 and not env.snapshot_valid[0]
+    assert env.episode_length_buf[0] == 0 and not env.snapshot.valid[0]
 
 
 @pytest.mark.parametrize("task", ["ladder_teacher", "ladder_teacher_ball"])
@@ -439,3 +439,15 @@ def test_flat_terrain_flag_is_local_to_the_robot(teacher_env):
     env.reset_idx(torch.arange(4))
     env._update_state()
     env._compute_observations()
+
+
+def test_ppo_baseline_task_is_the_teacher_with_ppo_and_the_costs_as_a_penalty():
+    from legged_ladder.utils.registry import get_cfgs
+
+    env_cfg, train_cfg = get_cfgs("ladder_teacher_ppo")
+    teacher_env_cfg, teacher_train = get_cfgs("ladder_teacher")
+    assert train_cfg.algorithm.class_name == "PPO" and teacher_train.algorithm.class_name.endswith("IPO")
+    assert train_cfg.algorithm.learning_rate == teacher_train.algorithm.learning_rate
+    assert env_cfg.rewards.scales.joint_limits < 0
+    assert teacher_env_cfg.rewards.scales.joint_limits == 0
+    assert train_cfg.obs_groups == teacher_train.obs_groups

@@ -509,3 +509,13 @@ def test_train_chunk_script_resumes_its_newest_checkpoint_and_hands_over(log_roo
     assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
     assert torch.load(out / "slim.pt", weights_only=False)["iter"] == 5
     assert json.loads((out / "config.json").read_text())["resumed_from"] == str(out / "slim.pt")
+
+
+def test_env_benchmark_profile_fails_loudly_on_a_renamed_phase(teacher_env, monkeypatch):
+    from legged_ladder.envs import bench
+
+    monkeypatch.setattr(bench, "PROFILED_PHASES", (*bench.PROFILED_PHASES, ("rewards", "", "_compute_rewardz")))
+    act = lambda: torch.zeros(teacher_env.num_envs, teacher_env.num_actions)
+    with pytest.raises(RuntimeError, match="profiled phase 'rewards': LadderEnv has no method '_compute_rewardz'"):
+        bench._profile(teacher_env, 1, act)
+    assert "_compute_rewards" not in teacher_env.__dict__  # the phases wrapped before the bad one are undone

@@ -80,10 +80,18 @@ def _profile(env, steps: int, act) -> dict:
 
         return wrapper
 
+    phases = []  # checked before any is wrapped
     for label, owner_attr, name in PROFILED_PHASES:
         owner = getattr(env, owner_attr, None) if owner_attr else env
-        if owner is None or not hasattr(owner, name):
-            continue
+        if owner is None:
+            continue  # an env without that part (no height scanner on rough-only tasks)
+        if not callable(getattr(owner, name, None)):
+            raise RuntimeError(
+                f"profiled phase {label!r}: {type(owner).__name__} has no method {name!r} (renamed? "
+                "update PROFILED_PHASES in envs/bench.py)"
+            )
+        phases.append((label, owner, name))
+    for label, owner, name in phases:
         originals.append((owner, name, owner.__dict__.get(name)))
         setattr(owner, name, timed(label, getattr(owner, name)))
         totals[label] = 0.0  # a phase that never ran (no reset in the window) reads 0

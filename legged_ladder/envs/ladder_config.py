@@ -5,7 +5,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from legged_ladder.envs.base_config import (
-    AlgorithmCfg,
     AssetSection,
     DomainRandSection,
     IPOAlgorithmCfg,
@@ -86,9 +85,6 @@ class LadderEnvCfg(LeggedEnvCfg):
     flat_max_spread_m: float = 0.04
 
 
-PPO_PENALTY_SCALE = -1.0  # joint_limits reward scale of the PPO + reward-penalty baseline
-
-
 def teacher_train_cfg(experiment: str) -> TrainCfg:
     """IPO with the IMU-encoder teacher network (paper: 15,000 epochs of 48 steps)."""
     cfg = TrainCfg(
@@ -101,10 +97,3 @@ def teacher_train_cfg(experiment: str) -> TrainCfg:
     groups = ["policy", "imu", "height_scan", "privileged"]
     cfg.obs_groups = {"actor": list(groups), "critic": list(groups)}
     return cfg
-
-
-def use_ppo_baseline(env_cfg: LadderEnvCfg, train_cfg: TrainCfg) -> None:
-    """Switches a teacher config to plain PPO with the constraint costs as a reward penalty."""
-    base = {f: getattr(train_cfg.algorithm, f) for f in AlgorithmCfg.__dataclass_fields__ if f != "class_name"}
-    train_cfg.algorithm = AlgorithmCfg(**base)
-    env_cfg.rewards.scales.joint_limits = PPO_PENALTY_SCALE

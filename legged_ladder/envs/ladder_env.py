@@ -20,24 +20,14 @@ import math
 import mujoco
 import numpy as np
 import torch
-import warp as wp
 
+from legged_ladder.envs.components import EpisodeSnapshot, ImuHistory
 from legged_ladder.envs.legged_env import LeggedEnv
 from legged_ladder.envs.mdp.costs import COST_NAMES, constraint_costs
 from legged_ladder.robots import anymal_d
 from legged_ladder.robots.leg_ik import SagittalLegIK
 from legged_ladder.terrain.height_scan import HeightScanner
 from legged_ladder.utils.math import quat_from_yaw_pitch, quat_rotate_inverse
-
-
-@wp.kernel
-def _record_imu_kernel(
-    sensordata: wp.array2d[float], acc_adr: int, gyro_adr: int, slot: int, history: wp.array3d[float]
-):
-    w = wp.tid()
-    for i in range(3):
-        history[w, slot, i] = sensordata[w, acc_adr + i]
-        history[w, slot, 3 + i] = sensordata[w, gyro_adr + i]
 
 
 class LadderEnv(LeggedEnv):
@@ -79,23 +69,7 @@ class LadderEnv(LeggedEnv):
     # ------------------------------------------------------------------------------- building
     def _build_sim(self) -> None:
         super()._build_sim()
-        n, dev = self.num_envs, self.sim.wp_device
-        # one IMU sample per 400 Hz substep: the history holds control.decimation samples
-        self._wp_imu = wp.zeros((n, self.sim.decimation, 6), dtype=float, device=dev)
-        self.imu_history = wp.to_torch(self._wp_imu)
-        mjm = self.mjm
-        acc, gyro = (int(mjm.sensor_adr[mjm.sensor(name).id]) for name in ("imu_acc", "imu_gyro"))
-
-        def record_imu(sim, substep: int) -> None:
-            wp.launch(
-                _record_imu_kernel,
-                dim=sim.num_envs,
-                inputs=[sim.data.sensordata, acc, gyro, substep],
-                outputs=[self._wp_imu],
-                device=sim.wp_device,
-            )
-
-        self.sim.substep_hooks.append(record_imu)
+        self.imu = ImuHistory(self.sim)  # one sample per 400 Hz substep: control.decimation of them
         self.height_scanner = HeightScanner(self.sim, use_bvh=self.cfg.height_scan_bvh)
         hx, hy = self.cfg.flat_footprint_half_m
         pts = self.height_scanner.points_b
@@ -130,10 +104,7 @@ class LadderEnv(LeggedEnv):
         self.joint_vel_hist = torch.zeros(n, 3, 12, device=dev)  # [:, 0] now, [:, 1] -0.02 s, [:, 2] -0.04 s
         self.tracking_err_hist = torch.zeros(n, 3, 12, device=dev)
         self.foot_air_time = torch.zeros(n, 4, device=dev)
-        self.snapshot_qpos = torch.zeros(n, self.sim.nq, device=dev)
-        self.snapshot_qvel = torch.zeros(n, self.sim.nv, device=dev)
-        self.snapshot_valid = torch.zeros(n, dtype=torch.bool, device=dev)
-        self.snapshot_step = torch.randint(1, self.max_episode_length, (n,), device=dev, generator=self.gen)
+        self.snapshot = EpisodeSnapshot(n, self.sim.nq, self.sim.nv, self.max_episode_length, dev, self.gen)
         self.costs = torch.zeros(n, len(COST_NAMES), device=dev)
         self.terrain_flat = torch.zeros(n, dtype=torch.bool, device=dev)  # set with each height scan
         self.started_on_ladder = torch.zeros(n, dtype=torch.bool, device=dev)  # this episode: a ladder start
@@ -161,12 +132,8 @@ class LadderEnv(LeggedEnv):
         self.foot_air_time[ids] = torch.where(contact, torch.zeros_like(air), air + self.dt)
         if env_ids is not None:
             return  # fresh episodes: no snapshot at step 0
-        # snapshot one state per episode (at a random step) for the paper's "start from the previous episode"
-        take = (self.episode_length_buf == self.snapshot_step) & ~self.base_contact
-        if take.any():
-            self.snapshot_qpos[take] = self.sim.qpos[take]
-            self.snapshot_qvel[take] = self.sim.qvel[take]
-            self.snapshot_valid |= take
+        # one state per episode (at a random step) for the paper's "start from the previous episode"
+        self.snapshot.maybe_take(self.episode_length_buf, self.base_contact, self.sim.qpos, self.sim.qvel)
 
     def step(self, actions: torch.Tensor):
         obs, rew, dones, extras = super().step(actions)
@@ -209,21 +176,18 @@ class LadderEnv(LeggedEnv):
         resume = torch.zeros(len(env_ids), dtype=torch.bool, device=self.device)
         if not first and dr.resume_previous_state_prob > 0:
             resume = torch.rand(len(env_ids), device=self.device, generator=self.gen) < dr.resume_previous_state_prob
-            resume &= self.snapshot_valid[env_ids]
+            resume &= self.snapshot.valid[env_ids]
         self._end_episodes(env_ids)  # once for all (logging the two groups apart overwrote the first's metrics)
         fresh, cont = env_ids[~resume], env_ids[resume]
         if len(fresh):
             self._begin_episodes(fresh)
         if len(cont):
             self._resume_previous_state(cont)
-        self.snapshot_valid[env_ids] = False
-        self.snapshot_step[env_ids] = torch.randint(
-            1, self.max_episode_length, (len(env_ids),), device=self.device, generator=self.gen
-        )
+        self.snapshot.rearm(env_ids)
         self.joint_vel_hist[env_ids] = 0.0
         self.tracking_err_hist[env_ids] = 0.0
         self.foot_air_time[env_ids] = 0.0
-        self.imu_history[env_ids] = 0.0
+        self.imu.clear(env_ids)
 
     def _spawn_states(self, env_ids: torch.Tensor, yaw: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         qpos, qvel = super()._spawn_states(env_ids, yaw)
@@ -297,7 +261,7 @@ class LadderEnv(LeggedEnv):
         nothing."""
         dr, m = self.cfg.domain_rand, len(env_ids)
         rand = lambda *s: torch.rand(*s, device=self.device, generator=self.gen) * 2 - 1
-        qpos, qvel = self.snapshot_qpos[env_ids].clone(), self.snapshot_qvel[env_ids].clone()
+        qpos, qvel = self.snapshot.qpos[env_ids].clone(), self.snapshot.qvel[env_ids].clone()
         qvel[:, :3] += dr.resume_lin_vel_noise_m_s * rand(m, 3)
         qvel[:, 6:] += dr.resume_joint_vel_noise_rad_s * rand(m, 12)
         start_z = self.start_base_z[env_ids].clone()

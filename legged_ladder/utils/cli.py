@@ -27,12 +27,6 @@ def add_common_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--load_run", default=None, help="run folder name under the experiment (default: latest)")
     p.add_argument("--checkpoint", type=int, default=None, help="iteration of model_<it>.pt (default: latest)")
     p.add_argument(
-        "--algorithm",
-        choices=["default", "ppo"],
-        default="default",
-        help="ppo: plain PPO with the constraint costs as a reward penalty (teacher tasks use IPO)",
-    )
-    p.add_argument(
         "--headless", action="store_true", help="accepted for legged_gym compatibility; training never opens a viewer"
     )
     p.add_argument(
@@ -56,10 +50,6 @@ def task_cfgs(args: argparse.Namespace):
             raise SystemExit("--task is required")
         return None
     env_cfg, train_cfg = get_cfgs(args.task)
-    if getattr(args, "algorithm", "default") == "ppo" and hasattr(env_cfg, "constraints"):
-        from legged_ladder.envs.ladder_config import use_ppo_baseline
-
-        use_ppo_baseline(env_cfg, train_cfg)
     env_over, train_over = split_overrides(args.overrides)
     apply_overrides(env_cfg, env_over)
     apply_overrides(train_cfg, train_over)

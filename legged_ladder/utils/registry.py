@@ -73,4 +73,4 @@ def is_student(train_cfg) -> bool:
 
 
 def _load_builtin_tasks() -> None:
-    import legged_ladder.envs  # noqa: F401  (registers the built-in tasks)
+    import legged_ladder.tasks  # noqa: F401  (registers the built-in tasks)

@@ -123,7 +123,7 @@ def tracking_error_history(env) -> torch.Tensor:
 
 @observation
 def imu_history(env) -> torch.Tensor:
-    h = env.imu_history
+    h = env.imu.samples
     return torch.cat([h[..., :3] / 10.0, h[..., 3:] * env.cfg.normalization.ang_vel], -1).flatten(1)
 
 
