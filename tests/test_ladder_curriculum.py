@@ -6,6 +6,7 @@ import math
 import pytest
 import torch
 
+from legged_ladder.envs.goals import sample_goals
 from legged_ladder.terrain.curriculum import TerrainCurriculum
 from legged_ladder.terrain.height_scan import HeightScanner
 from legged_ladder.terrain.ladder import LadderParams, LadderRanges, sample_ladders, stack_params
@@ -93,7 +94,7 @@ def test_risers_turn_the_rungs_into_a_staircase(ladder_env, risers):
         assert (steps >= -1e-4).all()  # rising only
     else:
         assert h.min() < 1e-3  # the floor between the rungs
-    env.terrain.reset(torch.arange(env.num_envs), (1.0, 5.0), 0.55)
+    env.terrain.reset(torch.arange(env.num_envs), sample_goals(env.num_envs, (1.0, 5.0), 0.55, torch.rand))
 
 
 def test_ladder_worlds_are_promoted_on_height_climbed(ladder_env):
@@ -125,7 +126,7 @@ def test_ladder_worlds_are_promoted_on_height_climbed(ladder_env):
         terrain.cfg.ladder_promote_height_fraction = saved_frac
     assert cur.level[0] == 4
     cur.level[:] = saved
-    env.terrain.reset(torch.arange(env.num_envs), (1.0, 5.0), 0.55)
+    env.terrain.reset(torch.arange(env.num_envs), sample_goals(env.num_envs, (1.0, 5.0), 0.55, torch.rand))
 
 
 def test_a_new_ladder_fraction_takes_effect_on_resume():

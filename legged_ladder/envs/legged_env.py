@@ -19,6 +19,7 @@ from tensordict import TensorDict
 
 from legged_ladder.actuators import PDActuator, PDConfig
 from legged_ladder.envs.base_config import LeggedEnvCfg
+from legged_ladder.envs.goals import sample_goals
 from legged_ladder.envs.mdp import OBSERVATIONS, REWARDS
 from legged_ladder.robots import anymal_d
 from legged_ladder.sim import SimConfig, Simulator
@@ -345,11 +346,12 @@ class LeggedEnv(VecEnv):
 
     def _begin_episodes(self, env_ids: torch.Tensor) -> None:
         """New goals, terrain and spawn states for ``env_ids`` (their episodes were ended already)."""
-        c = self.cfg.commands
-        spawn_yaw, self.goal_pos_w[env_ids], self.goal_yaw[env_ids] = self.terrain.reset(
-            env_ids, c.goal_distance_m, self.goal_base_height_m
-        )
-        qpos, qvel = self._spawn_states(env_ids, spawn_yaw)
+        # drawn from the terrain's random stream, as the terrain samples: a world's terrain and goal share one seed
+        rand = lambda m: torch.rand(m, device=self.device, generator=self.terrain.gen)
+        goals = sample_goals(len(env_ids), self.cfg.commands.goal_distance_m, self.goal_base_height_m, rand)
+        self.terrain.reset(env_ids, goals)  # the terrain type of each world may move its goal
+        self.goal_pos_w[env_ids], self.goal_yaw[env_ids] = goals.pos_w, goals.yaw
+        qpos, qvel = self._spawn_states(env_ids, goals.spawn_yaw)
         self._start_episodes(env_ids, qpos, qvel)
 
     def reset_worlds(self, env_ids: torch.Tensor) -> None:

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import mujoco
 import mujoco_warp as mjw
@@ -18,6 +19,9 @@ from legged_ladder.terrain.curriculum import TerrainCurriculum
 from legged_ladder.terrain.ladder import LadderRanges, LadderTerrain, add_ladder_geoms, sample_ladders
 from legged_ladder.terrain.rough import RoughTerrain, add_rough_geoms
 from legged_ladder.utils.math import quat_rotate_inverse, wrap_to_pi
+
+if TYPE_CHECKING:
+    from legged_ladder.envs.goals import EpisodeGoals
 
 # batched model fields the terrain writes (set_const's derived bounds come with geom_size)
 GEOM_FIELDS = ("geom_pos", "geom_quat", "geom_size")
@@ -85,6 +89,9 @@ class TerrainGenerator:
             gen,
         )
         self.flat = self.rough.flat  # delta_f: flat ground (rough-type worlds without boxes)
+        # the terrain types in the order of curriculum.TYPES (None: the type has no geoms in this env)
+        self.types = (self.rough, self.ladder)
+        self._place = (self._place_rough, self._place_ladder)
         self.geom_ids = (
             self.rough.geom_ids if self.ladder is None else torch.cat([self.rough.geom_ids, self.ladder.all_ids])
         )
@@ -96,42 +103,43 @@ class TerrainGenerator:
     def _rand(self, *shape) -> torch.Tensor:
         return torch.rand(*shape, device=self.sim.device, generator=self.gen)
 
-    def reset(self, env_ids: torch.Tensor, goal_distance_m: tuple[float, float], goal_base_height_m: float):
-        """New terrain for ``env_ids``; returns (spawn_yaw [m], goal_pos_w [m, 3], goal_yaw [m])."""
-        m, cfg = len(env_ids), self.cfg
+    def reset(self, env_ids: torch.Tensor, goals: EpisodeGoals) -> None:
+        """New terrain for ``env_ids`` at their curriculum levels, each world by its type: the other types
+        park their geoms there, its own places a sample and may move the world's ``goals`` (in place)."""
         progress = self.curriculum.progress(env_ids)
-        ladder = self.is_ladder[env_ids]
-        # rough-type goals: a random point at a random distance; random spawn heading
-        angle = self._rand(m) * 2 * math.pi
-        lo, hi = goal_distance_m
-        dist = lo + (hi - lo) * self._rand(m)
-        goal = torch.stack(
-            [dist * torch.cos(angle), dist * torch.sin(angle), torch.full_like(dist, goal_base_height_m)], -1
-        )
-        goal_yaw = (self._rand(m) * 2 - 1) * math.pi
-        spawn_yaw = (self._rand(m) * 2 - 1) * math.pi
-        rough_ids = env_ids[~ladder]
-        if len(rough_ids):
-            self.rough.sample(rough_ids, goal[~ladder, :2], progress[~ladder], flat_fraction=cfg.flat_fraction)
+        kind = self.curriculum.type[env_ids]
+        for t, terrain in enumerate(self.types):
+            if terrain is None:
+                continue
+            mine = kind == t
+            if (~mine).any():
+                terrain.park(env_ids[~mine])
+            if mine.any():
+                self._place[t](env_ids[mine], progress[mine], goals, mine)
         if self.has_ladders:
-            lad_ids = env_ids[ladder]
-            self.ladder.park(env_ids[~ladder])
-            if len(lad_ids):
-                self.rough.park(lad_ids)
-                if self.fixed_ladders is None:
-                    batch = sample_ladders(cfg.ladder, progress[ladder], self.gen)
-                else:
-                    batch = self.fixed_ladders.take(lad_ids)
-                self.ladder.place(lad_ids, batch)
-                plat = batch.platform_top_point(cfg.ladder_goal_past_edge_m)
-                plat[:, 2] += goal_base_height_m
-                goal[ladder] = plat
-                goal_yaw[ladder] = 0.0  # facing on, away from the ladder
-                spread = math.radians(cfg.ladder_spawn_yaw_deg)
-                spawn_yaw[ladder] = (self._rand(len(lad_ids)) * 2 - 1) * spread
             self.sim.set_const(int(mjw.SetConstGroup.FIXED))  # rung sizes changed: bounding boxes only
         self.sim.sync_static_geoms(env_ids, self.geom_ids)
-        return spawn_yaw, goal, goal_yaw
+
+    def _place_rough(self, env_ids, progress, goals: EpisodeGoals, rows: torch.Tensor) -> None:
+        """Boxes and slopes kept clear of the rough goal drawn for the world."""
+        self.rough.sample(env_ids, goals.pos_w[rows, :2], progress, flat_fraction=self.cfg.flat_fraction)
+
+    def _place_ladder(self, env_ids, progress, goals: EpisodeGoals, rows: torch.Tensor) -> None:
+        """A ladder from the curriculum (or the fixed one of the world), the goal on its platform facing on,
+        the spawn facing the ladder within ladder_spawn_yaw_deg."""
+        cfg = self.cfg
+        batch = (
+            sample_ladders(cfg.ladder, progress, self.gen)
+            if self.fixed_ladders is None
+            else (self.fixed_ladders.take(env_ids))
+        )
+        self.ladder.place(env_ids, batch)
+        plat = batch.platform_top_point(cfg.ladder_goal_past_edge_m)
+        plat[:, 2] += goals.pos_w[rows, 2]  # the goal's base height above the platform top
+        goals.pos_w[rows] = plat
+        goals.yaw[rows] = 0.0  # facing on, away from the ladder
+        spread = math.radians(cfg.ladder_spawn_yaw_deg)
+        goals.spawn_yaw[rows] = (self._rand(len(env_ids)) * 2 - 1) * spread
 
     def fix_ladders(self, batch) -> None:
         """From now on every reset of ladder world i places ladder i of ``batch`` (a LadderBatch of
