@@ -21,6 +21,7 @@ import mujoco
 import numpy as np
 import torch
 
+from legged_ladder.envs import domain_rand
 from legged_ladder.envs.components import EpisodeSnapshot, ImuHistory
 from legged_ladder.envs.legged_env import LeggedEnv
 from legged_ladder.envs.mdp.costs import COST_NAMES, constraint_costs
@@ -259,11 +260,8 @@ class LadderEnv(LeggedEnv):
         velocities (its episode was ended and scored already). The climb is still measured from where the
         original episode started, so a robot resumed high on a ladder is not taken for one that climbed
         nothing."""
-        dr, m = self.cfg.domain_rand, len(env_ids)
-        rand = lambda *s: torch.rand(*s, device=self.device, generator=self.gen) * 2 - 1
         qpos, qvel = self.snapshot.qpos[env_ids].clone(), self.snapshot.qvel[env_ids].clone()
-        qvel[:, :3] += dr.resume_lin_vel_noise_m_s * rand(m, 3)
-        qvel[:, 6:] += dr.resume_joint_vel_noise_rad_s * rand(m, 12)
+        domain_rand.perturb_resumed_velocities(self, qvel)
         start_z = self.start_base_z[env_ids].clone()
         self._start_episodes(env_ids, qpos, qvel)
         self.start_base_z[env_ids] = start_z

@@ -18,6 +18,7 @@ from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
 from legged_ladder.actuators import PDActuator, PDConfig
+from legged_ladder.envs import domain_rand
 from legged_ladder.envs.base_config import LeggedEnvCfg
 from legged_ladder.envs.goals import sample_goals
 from legged_ladder.envs.mdp import OBSERVATIONS, REWARDS
@@ -77,7 +78,7 @@ class LeggedEnv(VecEnv):
         self.max_episode_length = int(math.ceil(cfg.env.episode_length_s / self.dt))
         self._init_buffers()
         self._prepare_rewards()
-        self._randomize_model_params()
+        domain_rand.randomize_model_params(self)
         self.reset_worlds(torch.arange(self.num_envs, device=self.device))
 
     # ------------------------------------------------------------------------------------- building
@@ -187,27 +188,6 @@ class LeggedEnv(VecEnv):
             self.reward_functions[name] = REWARDS[name]
         self.episode_sums = {name: torch.zeros(self.num_envs, device=self.device) for name in self.reward_scales}
 
-    def _randomize_model_params(self) -> None:
-        """Per-world foot friction and added base mass, sampled once at start-up (as legged_gym)."""
-        dr, n = self.cfg.domain_rand, self.num_envs
-        rand = lambda *s: torch.rand(*s, device=self.device, generator=self.gen)
-        friction = self.sim.model_field("geom_friction")
-        if dr.randomize_friction:
-            lo, hi = dr.friction_range
-            mu = lo + (hi - lo) * rand(n, 1).expand(n, 4)
-            self.foot_friction[:] = mu
-            for j, gid in enumerate(self.foot_geom_ids):
-                friction[:, gid, 0] = mu[:, self.foot_geom_body[j]]
-            # MuJoCo takes the larger friction of a geom pair: terrain geoms carry the lowest value so
-            # that the foot's coefficient decides
-            terrain_geoms = [i for i in range(self.mjm.ngeom) if self.mjm.geom_bodyid[i] == 0]
-            friction[:, terrain_geoms, 0] = lo
-        if dr.randomize_base_mass:
-            lo, hi = dr.added_mass_range_kg
-            self.added_base_mass[:] = lo + (hi - lo) * rand(n)
-            self.sim.model_field("body_mass")[:, self.base_id] += self.added_base_mass
-            self.sim.set_const()
-
     # -------------------------------------------------------------------------------------- VecEnv
     def get_observations(self) -> TensorDict:
         return self.obs
@@ -223,14 +203,14 @@ class LeggedEnv(VecEnv):
         self.last_q_target = self.q_target
         self.q_target = self.default_joint_pos + self.cfg.control.action_scale * self.actions
         self.sim.q_target[:] = self.q_target
-        self._apply_external_wrenches()
+        domain_rand.apply_external_wrenches(self)
         health = self.sim.step()
         self.bad_buf = health.bad  # worlds whose state overflowed or went NaN: they earn 0 and are reset
         self.episode_length_buf += 1
         self.episode_steps += 1
         self._update_state()
         self._advance_state()
-        self._push_robots()
+        domain_rand.push_robots(self)
         self._check_termination(health.bad)
         self._warn_on_bad_worlds()
         rewards = self._compute_rewards()
@@ -393,7 +373,7 @@ class LeggedEnv(VecEnv):
     def _start_episodes(self, env_ids: torch.Tensor, qpos: torch.Tensor, qvel: torch.Tensor) -> None:
         """Puts the worlds into their start states and clears the per-episode buffers."""
         self.sim.reset(env_ids, qpos, qvel)
-        self._sample_external_wrenches(env_ids)
+        domain_rand.sample_external_wrenches(self, env_ids)
         self.actions[env_ids] = 0.0
         for buf in (self.q_target, self.last_q_target, self.last_last_q_target):
             buf[env_ids] = qpos[:, 7:]
@@ -438,27 +418,6 @@ class LeggedEnv(VecEnv):
         log["Sim/bad_world_resets"] = self.bad_world_resets.float()
 
     # ----------------------------------------------------------------------------- randomization
-    def _sample_external_wrenches(self, env_ids: torch.Tensor) -> None:
-        dr, m = self.cfg.domain_rand, len(env_ids)
-        rand = lambda *s: torch.rand(*s, device=self.device, generator=self.gen) * 2 - 1
-        self.external_wrench_base[env_ids, :3] = dr.external_force_base_n * rand(m, 3)
-        self.external_wrench_base[env_ids, 3:] = dr.external_torque_base_nm * rand(m, 3)
-        self.external_force_feet[env_ids] = dr.external_force_feet_n * rand(m, 4, 3)
-
-    def _apply_external_wrenches(self) -> None:
-        xfrc = self.sim.xfrc_applied
-        xfrc[:, self.base_id] = self.external_wrench_base
-        xfrc[:, self.foot_ids, :3] = self.external_force_feet
-
-    def _push_robots(self) -> None:
-        dr = self.cfg.domain_rand
-        if not dr.push_robots:
-            return
-        interval = max(1, int(round(dr.push_interval_s / self.dt)))
-        push = (self.episode_length_buf % interval) == 0
-        kick = (torch.rand(self.num_envs, 2, device=self.device, generator=self.gen) * 2 - 1) * dr.max_push_vel_m_s
-        self.sim.qvel[:, :2] += kick * push[:, None]
-
     # ---------------------------------------------------------------------------- rewards & obs
     def _compute_rewards(self) -> torch.Tensor:
         total = torch.zeros(self.num_envs, device=self.device)
