@@ -1,8 +1,8 @@
 """Golden rollouts: every built-in task, 8 CPU worlds, a fixed seed and 60 steps of fixed actions.
 
 Records what a refactor of the env must keep: every observation group, each reward term and the IPO costs.
-``python tests/golden_rollout.py`` re-records ``tests/golden/<task>.pt`` (only when a change of behaviour
-is intended: say why in the commit); ``tests/test_golden_rollout.py`` compares against them.
+``python tests/envs/golden_rollout.py`` re-records ``tests/envs/golden/<task>.pt`` (only when a change of behaviour
+is intended: say why in the commit); ``tests/envs/test_golden_rollout.py`` compares against them.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The env's behaviour is pinned by recorded rollouts (tests/golden_rollout.py): a refactor must keep every
+"""The env's behaviour is pinned by recorded rollouts (tests/envs/golden_rollout.py): a refactor must keep every
 observation group, reward term and cost of every built-in task to 1e-6."""
 
 import pytest
@@ -9,7 +9,7 @@ from golden_rollout import GOLDEN_DIR, golden_tasks, rollout
 @pytest.mark.parametrize("task", golden_tasks())
 def test_rollout_matches_the_recording(task):
     path = GOLDEN_DIR / f"{task}.pt"
-    assert path.exists(), f"no golden rollout for task {task!r}: record it with python tests/golden_rollout.py {task}"
+    assert path.exists(), f"no golden rollout of {task!r}: record it with python tests/envs/golden_rollout.py {task}"
     want, got = torch.load(path), rollout(task)
     assert sorted(got) == sorted(want), "observation groups, reward terms or costs were added or removed"
     for key in want:
