@@ -417,7 +417,6 @@ class LeggedEnv(VecEnv):
         log.update(self.terrain.stats())
         log["Sim/bad_world_resets"] = self.bad_world_resets.float()
 
-    # ----------------------------------------------------------------------------- randomization
     # ---------------------------------------------------------------------------- rewards & obs
     def _compute_rewards(self) -> torch.Tensor:
         total = torch.zeros(self.num_envs, device=self.device)
@@ -453,7 +452,12 @@ class LeggedEnv(VecEnv):
     def _group(self, terms) -> torch.Tensor:
         parts = []
         for name, size in terms:
-            value = OBSERVATIONS[name](self)
+            term = OBSERVATIONS.get(name)
+            if term is None:
+                raise KeyError(
+                    f"observation term {name!r} is not in envs/mdp/observations.py; known: {sorted(OBSERVATIONS)}"
+                )
+            value = term(self)
             if value.shape[-1] != size:
                 raise RuntimeError(f"observation term {name!r} has size {value.shape[-1]}, documented {size}")
             parts.append(value)

@@ -65,6 +65,12 @@ def test_misspelled_reward_scale_fails_at_start_up():
         LeggedEnv(env_cfg)
 
 
+def test_an_undeclared_observation_term_is_named_in_the_error(rough_env, monkeypatch):
+    monkeypatch.setattr(type(rough_env), "POLICY_OBS", (*rough_env.POLICY_OBS, ("joint_jerk", 12)))
+    with pytest.raises(KeyError, match="observation term 'joint_jerk' is not in envs/mdp/observations.py"):
+        rough_env._group(rough_env.POLICY_OBS)
+
+
 def test_registry_errors():
     with pytest.raises(KeyError, match="unknown task 'ladder_teacherr'.*anymal_d_rough"):
         get_task("ladder_teacherr")
