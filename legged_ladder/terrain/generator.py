@@ -89,9 +89,8 @@ class TerrainGenerator:
             gen,
         )
         self.flat = self.rough.flat  # delta_f: flat ground (rough-type worlds without boxes)
-        # the terrain types in the order of curriculum.TYPES (None: the type has no geoms in this env)
-        self.types = (self.rough, self.ladder)
-        self._place = (self._place_rough, self._place_ladder)
+        # (terrain, its placer) in the order of curriculum.TYPES; None: the type has no geoms in this env
+        self.types = ((self.rough, self._place_rough), (self.ladder, self._place_ladder))
         self.geom_ids = (
             self.rough.geom_ids if self.ladder is None else torch.cat([self.rough.geom_ids, self.ladder.all_ids])
         )
@@ -108,14 +107,14 @@ class TerrainGenerator:
         park their geoms there, its own places a sample and may move the world's ``goals`` (in place)."""
         progress = self.curriculum.progress(env_ids)
         kind = self.curriculum.type[env_ids]
-        for t, terrain in enumerate(self.types):
+        for t, (terrain, place) in enumerate(self.types):
             if terrain is None:
                 continue
             mine = kind == t
             if (~mine).any():
                 terrain.park(env_ids[~mine])
             if mine.any():
-                self._place[t](env_ids[mine], progress[mine], goals, mine)
+                place(env_ids[mine], progress[mine], goals, mine)
         if self.has_ladders:
             self.sim.set_const(int(mjw.SetConstGroup.FIXED))  # rung sizes changed: bounding boxes only
         self.sim.sync_static_geoms(env_ids, self.geom_ids)
@@ -128,11 +127,10 @@ class TerrainGenerator:
         """A ladder from the curriculum (or the fixed one of the world), the goal on its platform facing on,
         the spawn facing the ladder within ladder_spawn_yaw_deg."""
         cfg = self.cfg
-        batch = (
-            sample_ladders(cfg.ladder, progress, self.gen)
-            if self.fixed_ladders is None
-            else (self.fixed_ladders.take(env_ids))
-        )
+        if self.fixed_ladders is None:
+            batch = sample_ladders(cfg.ladder, progress, self.gen)
+        else:
+            batch = self.fixed_ladders.take(env_ids)
         self.ladder.place(env_ids, batch)
         plat = batch.platform_top_point(cfg.ladder_goal_past_edge_m)
         plat[:, 2] += goals.pos_w[rows, 2]  # the goal's base height above the platform top
