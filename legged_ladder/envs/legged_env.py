@@ -230,7 +230,10 @@ class LeggedEnv(VecEnv):
     # ------------------------------------------------------------------------------- state & resets
     def _update_state(self) -> None:
         """Reads the state buffers from the sim. Idempotent: it runs again after resets, for all worlds;
-        whatever accumulates over steps belongs in ``_advance_state``."""
+        whatever accumulates over steps belongs in ``_advance_state``. ``base_pos``, ``base_quat``,
+        ``base_ang_vel_b``, ``joint_pos``, ``joint_vel`` and ``joint_torque`` are live views of the sim's
+        memory (the next step or reset overwrites them: ``.clone()`` what you keep); everything else is a
+        new tensor computed here."""
         sim = self.sim
         self.base_pos = sim.qpos[:, :3]
         self.base_quat = sim.qpos[:, 3:7]

@@ -136,3 +136,19 @@ def test_a_warning_says_when_worlds_keep_blowing_up():
         for _ in range(env.BAD_WORLD_CHECK_STEPS):
             obs, rew, _, _ = env.step(torch.zeros(2, 12))
     assert torch.isfinite(rew).all() and torch.isfinite(obs["policy"]).all()
+
+
+def test_the_documented_live_views_share_the_sims_memory(rough_env):
+    env, sim = rough_env, rough_env.sim
+    live = {
+        "base_pos": sim.qpos,
+        "base_quat": sim.qpos,
+        "base_ang_vel_b": sim.qvel,
+        "joint_pos": sim.qpos,
+        "joint_vel": sim.qvel,
+        "joint_torque": sim.joint_torque,
+    }
+    for name, owner in live.items():
+        assert getattr(env, name).untyped_storage().data_ptr() == owner.untyped_storage().data_ptr(), name
+    for name in ("base_lin_vel_b", "projected_gravity", "foot_contact", "foot_vel"):
+        assert getattr(env, name).untyped_storage().data_ptr() != sim.qpos.untyped_storage().data_ptr(), name
