@@ -48,6 +48,19 @@ def log_root(tmp_path, monkeypatch):
     return tmp_path / "logs"
 
 
+@pytest.fixture
+def tiny_training(log_root):
+    """tiny_training(task, *overrides, flags=(), iterations=1): train.py on 8 CPU worlds of 8 steps per
+    iteration, logging under the test's log root; returns the run folder."""
+    from legged_ladder import train
+
+    def run(task: str, *overrides: str, flags=(), iterations: int = 1):
+        args = [f"--task={task}", "--num_envs", "8", "--max_iterations", str(iterations), "--device", "cpu"]
+        return train.main([*args, *flags, "train.num_steps_per_env=8", *overrides])
+
+    return run
+
+
 @pytest.fixture(scope="session")
 def ladder_env():
     """4 CPU worlds: worlds 0-1 carry ladders, 2-3 rough terrain."""

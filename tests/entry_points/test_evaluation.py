@@ -102,21 +102,8 @@ def test_success_rule_on_scripted_rollouts(eval_env):
     assert env.terrain.fixed_ladders is None  # training's sampling is back
 
 
-def test_tiny_evaluation_writes_csv_json_png(tmp_path, log_root):
-    from legged_ladder import train
-
-    run = train.main(
-        [
-            "--task=ladder_teacher",
-            "--num_envs",
-            "8",
-            "--max_iterations",
-            "1",
-            "--device",
-            "cpu",
-            "train.num_steps_per_env=8",
-        ]
-    )
+def test_tiny_evaluation_writes_csv_json_png(tmp_path, tiny_training):
+    run = tiny_training("ladder_teacher")
     out = tmp_path / "eval"
     summary = evaluate.main(
         [
@@ -162,25 +149,12 @@ def test_tiny_evaluation_writes_csv_json_png(tmp_path, log_root):
     assert 0.0 <= saved["mean_success_rate"] <= 1.0 and math.isfinite(saved["wall_time_s"])
 
 
-def test_bad_inputs_get_clear_errors(tmp_path, log_root):
-    from legged_ladder import train
-
+def test_bad_inputs_get_clear_errors(tmp_path, tiny_training):
     with pytest.raises(KeyError, match="unknown task 'ladder_nope'"):
         evaluate.main(["--task=ladder_nope", "--policy", "x.pt", "--device", "cpu"])
     with pytest.raises(FileNotFoundError, match="missing.pt"):
         evaluate.main(["--task=ladder_teacher", "--policy", str(tmp_path / "missing.pt"), "--device", "cpu"])
-    rough = train.main(
-        [
-            "--task=anymal_d_rough",
-            "--num_envs",
-            "8",
-            "--max_iterations",
-            "1",
-            "--device",
-            "cpu",
-            "train.num_steps_per_env=8",
-        ]
-    )
+    rough = tiny_training("anymal_d_rough")
     with pytest.raises(
         ValueError, match=r"trained for anymal_d_rough\) takes 52 actor observations; this task.s actor gets 447"
     ):
@@ -205,34 +179,10 @@ def test_bad_inputs_get_clear_errors(tmp_path, log_root):
         )
 
 
-def test_compare_two_checkpoints_on_the_same_ladders_with_a_video(tmp_path, log_root):
+def test_compare_two_checkpoints_on_the_same_ladders_with_a_video(tmp_path, tiny_training):
     pytest.importorskip("imageio")
-    from legged_ladder import train
-
-    hook = train.main(
-        [
-            "--task=ladder_teacher",
-            "--num_envs",
-            "8",
-            "--max_iterations",
-            "1",
-            "--device",
-            "cpu",
-            "train.num_steps_per_env=8",
-        ]
-    )
-    ball = train.main(
-        [
-            "--task=ladder_teacher_ball",
-            "--num_envs",
-            "8",
-            "--max_iterations",
-            "1",
-            "--device",
-            "cpu",
-            "train.num_steps_per_env=8",
-        ]
-    )
+    hook = tiny_training("ladder_teacher")
+    ball = tiny_training("ladder_teacher_ball")
     out, video = tmp_path / "cmp", tmp_path / "climb.mp4"
     try:
         result = evaluate.main(
@@ -295,21 +245,8 @@ def test_rope_pulls_are_applied_in_their_windows_and_plotted(eval_env, tmp_path)
     env.reset_worlds(torch.arange(env.num_envs))
 
 
-def test_perturb_flag_writes_its_series(tmp_path, log_root):
-    from legged_ladder import train
-
-    run = train.main(
-        [
-            "--task=ladder_teacher",
-            "--num_envs",
-            "8",
-            "--max_iterations",
-            "1",
-            "--device",
-            "cpu",
-            "train.num_steps_per_env=8",
-        ]
-    )
+def test_perturb_flag_writes_its_series(tmp_path, tiny_training):
+    run = tiny_training("ladder_teacher")
     out = tmp_path / "pull"
     result = evaluate.main(
         [

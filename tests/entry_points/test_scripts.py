@@ -11,26 +11,16 @@ import legged_ladder
 from legged_ladder import play, train
 
 
-def _train(*extra):
-    return train.main(
-        [
-            "--task=anymal_d_rough",
-            "--num_envs",
-            "8",
-            "--max_iterations",
-            "2",
-            "--device",
-            "cpu",
-            "--headless",
-            *extra,
-            "train.num_steps_per_env=8",
-            "train.save_interval=1",
-        ]
+@pytest.fixture
+def train_rough(tiny_training):
+    """Two iterations of anymal_d_rough with a checkpoint each (more flags: its arguments)."""
+    return lambda *flags: tiny_training(
+        "anymal_d_rough", "train.save_interval=1", flags=("--headless", *flags), iterations=2
     )
 
 
-def test_train_writes_checkpoints_events_and_config_then_resumes(log_root):
-    run = _train("--run_name", "first")
+def test_train_writes_checkpoints_events_and_config_then_resumes(train_rough, log_root):
+    run = train_rough("--run_name", "first")
     assert run.parent == log_root / "anymal_d_rough" and run.name.endswith("_first")
     assert sorted(p.name for p in run.glob("model_*.pt")) == ["model_0.pt", "model_1.pt"]
     assert list(run.glob("events.out.tfevents.*"))
@@ -39,12 +29,12 @@ def test_train_writes_checkpoints_events_and_config_then_resumes(log_root):
     ckpt = torch.load(run / "model_1.pt", weights_only=False)
     assert ckpt["iter"] == 1 and "env_state" in ckpt["infos"]
 
-    resumed = _train("--resume", "--load_run", run.name, "--run_name", "second")
+    resumed = train_rough("--resume", "--load_run", run.name, "--run_name", "second")
     assert sorted(p.name for p in resumed.glob("model_*.pt")) == ["model_2.pt", "model_3.pt"]
     assert json.loads((resumed / "config.json").read_text())["resumed_from"].endswith("model_1.pt")
 
 
-def test_resume_maps_the_checkpoint_onto_the_env_device(log_root, monkeypatch):
+def test_resume_maps_the_checkpoint_onto_the_env_device(monkeypatch, train_rough):
     # a checkpoint written on a GPU must resume on a CPU-only machine: torch.load needs map_location
     from rsl_rl_ext.runners import EnvStateOnPolicyRunner
 
@@ -55,13 +45,13 @@ def test_resume_maps_the_checkpoint_onto_the_env_device(log_root, monkeypatch):
         return load(self, path, load_cfg, strict, map_location)
 
     monkeypatch.setattr(EnvStateOnPolicyRunner, "load", spy)
-    _train()
-    _train("--resume")
+    train_rough()
+    train_rough("--resume")
     assert seen == ["cpu"]
 
 
-def test_play_loads_the_latest_checkpoint_and_exports(log_root):
-    run = _train()
+def test_play_loads_the_latest_checkpoint_and_exports(train_rough):
+    run = train_rough()
     metrics = play.main(
         ["--task=anymal_d_rough", "--num_envs", "4", "--max_steps", "20", "--device", "cpu", "--export"]
     )
@@ -144,28 +134,18 @@ def test_env_benchmark_profile_splits_the_step_into_phases(teacher_env):
     assert "scan" not in env.height_scanner.__dict__
 
 
-def _teacher(*extra):
-    return train.main(
-        [
-            "--task=ladder_teacher",
-            "--num_envs",
-            "8",
-            "--max_iterations",
-            "1",
-            "--device",
-            "cpu",
-            *extra,
-            "train.num_steps_per_env=8",
-        ]
-    )
+@pytest.fixture
+def train_teacher(tiny_training):
+    """One iteration of ladder_teacher (more flags: its arguments)."""
+    return lambda *flags: tiny_training("ladder_teacher", flags=flags)
 
 
-def test_slim_checkpoint_resumes_and_initializes_training(log_root):
+def test_slim_checkpoint_resumes_and_initializes_training(train_teacher):
     """slim.pt (no optimizer state) carries weights, normalizers, IPO thresholds, curriculum, iteration and
     learning rate; --resume_from continues from it, --init_from takes the weights alone."""
     from legged_ladder.utils.registry import get_cfgs, make_env, make_runner
 
-    run = _teacher()
+    run = train_teacher()
     slim = run / "slim.pt"
     saved = torch.load(slim, weights_only=False)
     assert not any("optimizer" in k for k in saved) and saved["iter"] == 0
@@ -195,24 +175,24 @@ def test_slim_checkpoint_resumes_and_initializes_training(log_root):
     for k, v in saved["critic_state_dict"].items():
         torch.testing.assert_close(fresh.alg.critic.state_dict()[k], v)
 
-    resumed = _teacher("--resume_from", str(slim))
+    resumed = train_teacher("--resume_from", str(slim))
     assert sorted(p.name for p in resumed.glob("model_*.pt")) == ["model_1.pt"]
     assert json.loads((resumed / "config.json").read_text())["resumed_from"] == str(slim)
-    inited = _teacher("--init_from", str(slim))
+    inited = train_teacher("--init_from", str(slim))
     assert sorted(p.name for p in inited.glob("model_*.pt")) == ["model_0.pt"]
 
 
-def test_checkpoint_flags_reject_bad_input(log_root, tmp_path):
+def test_checkpoint_flags_reject_bad_input(tmp_path, train_teacher):
     with pytest.raises(SystemExit):
-        _teacher("--resume_from", str(tmp_path / "missing.pt"))
+        train_teacher("--resume_from", str(tmp_path / "missing.pt"))
     with pytest.raises(SystemExit):
-        _teacher("--resume", "--init_from", str(tmp_path / "missing.pt"))
+        train_teacher("--resume", "--init_from", str(tmp_path / "missing.pt"))
 
 
-def test_curves_csv_appends_new_iterations_only(log_root, tmp_path):
+def test_curves_csv_appends_new_iterations_only(tmp_path, train_teacher):
     from legged_ladder.utils import curves
 
-    run = _teacher()
+    run = train_teacher()
     out = tmp_path / "curves.csv"
     assert curves.append_csv(curves.read_run(run), out) == 1
     assert curves.append_csv(curves.read_run(run), out) == 0  # already there
@@ -225,23 +205,10 @@ def test_curves_csv_appends_new_iterations_only(log_root, tmp_path):
 
 
 @pytest.mark.parametrize("task", ["anymal_d_rough", "ladder_teacher"])
-def test_worlds_that_blow_up_do_not_stop_training(task, log_root):
+def test_worlds_that_blow_up_do_not_stop_training(task, tiny_training):
     """A NaN world (pushed at 1e30 m/s every step) is reset and earns no reward or cost that step, so
     rsl-rl's NaN check passes and training goes on to its checkpoints."""
-    run = train.main(
-        [
-            f"--task={task}",
-            "--num_envs",
-            "8",
-            "--max_iterations",
-            "2",
-            "--device",
-            "cpu",
-            "train.num_steps_per_env=8",
-            "domain_rand.max_push_vel_m_s=1e30",
-            "domain_rand.push_interval_s=0.02",
-        ]
-    )
+    run = tiny_training(task, "domain_rand.max_push_vel_m_s=1e30", "domain_rand.push_interval_s=0.02", iterations=2)
     assert (run / "model_1.pt").is_file()
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
@@ -251,21 +218,13 @@ def test_worlds_that_blow_up_do_not_stop_training(task, log_root):
     assert all(math.isfinite(e.value) for e in acc.Scalars("Train/mean_reward"))
 
 
-def test_wall_time_checkpoints(log_root):
-    run = train.main(
-        [
-            "--task=anymal_d_rough",
-            "--num_envs",
-            "8",
-            "--max_iterations",
-            "3",
-            "--device",
-            "cpu",
-            "train.num_steps_per_env=8",
-            "train.save_interval=100",
-            "train.save_every_min=1e-6",
-            "train.check_for_nan=True",
-        ]
+def test_wall_time_checkpoints(tiny_training):
+    run = tiny_training(
+        "anymal_d_rough",
+        "train.save_interval=100",
+        "train.save_every_min=1e-6",
+        "train.check_for_nan=True",
+        iterations=3,
     )
     # iteration 0 by save_interval, 2 as the final save: model_1.pt only by wall time
     assert sorted(p.name for p in run.glob("model_*.pt")) == ["model_0.pt", "model_1.pt", "model_2.pt"]
@@ -320,20 +279,20 @@ def cli_root():
     return REPO_ROOT
 
 
-def test_unreadable_checkpoint_names_the_file_and_the_previous_one(log_root):
-    run = _train("--run_name", "broken")  # model_0.pt and model_1.pt
+def test_unreadable_checkpoint_names_the_file_and_the_previous_one(train_rough):
+    run = train_rough("--run_name", "broken")  # model_0.pt and model_1.pt
     last = run / "model_1.pt"
     last.write_bytes(last.read_bytes()[:1000])  # truncated
     with pytest.raises(
         ValueError, match=r"model_1.pt' could not be read, it may be truncated.*previous checkpoint is .*model_0.pt"
     ):
-        _train("--resume_from", str(last))
+        train_rough("--resume_from", str(last))
 
 
-def test_teacher_export_is_one_onnx_file_for_any_batch_with_its_layout(log_root):
+def test_teacher_export_is_one_onnx_file_for_any_batch_with_its_layout(train_teacher):
     import onnxruntime as ort
 
-    run = _teacher()
+    run = train_teacher()
     play.main(["--task=ladder_teacher", "--num_envs", "2", "--max_steps", "2", "--device", "cpu", "--export"])
     out = run / "exported"
     assert sorted(p.name for p in out.iterdir()) == ["policy.json", "policy.onnx", "policy.pt"]  # no .data sidecar
@@ -375,7 +334,7 @@ def test_logger_flag_picks_rsl_rl_writers():
         train.parse_args(["--task=ladder_teacher", "--logger", "mlflow"])
 
 
-def test_ladder_video_shows_the_goal_from_the_side(log_root, tmp_path, teacher_env):
+def test_ladder_video_shows_the_goal_from_the_side(tmp_path, teacher_env, train_teacher):
     pytest.importorskip("imageio")
     from legged_ladder.utils.video import VideoRecorder
 
@@ -390,7 +349,7 @@ def test_ladder_video_shows_the_goal_from_the_side(log_root, tmp_path, teacher_e
     np.testing.assert_allclose(marker.pos, env.goal_pos_w[0].numpy(), atol=1e-5)
     rec.close()
 
-    _teacher()
+    train_teacher()
     video = tmp_path / "climb.mp4"
     metrics = play.main(
         [
@@ -410,8 +369,8 @@ def test_ladder_video_shows_the_goal_from_the_side(log_root, tmp_path, teacher_e
     assert video.is_file() and video.stat().st_size > 0 and metrics["steps"] == 10
 
 
-def test_play_takes_a_checkpoint_file_and_the_viewer_needs_a_display(log_root, monkeypatch, tmp_path):
-    run = _teacher()
+def test_play_takes_a_checkpoint_file_and_the_viewer_needs_a_display(monkeypatch, tmp_path, train_teacher):
+    run = train_teacher()
     metrics = play.main(
         [
             "--task=ladder_teacher",

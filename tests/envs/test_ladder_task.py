@@ -6,7 +6,6 @@ import math
 import pytest
 import torch
 
-from legged_ladder import train
 from legged_ladder.envs import LadderEnv, mdp
 from legged_ladder.envs.base_config import RewardScales
 from legged_ladder.utils.math import wrap_to_pi
@@ -318,33 +317,19 @@ def test_resets_can_resume_the_previous_episode(teacher_env, resume_world):
 
 
 @pytest.mark.parametrize("task", ["ladder_teacher", "ladder_teacher_ball"])
-def test_both_tasks_train_two_iterations(task, log_root):
-    run = train.main(
-        [f"--task={task}", "--num_envs", "8", "--max_iterations", "2", "--device", "cpu", "train.num_steps_per_env=8"]
-    )
+def test_both_tasks_train_two_iterations(task, tiny_training):
+    run = tiny_training(task, iterations=2)
     assert (run / "model_1.pt").is_file()
 
 
-def test_base_velocity_group_is_exact_and_can_feed_the_critic(teacher_env, log_root):
+def test_base_velocity_group_is_exact_and_can_feed_the_critic(teacher_env, tiny_training):
     env = teacher_env
     env.step(0.3 * torch.randn(4, 12))
     obs = env.get_observations()["base_velocity"]
     torch.testing.assert_close(obs[:, :3], env.base_lin_vel_b * env.cfg.normalization.lin_vel)
     torch.testing.assert_close(obs[:, 3:], env.base_ang_vel_b * env.cfg.normalization.ang_vel)
     groups = "['policy', 'imu', 'height_scan', 'privileged', 'base_velocity']"
-    run = train.main(
-        [
-            "--task=ladder_teacher",
-            "--num_envs",
-            "8",
-            "--max_iterations",
-            "1",
-            "--device",
-            "cpu",
-            "train.num_steps_per_env=8",
-            f"train.obs_groups.critic={groups}",
-        ]
-    )
+    run = tiny_training("ladder_teacher", f"train.obs_groups.critic={groups}")
     model = torch.load(run / "model_0.pt", map_location="cpu", weights_only=False)
     sizes = {k: v.shape for k, v in model["critic_state_dict"].items() if k.endswith("mlp.0.weight")}
     actor = {k: v.shape for k, v in model["actor_state_dict"].items() if k.endswith("mlp.0.weight")}
