@@ -18,6 +18,15 @@ from legged_ladder import train
 REPO = Path(legged_ladder.__file__).resolve().parents[1]
 
 
+def _torchrun_train(max_iterations: int, *overrides: str) -> list[str]:
+    """train.py on anymal_d_rough under torchrun: two CPU ranks of 4 worlds, 4 steps per iteration."""
+    return [
+        sys.executable, "-m", "torch.distributed.run", "--nproc_per_node=2", "--master_port", str(_free_port()),
+        str(REPO / "legged_ladder" / "train.py"), "--task=anymal_d_rough", "--distributed", "--device", "cpu",
+        "--num_envs", "4", "--max_iterations", str(max_iterations), "train.num_steps_per_env=4", *overrides,
+    ]  # fmt: skip
+
+
 def _free_port() -> int:
     import socket
 
@@ -69,24 +78,7 @@ def test_ipo_ranks_agree_on_thresholds_learning_rate_and_weights(tmp_path):
 
 def test_train_under_torchrun_writes_one_run_from_rank_0(log_root):
     env = dict(os.environ, LEGGED_LADDER_LOG_ROOT=str(log_root), OMP_NUM_THREADS="1")
-    cmd = [
-        sys.executable,
-        "-m",
-        "torch.distributed.run",
-        "--nproc_per_node=2",
-        "--master_port",
-        str(_free_port()),
-        str(REPO / "legged_ladder" / "train.py"),
-        "--task=anymal_d_rough",
-        "--distributed",
-        "--device",
-        "cpu",
-        "--num_envs",
-        "4",
-        "--max_iterations",
-        "2",
-        "train.num_steps_per_env=4",
-    ]
+    cmd = _torchrun_train(2)
     done = subprocess.run(cmd, cwd=REPO, env=env, capture_output=True, text=True, timeout=900)
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     assert "global batch 2 x 4 x 4 = 32 steps per iteration" in done.stdout
@@ -113,25 +105,7 @@ def test_a_signal_stops_every_rank_after_the_same_iteration(log_root):
     import signal
 
     env = dict(os.environ, LEGGED_LADDER_LOG_ROOT=str(log_root), OMP_NUM_THREADS="1")
-    cmd = [
-        sys.executable,
-        "-m",
-        "torch.distributed.run",
-        "--nproc_per_node=2",
-        "--master_port",
-        str(_free_port()),
-        str(REPO / "legged_ladder" / "train.py"),
-        "--task=anymal_d_rough",
-        "--distributed",
-        "--device",
-        "cpu",
-        "--num_envs",
-        "4",
-        "--max_iterations",
-        "100000",
-        "train.num_steps_per_env=4",
-        "train.save_interval=100000",
-    ]
+    cmd = _torchrun_train(100000, "train.save_interval=100000")
     proc = subprocess.Popen(cmd, cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     lines = []
     for line in proc.stdout:  # wait for training to run
