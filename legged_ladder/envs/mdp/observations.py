@@ -21,6 +21,9 @@ def observation(fn: Callable[..., torch.Tensor]) -> Callable[..., torch.Tensor]:
     return fn
 
 
+# the terms of LeggedEnv's groups (anymal_d_rough), several shared by the ladder tasks
+
+
 @observation
 def goal_direction(env) -> torch.Tensor:
     return env.goal_dir_b
@@ -109,6 +112,9 @@ def external_wrench_base(env) -> torch.Tensor:
 @observation
 def terrain_flat(env) -> torch.Tensor:
     return env.terrain_flat.float()[:, None]
+
+
+# the terms only the ladder tasks' groups use (LadderEnv: policy o_p, imu, height_scan, privileged s_p)
 
 
 @observation
