@@ -14,6 +14,11 @@ def _uniform(env, *shape) -> torch.Tensor:
     return torch.rand(*shape, device=env.device, generator=env.gen)
 
 
+def _symmetric(env, *shape) -> torch.Tensor:
+    """U(-1, 1) draws."""
+    return _uniform(env, *shape) * 2 - 1
+
+
 def randomize_model_params(env) -> None:
     """Per-world foot friction (one coefficient for the four feet) and added base mass, as legged_gym."""
     dr, n = env.cfg.domain_rand, env.num_envs
@@ -38,10 +43,9 @@ def randomize_model_params(env) -> None:
 def sample_external_wrenches(env, env_ids: torch.Tensor) -> None:
     """New episodes: a constant wrench on the base and a force on each foot, uniform within the config's bounds."""
     dr, m = env.cfg.domain_rand, len(env_ids)
-    sym = lambda *s: _uniform(env, *s) * 2 - 1
-    env.external_wrench_base[env_ids, :3] = dr.external_force_base_n * sym(m, 3)
-    env.external_wrench_base[env_ids, 3:] = dr.external_torque_base_nm * sym(m, 3)
-    env.external_force_feet[env_ids] = dr.external_force_feet_n * sym(m, 4, 3)
+    env.external_wrench_base[env_ids, :3] = dr.external_force_base_n * _symmetric(env, m, 3)
+    env.external_wrench_base[env_ids, 3:] = dr.external_torque_base_nm * _symmetric(env, m, 3)
+    env.external_force_feet[env_ids] = dr.external_force_feet_n * _symmetric(env, m, 4, 3)
 
 
 def apply_external_wrenches(env) -> None:
@@ -58,7 +62,7 @@ def push_robots(env) -> None:
         return
     interval = max(1, int(round(dr.push_interval_s / env.dt)))
     push = (env.episode_length_buf % interval) == 0
-    kick = (_uniform(env, env.num_envs, 2) * 2 - 1) * dr.max_push_vel_m_s
+    kick = _symmetric(env, env.num_envs, 2) * dr.max_push_vel_m_s
     env.sim.qvel[:, :2] += kick * push[:, None]
 
 
@@ -66,6 +70,5 @@ def perturb_resumed_velocities(env, qvel: torch.Tensor) -> None:
     """Snapshot resumes: noise on the base linear and joint velocities (in place) so that a resumed
     episode does not replay the snapshot."""
     dr, m = env.cfg.domain_rand, len(qvel)
-    sym = lambda *s: _uniform(env, *s) * 2 - 1
-    qvel[:, :3] += dr.resume_lin_vel_noise_m_s * sym(m, 3)
-    qvel[:, 6:] += dr.resume_joint_vel_noise_rad_s * sym(m, 12)
+    qvel[:, :3] += dr.resume_lin_vel_noise_m_s * _symmetric(env, m, 3)
+    qvel[:, 6:] += dr.resume_joint_vel_noise_rad_s * _symmetric(env, m, 12)

@@ -329,9 +329,9 @@ class LeggedEnv(VecEnv):
 
     def _begin_episodes(self, env_ids: torch.Tensor) -> None:
         """New goals, terrain and spawn states for ``env_ids`` (their episodes were ended already)."""
-        # drawn from the terrain's random stream, as the terrain samples: a world's terrain and goal share one seed
-        rand = lambda m: torch.rand(m, device=self.device, generator=self.terrain.gen)
-        goals = sample_goals(len(env_ids), self.cfg.commands.goal_distance_m, self.goal_base_height_m, rand)
+        # from the terrain's random stream, as the terrain samples: a world's terrain and goal share one seed
+        c = self.cfg.commands
+        goals = sample_goals(len(env_ids), c.goal_distance_m, self.goal_base_height_m, self.terrain.uniform)
         self.terrain.reset(env_ids, goals)  # the terrain type of each world may move its goal
         self.goal_pos_w[env_ids], self.goal_yaw[env_ids] = goals.pos_w, goals.yaw
         qpos, qvel = self._spawn_states(env_ids, goals.spawn_yaw)

@@ -99,7 +99,8 @@ class TerrainGenerator:
     def is_ladder(self) -> torch.Tensor:
         return self.curriculum.is_ladder
 
-    def _rand(self, *shape) -> torch.Tensor:
+    def uniform(self, *shape) -> torch.Tensor:
+        """U(0, 1) draws from the terrain's random stream (terrain samples and the goals drawn with them)."""
         return torch.rand(*shape, device=self.sim.device, generator=self.gen)
 
     def reset(self, env_ids: torch.Tensor, goals: EpisodeGoals) -> None:
@@ -137,7 +138,7 @@ class TerrainGenerator:
         goals.pos_w[rows] = plat
         goals.yaw[rows] = 0.0  # facing on, away from the ladder
         spread = math.radians(cfg.ladder_spawn_yaw_deg)
-        goals.spawn_yaw[rows] = (self._rand(len(env_ids)) * 2 - 1) * spread
+        goals.spawn_yaw[rows] = (self.uniform(len(env_ids)) * 2 - 1) * spread
 
     def fix_ladders(self, batch) -> None:
         """From now on every reset of ladder world i places ladder i of ``batch`` (a LadderBatch of

@@ -22,7 +22,7 @@ def test_goals_lie_at_the_commanded_distance_and_height():
 def test_ladder_worlds_get_their_goal_on_the_platform(teacher_env):
     env = teacher_env
     ids = torch.arange(env.num_envs)
-    goals = sample_goals(env.num_envs, (1.0, 5.0), 0.55, lambda m: torch.rand(m, generator=env.terrain.gen))
+    goals = sample_goals(env.num_envs, (1.0, 5.0), 0.55, env.terrain.uniform)
     rough_goal = goals.pos_w.clone()
     env.terrain.reset(ids, goals)
     ladder = env.terrain.is_ladder
