@@ -5,10 +5,6 @@ A reproduction of "Robust Ladder Climbing with a Quadrupedal Robot" (Vogel, Bain
 
 __version__ = "0.1.0"
 
-from legged_ladder.utils.warp_init import init_warp as _init_warp
-
-_init_warp()  # once, before any module uses warp (quiet about a missing NVIDIA driver on CPU machines)
-
 
 def make(task: str, num_envs: int | None = None, device: str | None = None, **kwargs):
     """A ``gymnasium.vector.VectorEnv`` of a registered task (see ``legged_ladder.gym_adapter``)."""

@@ -26,6 +26,7 @@ import torch
 from legged_ladder.sim import bench as sim_bench
 from legged_ladder.utils.config import apply_overrides
 from legged_ladder.utils.registry import get_cfgs, make_env
+from legged_ladder.utils.warp_init import quiet_warp_logs
 
 
 def _sync(device: torch.device) -> None:
@@ -207,6 +208,7 @@ def train_run(
 
 
 def main(argv=None) -> dict:
+    quiet_warp_logs()
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--task", default="anymal_d_rough")
     p.add_argument("--num_envs", type=int, default=64)

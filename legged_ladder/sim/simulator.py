@@ -19,6 +19,7 @@ import warp as wp
 
 from legged_ladder.actuators import ActuatorModel, PDActuator
 from legged_ladder.utils.math import quat_to_mat
+from legged_ladder.utils.warp_init import init_warp
 
 # Overflows that lose constraints or contacts: the world's state is wrong and must be reset.
 # ITERATIONS / LS_ITERATIONS only say that the solver stopped early; they are counted, not acted on.
@@ -47,6 +48,7 @@ _DERIVED_FIELDS = {
 
 def resolve_device(device: str | None) -> str:
     """'cpu', 'cuda' or 'cuda:N' (None or 'auto': CUDA when present) -> a warp device name."""
+    init_warp()  # the first warp call: initialize without the no-driver line on CPU machines
     n_cuda = wp.get_cuda_device_count()
     if device is None or device == "auto":
         return "cuda:0" if n_cuda > 0 else "cpu"

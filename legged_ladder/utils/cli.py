@@ -8,6 +8,8 @@ import re
 from datetime import datetime
 from pathlib import Path
 
+from legged_ladder.utils.warp_init import quiet_warp_logs
+
 REPO_ROOT = Path(__file__).resolve().parents[2]
 
 
@@ -133,7 +135,9 @@ def teacher_path(given: str, task: str) -> Path:
 
 
 def announce_build(task: str, num_envs, device) -> None:
-    """One line before the (silent, possibly minutes long) env build and first kernel compile."""
+    """One line before the (silent, possibly minutes long) env build and first kernel compile; warp's own logs
+    are quieted to warnings for the entry points that call this."""
+    quiet_warp_logs()
     print(
         f"building {task} with {num_envs or 'its default number of'} worlds on {device or 'the default device'} "
         f"(a first run compiles warp kernels into ~/.cache/warp: minutes on a CPU, once)",

@@ -1,6 +1,6 @@
-"""Initializes warp once, quietly (warnings only), and without its "Could not find or load the NVIDIA CUDA
-driver" line on machines that have no NVIDIA driver (where the CPU device is expected); anything else warp
-prints is kept."""
+"""Initializes warp without its "Could not find or load the NVIDIA CUDA driver" line on machines that have
+no NVIDIA driver (where the CPU device is expected); anything else warp prints is kept. The library changes
+none of warp's global settings: only the command-line entry points quiet warp's logs (``quiet_warp_logs``)."""
 
 from __future__ import annotations
 
@@ -9,16 +9,27 @@ import sys
 import tempfile
 
 NO_DRIVER_LINE = "Could not find or load the NVIDIA CUDA driver"
+_initialized = False
 
 
-def init_warp() -> None:
-    """wp.init() (idempotent); called once when legged_ladder is imported."""
+def quiet_warp_logs() -> None:
+    """Warnings only: warp logs its banner and a line per compiled kernel module otherwise. For entry points
+    (train, play, evaluate, benches), called before the first warp call."""
     import logging
 
     import warp as wp
 
-    wp.config.log_level = logging.WARNING  # warp logs its banner and a line per kernel module otherwise
+    wp.config.log_level = logging.WARNING
 
+
+def init_warp() -> None:
+    """wp.init() (idempotent); the simulator calls it before its first warp call."""
+    import warp as wp
+
+    global _initialized
+    if _initialized:
+        return
+    _initialized = True
     expect_gpu = os.path.exists("/proc/driver/nvidia") or os.environ.get("CUDA_VISIBLE_DEVICES", "") not in ("",)
     if expect_gpu:
         wp.init()

@@ -165,3 +165,25 @@ def test_mujoco_warp_matches_the_c_engine_for_0_1_s(case, ball_model):
     tol_base, tol_joint = (1e-4, 2e-3) if case == "hooks_on_rungs" else (1e-6, 2e-5)
     assert (c[:3] - w[:3]).abs().max() < tol_base
     assert (c[7:] - w[7:]).abs().max() < tol_joint
+
+
+def test_importing_the_library_leaves_warps_settings_alone_and_cpu_init_is_quiet():
+    """Importing legged_ladder (and the simulator) changes no warp setting; resolving the CPU device on a
+    machine without an NVIDIA driver initializes warp without the missing-driver line."""
+    import os
+    import subprocess
+    import sys
+
+    code = (
+        "import warp as wp; before = wp.config.log_level; "
+        "import legged_ladder, legged_ladder.sim, legged_ladder.envs; "
+        "assert wp.config.log_level == before, (before, wp.config.log_level); "
+        "from legged_ladder.sim import resolve_device; print(resolve_device('cpu'))"
+    )
+    env = {k: v for k, v in os.environ.items() if k != "CUDA_VISIBLE_DEVICES"}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip().endswith("cpu")
+    from legged_ladder.utils.warp_init import NO_DRIVER_LINE
+
+    assert NO_DRIVER_LINE not in out.stdout + out.stderr
