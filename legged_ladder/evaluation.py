@@ -190,7 +190,7 @@ def run_protocol(env, policy, p: Protocol, progress: bool = True, on_step=None) 
     first_rung = lad.params.first_rung_top_z()
     plat_edge = lad.params.top()[:, 0] + lad.params.platform_gap_m
     plat_top = lad.params.top()[:, 2]
-    start_z = env.base_pos[:, 2].clone()
+    start_z = env.robot.base_pos[:, 2].clone()
     rung1, _ = lad.bottom_rung_w()  # the trap at the foot (LADDER_LEARNING.md): front feet under rung 1
     rung1_near_x = rung1[:, 0] - lad.params.rung_major_m
     rung1_bottom_z = rung1[:, 2] - lad.params.rung_minor_m
@@ -223,18 +223,18 @@ def run_protocol(env, policy, p: Protocol, progress: bool = True, on_step=None) 
             # the state of this step (worlds that ended were reset already: skip them)
             feet = env.sim.xpos[:, env.foot_ids]
             sole_z = feet[..., 2] - env.sole_offset_m if hasattr(env, "sole_offset_m") else feet[..., 2]
-            up = env.foot_contact & (sole_z > FLOOR_CLEARANCE_M)
+            up = env.robot.foot_contact & (sole_z > FLOOR_CLEARANCE_M)
             ended_ever |= dones
             watch = alive | (success & ~ended_ever)  # successes are watched on until their feet land
             first_contact = torch.where(watch & up.any(-1) & first_contact.isnan(), now, first_contact)
             landed = (
-                env.foot_contact
+                env.robot.foot_contact
                 & (feet[..., 0] > plat_edge[:, None])
                 & (sole_z > plat_top[:, None] - FLOOR_CLEARANCE_M)
             )
             foot_on = torch.where(watch[:, None] & landed & foot_on.isnan(), now, foot_on)
             on_platform = foot_on.amax(-1)  # the last foot's first landing (NaN until all four landed)
-            rose |= alive & (env.base_pos[:, 2] - start_z >= first_rung)
+            rose |= alive & (env.robot.base_pos[:, 2] - start_z >= first_rung)
             under_steps += (alive & front_feet_under_rung(feet[..., 0], sole_z, rung1_near_x, rung1_bottom_z)).float()
             alive_steps += alive.float()
             reached = alive & env.at_goal
@@ -445,7 +445,7 @@ def run_perturbation(env, policy, q: Perturbation, progress: bool = True) -> tor
             env.external_wrench_base[0, 3:] = 0.0
             obs, _, dones, _ = env.step(policy(obs))
             reset_ended(policy, dones)
-            m = quat_to_mat(env.base_quat[:1])[0]
+            m = quat_to_mat(env.robot.base_quat[:1])[0]
             roll, pitch = torch.atan2(m[2, 1], m[2, 2]), torch.asin(-m[2, 0].clamp(-1, 1))
             yaw = torch.atan2(m[1, 0], m[0, 0])
             rows.append(
@@ -454,8 +454,8 @@ def run_perturbation(env, policy, q: Perturbation, progress: bool = True) -> tor
                         torch.tensor(now + env.dt, device=dev),
                         foot_f[0] * on_foot,
                         base_f[0] * on_base,
-                        *env.foot_contact_force[0, 0],
-                        *env.base_pos[0],
+                        *env.robot.foot_contact_force[0, 0],
+                        *env.robot.base_pos[0],
                         roll,
                         pitch,
                         yaw,

@@ -124,17 +124,17 @@ class LadderEnv(LeggedEnv):
     def _advance_state(self, env_ids: torch.Tensor | None = None) -> None:
         super()._advance_state(env_ids)
         ids = slice(None) if env_ids is None else env_ids
-        qd = self.joint_vel[ids]
+        qd = self.robot.joint_vel[ids]
         self.joint_vel_hist[ids] = torch.cat([qd[:, None], self.joint_vel_hist[ids, :2]], 1)
-        err = (self.q_target[ids] - self.joint_pos[ids])[:, None]
+        err = (self.q_target[ids] - self.robot.joint_pos[ids])[:, None]
         self.tracking_err_hist[ids] = torch.cat([err, self.tracking_err_hist[ids, :2]], 1)
-        contact = self.foot_contact[ids]
+        contact = self.robot.foot_contact[ids]
         air = self.foot_air_time[ids]
         self.foot_air_time[ids] = torch.where(contact, torch.zeros_like(air), air + self.dt)
         if env_ids is not None:
             return  # fresh episodes: no snapshot at step 0
         # one state per episode (at a random step) for the paper's "start from the previous episode"
-        self.snapshot.maybe_take(self.episode_length_buf, self.base_contact, self.sim.qpos, self.sim.qvel)
+        self.snapshot.maybe_take(self.episode_length_buf, self.robot.base_contact, self.sim.qpos, self.sim.qvel)
 
     def step(self, actions: torch.Tensor):
         obs, rew, dones, extras = super().step(actions)
@@ -275,7 +275,7 @@ class LadderEnv(LeggedEnv):
         # (flat_footprint_half_m around the base) is flat when its heights spread less than flat_max_spread_m.
         # On ladder worlds that is the floor before the ladder and the platform where the goal is; rewards
         # read it one policy step later (the scan of the state the action was taken in)
-        self.terrain_z = self.height_scanner.scan(self.base_pos, self.base_yaw)
+        self.terrain_z = self.height_scanner.scan(self.robot.base_pos, self.robot.base_yaw)
         foot = self.terrain_z[:, self._footprint]
         self.terrain_flat = (foot.amax(-1) - foot.amin(-1)) < self.cfg.flat_max_spread_m
         super()._compute_observations()

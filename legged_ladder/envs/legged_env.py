@@ -22,16 +22,15 @@ from legged_ladder.envs import domain_rand
 from legged_ladder.envs.base_config import LeggedEnvCfg
 from legged_ladder.envs.goals import sample_goals
 from legged_ladder.envs.mdp import OBSERVATIONS, REWARDS
+from legged_ladder.envs.state import RobotSensors, RobotState
 from legged_ladder.robots import anymal_d
 from legged_ladder.sim import SimConfig, Simulator
 from legged_ladder.terrain.curriculum import TYPES as TERRAIN_TYPES
 from legged_ladder.terrain.generator import GEOM_FIELDS, TerrainGenerator
 from legged_ladder.utils.math import (
-    inclination_from_gravity,
     quat_from_yaw,
     quat_rotate_inverse,
     wrap_to_pi,
-    yaw_from_quat,
 )
 
 TERMINATION_ANGLE_RAD = math.radians(100.0)
@@ -123,17 +122,12 @@ class LeggedEnv(VecEnv):
             self.standing_base_height_m if cmd.goal_base_height_m is None else cmd.goal_base_height_m
         )
         sim = self.sim
-        self.base_id = sim.body_id("base")
-        self.foot_ids = torch.tensor([sim.body_id(b) for b in anymal_d.FOOT_BODIES], device=sim.device)
+        self.sensors = RobotSensors(sim)
+        self.base_id, self.foot_ids = self.sensors.base_id, self.sensors.foot_ids
         self.foot_geom_ids = [i for i in range(self.mjm.ngeom) if self.mjm.geom_bodyid[i] in self.foot_ids.tolist()]
         self.foot_geom_body = torch.tensor(
             [self.foot_ids.tolist().index(self.mjm.geom_bodyid[i]) for i in self.foot_geom_ids], device=sim.device
         )
-        self._foot_sensors = [sim.sensor(f"{leg}_foot_contact") for leg in anymal_d.LEGS]
-        self._leg_sensors = [sim.sensor(f"{leg}_thigh_contact") for leg in anymal_d.LEGS] + [
-            sim.sensor(f"{leg}_shank_contact") for leg in anymal_d.LEGS
-        ]
-        self._base_sensor = sim.sensor("base_contact")
         self.terrain.bind(sim, torch.Generator(device=sim.device).manual_seed(int(self.cfg.env.seed) + 1))
 
     def _init_buffers(self) -> None:
@@ -229,38 +223,16 @@ class LeggedEnv(VecEnv):
 
     # ------------------------------------------------------------------------------- state & resets
     def _update_state(self) -> None:
-        """Reads the state buffers from the sim. Idempotent: it runs again after resets, for all worlds;
-        whatever accumulates over steps belongs in ``_advance_state``. ``base_pos``, ``base_quat``,
-        ``base_ang_vel_b``, ``joint_pos``, ``joint_vel`` and ``joint_torque`` are live views of the sim's
-        memory (the next step or reset overwrites them: ``.clone()`` what you keep); everything else is a
-        new tensor computed here."""
-        sim = self.sim
-        self.base_pos = sim.qpos[:, :3]
-        self.base_quat = sim.qpos[:, 3:7]
-        self.base_lin_vel_b = quat_rotate_inverse(self.base_quat, sim.qvel[:, :3])
-        self.base_ang_vel_b = sim.qvel[:, 3:6]  # MuJoCo's free-joint angular velocity is in the body frame
-        gravity = torch.tensor([0.0, 0.0, -1.0], device=self.device).expand(self.num_envs, 3)
-        self.projected_gravity = quat_rotate_inverse(self.base_quat, gravity)
-        self.inclination = inclination_from_gravity(self.projected_gravity)
-        self.base_yaw = yaw_from_quat(self.base_quat)
-        self.p_goal_b = quat_rotate_inverse(self.base_quat, self.goal_pos_w - self.base_pos)
+        """Reads the robot's state (``self.robot``, see ``envs/state.py`` for which fields are live views of
+        the sim's memory) and the goal in its frame. Idempotent: it runs again after resets, for all worlds;
+        whatever accumulates over steps belongs in ``_advance_state``."""
+        self.robot = r = RobotState.read(self.sim, self.sensors)
+        self.p_goal_b = quat_rotate_inverse(r.base_quat, self.goal_pos_w - r.base_pos)
         self.goal_dist = self.p_goal_b.norm(dim=-1)
         self.goal_dir_b = self.p_goal_b / self.goal_dist.clamp(min=1e-6)[:, None]
-        self.heading_error = wrap_to_pi(self.goal_yaw - self.base_yaw)
+        self.heading_error = wrap_to_pi(self.goal_yaw - r.base_yaw)
         self.at_goal = self.goal_dist < self.cfg.commands.goal_radius_m
         self.goal_reached_ever |= self.at_goal
-        self.joint_pos = sim.joint_pos
-        self.joint_vel = sim.joint_vel
-        self.joint_torque = sim.joint_torque
-        foot = torch.stack(self._foot_sensors, 1)  # [N, 4, 4]: found, force of the foot on the terrain
-        self.foot_contact = foot[..., 0] > 0
-        self.foot_contact_force = -foot[..., 1:4]
-        self.leg_contact = torch.cat(self._leg_sensors, 1) > 0
-        self.base_contact = self._base_sensor[:, 0] > 0
-        # foot velocity (world frame) from the com-based spatial velocity about the robot's subtree com
-        cvel = sim.cvel[:, self.foot_ids]
-        offset = sim.xpos[:, self.foot_ids] - sim.subtree_com[:, self.base_id, None, :]
-        self.foot_vel = cvel[..., 3:6] + torch.cross(cvel[..., 0:3], offset, dim=-1)
         self._update_terrain_flat()
 
     def _update_terrain_flat(self) -> None:
@@ -272,14 +244,14 @@ class LeggedEnv(VecEnv):
         one step: for all worlds after the sim step (``env_ids`` None), and once more for the worlds that
         were just reset, to start their histories from the fresh state."""
         ids = slice(None) if env_ids is None else env_ids
-        self.joint_acc[ids] = (self.joint_vel[ids] - self.last_joint_vel[ids]) / self.dt
-        self.last_joint_vel[ids] = self.joint_vel[ids]
-        higher = torch.fmax(self.max_base_z[ids], self.base_pos[ids, 2])
+        self.joint_acc[ids] = (self.robot.joint_vel[ids] - self.last_joint_vel[ids]) / self.dt
+        self.last_joint_vel[ids] = self.robot.joint_vel[ids]
+        higher = torch.fmax(self.max_base_z[ids], self.robot.base_pos[ids, 2])
         self.max_base_z[ids] = torch.where(self.bad_buf[ids], self.max_base_z[ids], higher)  # a blown-up world's
         # state is garbage (or NaN): it must not count as climbing
 
     def _check_termination(self, bad_worlds: torch.Tensor) -> None:
-        tipped = self.inclination > TERMINATION_ANGLE_RAD  # beyond 100 deg of pitch or roll
+        tipped = self.robot.inclination > TERMINATION_ANGLE_RAD  # beyond 100 deg of pitch or roll
         self.time_out_buf = self.episode_length_buf >= self.max_episode_length
         self.bad_world_resets += bad_worlds.sum()
         self.reset_buf = tipped | self.time_out_buf | bad_worlds

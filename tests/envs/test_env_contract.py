@@ -139,16 +139,12 @@ def test_a_warning_says_when_worlds_keep_blowing_up():
 
 
 def test_the_documented_live_views_share_the_sims_memory(rough_env):
+    from dataclasses import fields
+
+    from legged_ladder.envs.state import LIVE_FIELDS
+
     env, sim = rough_env, rough_env.sim
-    live = {
-        "base_pos": sim.qpos,
-        "base_quat": sim.qpos,
-        "base_ang_vel_b": sim.qvel,
-        "joint_pos": sim.qpos,
-        "joint_vel": sim.qvel,
-        "joint_torque": sim.joint_torque,
-    }
-    for name, owner in live.items():
-        assert getattr(env, name).untyped_storage().data_ptr() == owner.untyped_storage().data_ptr(), name
-    for name in ("base_lin_vel_b", "projected_gravity", "foot_contact", "foot_vel"):
-        assert getattr(env, name).untyped_storage().data_ptr() != sim.qpos.untyped_storage().data_ptr(), name
+    sim_memory = {t.untyped_storage().data_ptr() for t in (sim.qpos, sim.qvel, sim.joint_torque)}
+    for f in fields(env.robot):
+        shares = getattr(env.robot, f.name).untyped_storage().data_ptr() in sim_memory
+        assert shares == (f.name in LIVE_FIELDS), f.name

@@ -2,12 +2,14 @@
 constraint costs, termination, randomization and a 2-iteration training run of both tasks."""
 
 import math
+from dataclasses import fields
 
 import pytest
 import torch
 
 from legged_ladder.envs import LadderEnv, mdp
 from legged_ladder.envs.base_config import RewardScales
+from legged_ladder.envs.state import RobotState
 from legged_ladder.utils.math import wrap_to_pi
 
 
@@ -31,42 +33,27 @@ def test_table_one_coefficients_are_the_default_scales():
 
 @pytest.fixture
 def state(teacher_env):
-    """A constructed state on env 0 (the reward methods read these buffers); restored afterwards."""
+    """A constructed state (the reward terms read these buffers), zeros unless a test sets them; restored
+    afterwards."""
     env = teacher_env
-    names = [
-        "base_lin_vel_b",
-        "goal_dir_b",
-        "at_goal",
-        "heading_error",
-        "goal_dist",
-        "base_ang_vel_b",
-        "joint_torque",
-        "joint_vel",
-        "joint_acc",
-        "q_target",
-        "last_q_target",
-        "last_last_q_target",
-        "foot_contact",
-        "foot_vel",
-        "foot_friction",
-        "projected_gravity",
-        "terrain_flat",
-        "leg_contact",
-        "base_contact",
-    ]
+    names = ["goal_dir_b", "at_goal", "heading_error", "goal_dist", "joint_acc", "foot_friction", "terrain_flat"]
+    names += ["q_target", "last_q_target", "last_last_q_target"]
     saved = {n: getattr(env, n) for n in names}
+    saved_robot = env.robot
     for n in names:
         setattr(env, n, torch.zeros_like(saved[n]))
+    env.robot = RobotState(**{f.name: torch.zeros_like(getattr(saved_robot, f.name)) for f in fields(RobotState)})
     env.q_target = env.last_q_target = env.last_last_q_target = env.default_joint_pos.repeat(4, 1)
     yield env
     for n, v in saved.items():
         setattr(env, n, v)
+    env.robot = saved_robot
 
 
 def test_position_tracking(state):
     env = state
     env.goal_dir_b = torch.tensor([[1.0, 0, 0]] * 4)
-    env.base_lin_vel_b = torch.tensor([[1.0, 0, 0], [0, 1.2, 0], [0.5, 0, 0], [2.0, 0, 0]])
+    env.robot.base_lin_vel_b = torch.tensor([[1.0, 0, 0], [0, 1.2, 0], [0.5, 0, 0], [2.0, 0, 0]])
     env.at_goal = torch.tensor([False, False, False, True])
     # 1.0 toward the goal, 0.3 over speed; 1.2 sideways, 0.5 over; 0.5 under the limit; at the goal: 1.5
     torch.testing.assert_close(mdp.rewards.position_tracking(env), torch.tensor([1.0 - 0.09, -0.25, 0.5, 1.5]))
@@ -84,10 +71,10 @@ def test_heading_tracking_across_the_wrap(state):
 
 def test_base_motion_and_joints(state):
     env = state
-    env.base_lin_vel_b = torch.tensor([[0, 0, 1.0]] * 4)
-    env.base_ang_vel_b = torch.tensor([[1.0, 0, 5.0]] * 4)  # yaw rate is not penalized
+    env.robot.base_lin_vel_b = torch.tensor([[0, 0, 1.0]] * 4)
+    env.robot.base_ang_vel_b = torch.tensor([[1.0, 0, 5.0]] * 4)  # yaw rate is not penalized
     torch.testing.assert_close(mdp.rewards.base_motion(env)[0], torch.tensor(math.exp(-1) + math.exp(-0.5)))
-    env.joint_torque[0, 0], env.joint_vel[0, 1], env.joint_acc[0, 2] = 10.0, 2.0, -5.0
+    env.robot.joint_torque[0, 0], env.robot.joint_vel[0, 1], env.joint_acc[0, 2] = 10.0, 2.0, -5.0
     assert mdp.rewards.joints(env)[0].item() == pytest.approx(0.01 * 100 + 4 + 0.2 * 5)
 
 
@@ -103,26 +90,26 @@ def test_action_rate_and_smoothness(state):
 
 def test_foot_slippage_discounts_low_friction(state):
     env = state
-    env.foot_contact = torch.tensor([[True, True, False, False]] * 4)
-    env.foot_vel = torch.tensor([[[0.3, 0.4, 0.0]] * 4] * 4)  # 0.5 m/s each
+    env.robot.foot_contact = torch.tensor([[True, True, False, False]] * 4)
+    env.robot.foot_vel = torch.tensor([[[0.3, 0.4, 0.0]] * 4] * 4)  # 0.5 m/s each
     env.foot_friction = torch.tensor([[0.3, 1.0, 0.3, 1.0]] * 4)
     assert mdp.rewards.foot_slippage(env)[0].item() == pytest.approx(0.5 * 0.2 + 0.5)
 
 
 def test_orientation_stand_still_and_collisions(state):
     env = state
-    env.projected_gravity = torch.tensor([[0.1, 0.2, -0.97]] * 4)
+    env.robot.projected_gravity = torch.tensor([[0.1, 0.2, -0.97]] * 4)
     env.terrain_flat = torch.tensor([True, True, False, True])
     env.at_goal = torch.tensor([True, False, True, True])
     torch.testing.assert_close(mdp.rewards.flat_orientation(env), torch.tensor([0.05 * 9, 0.05, 0.0, 0.05 * 9]))
     env.q_target = env.default_joint_pos.repeat(4, 1)
     env.q_target[:, :2] += 0.1
     torch.testing.assert_close(mdp.rewards.stand_still(env), torch.tensor([0.2, 0.0, 0.0, 0.2]))
-    env.foot_contact = torch.tensor([[True, False, True, False]] * 4)
+    env.robot.foot_contact = torch.tensor([[True, False, True, False]] * 4)
     torch.testing.assert_close(mdp.rewards.stand_still_contact(env), torch.tensor([2.0, 0.0, 2.0, 2.0]))
-    env.leg_contact = torch.zeros(4, 8, dtype=torch.bool)
-    env.leg_contact[0, :3] = True
-    env.base_contact = torch.tensor([True, False, False, False])
+    env.robot.leg_contact = torch.zeros(4, 8, dtype=torch.bool)
+    env.robot.leg_contact[0, :3] = True
+    env.robot.base_contact = torch.tensor([True, False, False, False])
     torch.testing.assert_close(mdp.rewards.collision(env), torch.tensor([3.0, 0, 0, 0]))
     torch.testing.assert_close(mdp.rewards.base_collision(env), torch.tensor([1.0, 0, 0, 0]))
 
@@ -160,20 +147,20 @@ def test_imu_history_holds_eight_400hz_samples(teacher_env):
 
 def test_constraint_costs_zero_inside_and_growing_outside(teacher_env):
     env = teacher_env
-    saved = env.joint_pos, env.joint_vel, env.q_target
+    saved = env.robot.joint_pos, env.robot.joint_vel, env.q_target
     demand = env.sim.actuator.peak_demand
     saved_demand = demand.clone()
     try:
         demand.zero_()
-        env.joint_pos = env.default_joint_pos.repeat(4, 1)
-        env.joint_vel = torch.zeros(4, 12)
-        env.q_target = env.joint_pos.clone()
+        env.robot.joint_pos = env.default_joint_pos.repeat(4, 1)
+        env.robot.joint_vel = torch.zeros(4, 12)
+        env.q_target = env.robot.joint_pos.clone()
         assert (mdp.costs.constraint_costs(env) == 0).all()
-        env.joint_pos = env.joint_pos.clone()
-        env.joint_pos[1, 1] = env.soft_pos_upper[1] + 0.1
-        env.joint_pos[2, 1] = env.soft_pos_upper[1] + 0.3
-        env.q_target = env.joint_pos.clone()
-        env.joint_vel[3, 4] = -9.5
+        env.robot.joint_pos = env.robot.joint_pos.clone()
+        env.robot.joint_pos[1, 1] = env.soft_pos_upper[1] + 0.1
+        env.robot.joint_pos[2, 1] = env.soft_pos_upper[1] + 0.3
+        env.q_target = env.robot.joint_pos.clone()
+        env.robot.joint_vel[3, 4] = -9.5
         costs = mdp.costs.constraint_costs(env)
         torch.testing.assert_close(costs[1:3, 0], torch.tensor([0.1, 0.3]))
         assert costs[3, 1].item() == pytest.approx(1.0)
@@ -183,7 +170,7 @@ def test_constraint_costs_zero_inside_and_growing_outside(teacher_env):
         assert costs[0, 2].item() == pytest.approx(12 * (96.0 - 80.0), rel=1e-5)
         assert (costs[1:, 2] == 0).all()
     finally:
-        env.joint_pos, env.joint_vel, env.q_target = saved
+        env.robot.joint_pos, env.robot.joint_vel, env.q_target = saved
         demand[:] = saved_demand
 
 
@@ -326,8 +313,8 @@ def test_base_velocity_group_is_exact_and_can_feed_the_critic(teacher_env, tiny_
     env = teacher_env
     env.step(0.3 * torch.randn(4, 12))
     obs = env.get_observations()["base_velocity"]
-    torch.testing.assert_close(obs[:, :3], env.base_lin_vel_b * env.cfg.normalization.lin_vel)
-    torch.testing.assert_close(obs[:, 3:], env.base_ang_vel_b * env.cfg.normalization.ang_vel)
+    torch.testing.assert_close(obs[:, :3], env.robot.base_lin_vel_b * env.cfg.normalization.lin_vel)
+    torch.testing.assert_close(obs[:, 3:], env.robot.base_ang_vel_b * env.cfg.normalization.ang_vel)
     groups = "['policy', 'imu', 'height_scan', 'privileged', 'base_velocity']"
     run = tiny_training("ladder_teacher", f"train.obs_groups.critic={groups}")
     model = torch.load(run / "model_0.pt", map_location="cpu", weights_only=False)
@@ -356,7 +343,7 @@ def test_histories_advance_once_per_step_while_other_worlds_reset(teacher_env):
     torch.testing.assert_close(env.joint_vel_hist[3], torch.stack([qd[3], qd[2], qd[1]]))
     torch.testing.assert_close(env.tracking_err_hist[3], torch.stack([err[3], err[2], err[1]]))
     air = env.foot_air_time[3]
-    grew = ~env.foot_contact[3]
+    grew = ~env.robot.foot_contact[3]
     torch.testing.assert_close(air[grew], air_before[grew] + env.dt)
     assert (air[~grew] == 0).all()
     # the reset world starts its history from its fresh state
@@ -412,14 +399,14 @@ def test_flat_terrain_flag_is_local_to_the_robot(teacher_env):
     env.sim.set_const()
     env.sim.sync_static_geoms(ids, env.terrain.geom_ids)
     top = p.top
-    saved = env.base_pos
+    saved = env.robot.base_pos
     flat = []
     for x, z in ((0.0, 0.6), (p.foot_x_m + 0.3, 0.9), (top[0] + 0.05 + 0.75, top[2] + 0.6)):
-        env.base_pos = saved.clone()
-        env.base_pos[world] = torch.tensor([x, 0.0, z])
+        env.robot.base_pos = saved.clone()
+        env.robot.base_pos[world] = torch.tensor([x, 0.0, z])
         env._compute_observations()
         flat.append(bool(env.terrain_flat[world]))
-    env.base_pos = saved
+    env.robot.base_pos = saved
     assert flat == [True, False, True]
     env.reset_idx(torch.arange(4))
     env._update_state()

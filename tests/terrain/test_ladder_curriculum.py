@@ -195,7 +195,7 @@ def test_staircase_starts_are_collision_free_and_settle(staircase_env):
     qpos, qvel = env.staircase_starts(ids, torch.linspace(0.0, 1.0, 8))
     env.sim.reset(ids, qpos, qvel)
     env._update_state()
-    assert not env.leg_contact.any() and not env.base_contact.any() and not env.foot_contact.any()
+    assert not env.robot.leg_contact.any() and not env.robot.base_contact.any() and not env.robot.foot_contact.any()
     lad = env.terrain.ladder
     feet_x = env.sim.xpos[:, env.foot_ids, 0]
     ground = lad.staircase_height(ids, feet_x)
@@ -206,11 +206,11 @@ def test_staircase_starts_are_collision_free_and_settle(staircase_env):
         env.sim.q_target[:] = qpos[:, 7:]
         env.sim.step()
         env._update_state()
-        tipped |= env.inclination > math.radians(60)
-        base_hit |= env.base_contact
+        tipped |= env.robot.inclination > math.radians(60)
+        base_hit |= env.robot.base_contact
     assert not tipped.any() and not base_hit.any()
-    assert (env.foot_contact.sum(-1) >= 2).all()
-    assert env.base_pos[-1, 2] > env.base_pos[0, 2] + 0.15  # the last start stands high up the staircase
+    assert (env.robot.foot_contact.sum(-1) >= 2).all()
+    assert env.robot.base_pos[-1, 2] > env.robot.base_pos[0, 2] + 0.15  # the last start stands high up the staircase
 
 
 def test_ladder_starts_are_drawn_on_riser_worlds_and_logged_apart(staircase_env):

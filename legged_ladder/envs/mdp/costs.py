@@ -17,7 +17,7 @@ def constraint_costs(env) -> torch.Tensor:
     range (rad), joint speed above the drive limit (rad/s), and the torque the actuator in use (PD or
     network) demanded before the drive's clip, the largest of the step's substeps, above the peak torque (Nm)."""
     c = env.cfg.constraints
-    q, qd = env.joint_pos, env.joint_vel
+    q, qd = env.robot.joint_pos, env.robot.joint_vel
     pos = ((env.soft_pos_lower - q).clamp(min=0) + (q - env.soft_pos_upper).clamp(min=0)).sum(-1)
     vel = (qd.abs() - c.joint_vel_limit_rad_s).clamp(min=0).sum(-1)
     tau = (env.sim.actuator.peak_demand - c.joint_torque_limit_nm).clamp(min=0).sum(-1)

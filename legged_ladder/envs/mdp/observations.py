@@ -41,27 +41,27 @@ def heading_error(env) -> torch.Tensor:
 
 @observation
 def projected_gravity(env) -> torch.Tensor:
-    return env.projected_gravity
+    return env.robot.projected_gravity
 
 
 @observation
 def base_lin_vel(env) -> torch.Tensor:
-    return env.base_lin_vel_b * env.cfg.normalization.lin_vel
+    return env.robot.base_lin_vel_b * env.cfg.normalization.lin_vel
 
 
 @observation
 def base_ang_vel(env) -> torch.Tensor:
-    return env.base_ang_vel_b * env.cfg.normalization.ang_vel
+    return env.robot.base_ang_vel_b * env.cfg.normalization.ang_vel
 
 
 @observation
 def joint_pos(env) -> torch.Tensor:
-    return (env.joint_pos - env.default_joint_pos) * env.cfg.normalization.joint_pos
+    return (env.robot.joint_pos - env.default_joint_pos) * env.cfg.normalization.joint_pos
 
 
 @observation
 def joint_vel(env) -> torch.Tensor:
-    return env.joint_vel * env.cfg.normalization.joint_vel
+    return env.robot.joint_vel * env.cfg.normalization.joint_vel
 
 
 @observation
@@ -76,22 +76,22 @@ def standing_mode(env) -> torch.Tensor:
 
 @observation
 def foot_contact(env) -> torch.Tensor:
-    return env.foot_contact.float()
+    return env.robot.foot_contact.float()
 
 
 @observation
 def foot_contact_force(env) -> torch.Tensor:
-    return env.foot_contact_force.flatten(1) / 100.0
+    return env.robot.foot_contact_force.flatten(1) / 100.0
 
 
 @observation
 def leg_contact(env) -> torch.Tensor:
-    return env.leg_contact.float()
+    return env.robot.leg_contact.float()
 
 
 @observation
 def base_contact(env) -> torch.Tensor:
-    return env.base_contact.float()[:, None]
+    return env.robot.base_contact.float()[:, None]
 
 
 @observation
@@ -135,12 +135,12 @@ def imu_history(env) -> torch.Tensor:
 
 @observation
 def height_scan(env) -> torch.Tensor:
-    return (env.terrain_z - env.base_pos[:, 2:3]).clamp(-3.0, 3.0)
+    return (env.terrain_z - env.robot.base_pos[:, 2:3]).clamp(-3.0, 3.0)
 
 
 @observation
 def body_contact(env) -> torch.Tensor:
-    return torch.cat([env.base_contact[:, None], env.leg_contact, env.foot_contact], -1).float()
+    return torch.cat([env.robot.base_contact[:, None], env.robot.leg_contact, env.robot.foot_contact], -1).float()
 
 
 @observation
@@ -167,4 +167,4 @@ def ladder_state(env) -> torch.Tensor:
 
 @observation
 def ladder_pose(env) -> torch.Tensor:
-    return env.terrain.ladder_pose_b(env.base_pos, env.base_quat, env.base_yaw)
+    return env.terrain.ladder_pose_b(env.robot.base_pos, env.robot.base_quat, env.robot.base_yaw)

@@ -2,7 +2,7 @@
 
 Each function takes the env and returns the bracketed term per world; the table's coefficient is the default
 scale in ``RewardScales`` (a term runs where its scale is non-zero) and the env multiplies by the policy dt.
-All quantities come from the env's state buffers, updated after every policy step (``LeggedEnv._update_state``).
+The robot state is ``env.robot`` (``envs/state.py``), read after every policy step (``LeggedEnv._update_state``).
 Two terms are not in the table: ``termination`` (legged_gym's tip-over penalty, see its comment) and
 ``joint_limits`` (the PPO baseline's penalty). A new reward: a function here with ``@reward`` and a scale.
 """
@@ -25,8 +25,8 @@ def reward(fn: Callable[..., torch.Tensor]) -> Callable[..., torch.Tensor]:
 @reward
 def position_tracking(env) -> torch.Tensor:
     # 3 (not delta_goal (v_b . p_goal_hat - v_over^2) + 1.5 delta_goal)
-    v_over = (env.base_lin_vel_b.norm(dim=-1) - env.cfg.rewards.max_speed_m_s).clamp(min=0.0)
-    toward = (env.base_lin_vel_b * env.goal_dir_b).sum(-1)
+    v_over = (env.robot.base_lin_vel_b.norm(dim=-1) - env.cfg.rewards.max_speed_m_s).clamp(min=0.0)
+    toward = (env.robot.base_lin_vel_b * env.goal_dir_b).sum(-1)
     return torch.where(env.at_goal, torch.full_like(toward, 1.5), toward - v_over.square())
 
 
@@ -39,8 +39,8 @@ def heading_tracking(env) -> torch.Tensor:
 @reward
 def base_motion(env) -> torch.Tensor:
     # 0.2 (exp(-v_bz^2) + exp(-0.5 (roll_rate^2 + pitch_rate^2)))
-    w = env.base_ang_vel_b
-    return torch.exp(-env.base_lin_vel_b[:, 2].square()) + torch.exp(-0.5 * (w[:, 0].square() + w[:, 1].square()))
+    w = env.robot.base_ang_vel_b
+    return torch.exp(-env.robot.base_lin_vel_b[:, 2].square()) + torch.exp(-0.5 * (w[:, 0].square() + w[:, 1].square()))
 
 
 @reward
@@ -49,7 +49,7 @@ def joints(env) -> torch.Tensor:
     # is no cost, and squared with this coefficient it would be 800x legged_gym's dof_acc penalty
     # (2e-4 vs 2.5e-7) and swamp every other term (~50 per step under random actions), so we read it
     # as the magnitude |qdd_i|, which is of the size of the qd_i^2 term.
-    return (0.01 * env.joint_torque.square() + env.joint_vel.square() + 0.2 * env.joint_acc.abs()).sum(-1)
+    return (0.01 * env.robot.joint_torque.square() + env.robot.joint_vel.square() + 0.2 * env.joint_acc.abs()).sum(-1)
 
 
 @reward
@@ -68,13 +68,13 @@ def action_smoothness(env) -> torch.Tensor:
 def foot_slippage(env) -> torch.Tensor:
     # -0.25 sum_feet c_k |v_k| (1 - 0.8 * 1(mu_k < 0.5))
     low_mu = (env.foot_friction < 0.5).float()
-    return (env.foot_contact.float() * env.foot_vel.norm(dim=-1) * (1.0 - 0.8 * low_mu)).sum(-1)
+    return (env.robot.foot_contact.float() * env.robot.foot_vel.norm(dim=-1) * (1.0 - 0.8 * low_mu)).sum(-1)
 
 
 @reward
 def flat_orientation(env) -> torch.Tensor:
     # -delta_f (g_x^2 + g_y^2)(1 + 8 delta_goal)
-    g = env.projected_gravity
+    g = env.robot.projected_gravity
     return env.terrain_flat.float() * (g[:, 0].square() + g[:, 1].square()) * (1.0 + 8.0 * env.at_goal.float())
 
 
@@ -88,19 +88,19 @@ def stand_still(env) -> torch.Tensor:
 @reward
 def stand_still_contact(env) -> torch.Tensor:
     # -0.5 delta_goal sum_feet (not c_k)
-    return env.at_goal.float() * (~env.foot_contact).float().sum(-1)
+    return env.at_goal.float() * (~env.robot.foot_contact).float().sum(-1)
 
 
 @reward
 def collision(env) -> torch.Tensor:
     # -0.1 sum_{thighs, shanks} c_k
-    return env.leg_contact.float().sum(-1)
+    return env.robot.leg_contact.float().sum(-1)
 
 
 @reward
 def base_collision(env) -> torch.Tensor:
     # -c_base
-    return env.base_contact.float()
+    return env.robot.base_contact.float()
 
 
 @reward
