@@ -135,6 +135,7 @@ class SimSection:
     nconmax: int = 48
     njmax: int = 128
     use_graph: bool = True
+    broadphase: str | None = None  # None: mujoco_warp's choice; "nxn", "sap_tile", "sap_segmented" (SimConfig)
     bad_world_warn_share: float = 0.001  # warn when more world-steps than this blow up (checked every 50 steps)
 
 

@@ -24,6 +24,7 @@ import time
 import torch
 
 from legged_ladder.sim import bench as sim_bench
+from legged_ladder.utils.cli import split_overrides as cli_split
 from legged_ladder.utils.config import apply_overrides
 from legged_ladder.utils.registry import get_cfgs, make_env
 from legged_ladder.utils.warp_init import quiet_warp_logs
@@ -165,7 +166,7 @@ def train_run(
     from legged_ladder.utils.registry import is_student, make_runner
 
     env_cfg, train_cfg = get_cfgs(task)
-    env_over, train_over = cli.split_overrides(overrides)
+    env_over, train_over = cli_split(overrides)
     apply_overrides(env_cfg, env_over)
     apply_overrides(train_cfg, train_over)
     env = make_env(task, env_cfg, num_envs=num_envs, device=device)
@@ -207,6 +208,65 @@ def train_run(
     return out
 
 
+def geom_kind(name: str) -> str:
+    """The census's label of a collision geom, from its name: robot part or terrain piece."""
+    for part in ("foot", "shank", "thigh", "rung", "rail", "platform", "riser", "slope", "box", "ground"):
+        if part in name.lower():
+            return part
+    return "base" if name == "base" else name
+
+
+def contact_census(
+    task: str, num_envs: int, device: str | None, steps: int, overrides: list[str], policy: str | None = None
+) -> dict:
+    """Where the physics time goes with terrain: per world and policy step (sampled after the step's last
+    substep), the broadphase's candidate pairs, the contacts by (robot part, terrain piece), the constraint
+    rows and the solver iterations; the policy's actions (``policy``: a checkpoint) or random ones."""
+    from collections import Counter
+
+    env_cfg, train_cfg = get_cfgs(task)
+    env_over, train_over = cli_split(overrides)
+    apply_overrides(env_cfg, env_over)
+    apply_overrides(train_cfg, train_over)
+    env = make_env(task, env_cfg, num_envs=num_envs, device=device)
+    if policy:
+        from legged_ladder.utils.registry import make_runner
+
+        runner = make_runner(env, train_cfg, log_dir=None)
+        runner.load(policy, map_location=str(env.device), weights_only=True)
+        act_fn, obs = runner.get_inference_policy(device=env.device), env.get_observations()
+    else:
+        act_fn, obs = None, None
+    rand = random_actions(env)
+    mjm, d = env.mjm, env.sim.data
+    kinds = [geom_kind(mjm.geom(g).name) for g in range(mjm.ngeom)]
+    pairs, candidates, contacts, nefc, niter = Counter(), 0, 0, [], []
+    with torch.inference_mode():
+        for _ in range(steps):
+            obs, *_ = env.step(act_fn(obs) if act_fn else rand())
+            n = int(d.nacon.numpy()[0])
+            candidates += int(d.ncollision.numpy()[0])
+            contacts += n
+            for a, b in d.contact.geom.numpy()[:n]:
+                pairs[tuple(sorted((kinds[a], kinds[b])))] += 1
+            nefc.append(torch.as_tensor(d.nefc.numpy()).float())
+            niter.append(torch.as_tensor(d.solver_niter.numpy()).float())
+    world_steps = steps * env.num_envs
+    nefc, niter = torch.stack(nefc), torch.stack(niter)
+    return {
+        "task": task,
+        "num_envs": env.num_envs,
+        "steps": steps,
+        "policy": policy,
+        "nxn_pairs_per_world": int(env.sim.model.nxn_geom_pair_filtered.shape[0]),
+        "broadphase_candidates_per_world": round(candidates / world_steps, 2),
+        "contacts_per_world": round(contacts / world_steps, 2),
+        "contacts_per_world_by_pair": {f"{a}-{b}": round(c / world_steps, 3) for (a, b), c in pairs.most_common()},
+        "constraint_rows_per_world": {"mean": round(nefc.mean().item(), 1), "max": int(nefc.max())},
+        "solver_iterations": {"mean": round(niter.mean().item(), 2), "max": int(niter.max())},
+    }
+
+
 def main(argv=None) -> dict:
     quiet_warp_logs()
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -223,7 +283,10 @@ def main(argv=None) -> dict:
         metavar="N",
         help="instead: N timed iterations of rsl-rl's training loop (after one warm-up) next to the env alone",
     )
-    p.add_argument("--policy", metavar="FILE", help="--train: start from this checkpoint's weights")
+    p.add_argument(
+        "--contacts", action="store_true", help="instead: the contact census (candidates, contacts by pair, rows)"
+    )
+    p.add_argument("--policy", metavar="FILE", help="--train/--contacts: this checkpoint's weights")
     p.add_argument(
         "overrides",
         nargs="*",
@@ -237,8 +300,12 @@ def main(argv=None) -> dict:
         result = train_run(a.task, a.num_envs, a.device, a.train, a.overrides, a.policy)
         print(json.dumps(result))
         return result
+    if a.contacts:
+        result = contact_census(a.task, a.num_envs, a.device, a.steps, a.overrides, a.policy)
+        print(json.dumps(result))
+        return result
     if a.policy:
-        p.error("--policy goes with --train")
+        p.error("--policy goes with --train or --contacts")
     result = run(a.task, a.num_envs, a.device, a.steps, a.warmup, a.overrides, raw=not a.no_raw, profile=a.profile)
     print(json.dumps(result))
     return result

@@ -98,6 +98,7 @@ class LeggedEnv(VecEnv):
             njmax=s.njmax,
             batched_fields=batched,
             use_graph=s.use_graph,
+            broadphase=s.broadphase,
         )
 
     def _build_sim(self) -> None:

@@ -63,6 +63,19 @@ def resolve_device(device: str | None) -> str:
     return f"cuda:{index}"
 
 
+BROADPHASES = {
+    "nxn": mjw.BroadphaseType.NXN,
+    "sap_tile": mjw.BroadphaseType.SAP_TILE,
+    "sap_segmented": mjw.BroadphaseType.SAP_SEGMENTED,
+}
+
+
+def broadphase_type(name: str):
+    if name not in BROADPHASES:
+        raise ValueError(f"unknown sim broadphase {name!r}; available: {sorted(BROADPHASES)}")
+    return BROADPHASES[name]
+
+
 @dataclass
 class SimConfig:
     num_envs: int = 4096
@@ -72,6 +85,9 @@ class SimConfig:
     njmax: int = 96  # constraint rows per world (elliptic condim 3: 3 rows per contact + joint limits)
     batched_fields: Sequence[str] = ("geom_friction", "body_mass")  # model fields with one row per world
     use_graph: bool = True  # record the substep loop and the reset in warp graphs (CUDA and CPU)
+    # collision broadphase: None keeps mujoco_warp's choice (all-pairs "nxn" below 250 k filtered pairs),
+    # or "nxn", "sap_tile", "sap_segmented" (sweep and prune); contacts are the same, only the speed differs
+    broadphase: str | None = None
 
 
 @dataclass
@@ -138,6 +154,8 @@ class Simulator:
             self.model = mjw.put_model(mjm, batch_sizes={f: self.num_envs for f in self.batched_fields})
             # overflows are reported per world through step()'s Health and counted, not printed per world
             self.model.opt.warn_overflow = 0
+            if cfg.broadphase is not None:
+                self.model.opt.broadphase = broadphase_type(cfg.broadphase)
             self.data = mjw.make_data(mjm, nworld=self.num_envs, nconmax=cfg.nconmax, njmax=cfg.njmax)
 
         # actuated joints: hinge joints whose qpos/qvel addresses are contiguous (after the free joint)

@@ -118,6 +118,26 @@ def test_training_benchmark_times_collection_and_learning():
         bench.main(["--task", "anymal_d_rough", "--policy", "x.pt"])  # --policy belongs to --train
 
 
+def test_contact_census_counts_contacts_by_part_and_terrain():
+    from legged_ladder.envs import bench
+
+    args = ["--task", "anymal_d_rough", "--num_envs", "2", "--device", "cpu", "--steps", "4", "--contacts"]
+    out = bench.main(args)
+    by_pair = out["contacts_per_world_by_pair"]
+    assert out["nxn_pairs_per_world"] > 0 and by_pair.get("foot-ground", 0) > 0  # it stands on the ground
+    assert sum(by_pair.values()) == pytest.approx(out["contacts_per_world"], abs=0.01)
+    assert out["constraint_rows_per_world"]["max"] >= out["constraint_rows_per_world"]["mean"] > 0
+    assert bench.geom_kind("LF_foot_hull3") == "foot" and bench.geom_kind("ladder_rung2_cyl_a") == "rung"
+
+
+def test_an_unknown_broadphase_is_refused_by_name():
+    from legged_ladder.sim.simulator import broadphase_type
+
+    assert broadphase_type("sap_tile").name == "SAP_TILE"
+    with pytest.raises(ValueError, match="'sap'.*nxn"):
+        broadphase_type("sap")
+
+
 def test_env_benchmark_profile_splits_the_step_into_phases(teacher_env):
     from legged_ladder.envs import bench
 
