@@ -25,7 +25,6 @@ from legged_ladder.envs.mdp import OBSERVATIONS, REWARDS
 from legged_ladder.envs.state import RobotSensors, RobotState
 from legged_ladder.robots import anymal_d
 from legged_ladder.sim import SimConfig, Simulator
-from legged_ladder.terrain.curriculum import TYPES as TERRAIN_TYPES
 from legged_ladder.terrain.generator import GEOM_FIELDS, TerrainGenerator
 from legged_ladder.utils.math import (
     quat_from_yaw,
@@ -369,26 +368,18 @@ class LeggedEnv(VecEnv):
             log[f"Episode_Reward/{name}"] = total[env_ids].mean() / self.cfg.env.episode_length_s
         reached = self.goal_reached_ever[env_ids].float()
         log["Metrics/goal_reached"] = reached.mean()
-        if self.terrain.has_ladders:  # the same split by world type (a key is absent when none ended)
+        if len(self.terrain.built) > 1:  # the same split by world type (a key is absent when none ended)
             full = self._from_the_start(env_ids)
             ended, reached = env_ids[full], reached[full]
             kind = self.terrain.curriculum.type[ended]
             tipped = self.tipped_buf[ended].float()
-            for t, name in enumerate(TERRAIN_TYPES):  # named as in the curriculum's Terrain/mean_level_<type>
+            for t, name in enumerate(self.terrain.curriculum.names):  # as the curriculum's mean_level_<type>
                 mask = kind == t
                 if mask.any():
                     log[f"Metrics/goal_reached_{name}"] = reached[mask].mean()
                     log[f"Metrics/tipped_{name}"] = tipped[mask].mean()
-            lad = kind == TERRAIN_TYPES.index("ladder")
-            if lad.any():
-                ids = ended[lad]
-                for key, value in self.terrain.climb_metrics(ids, self.height_gained(ids)).items():
-                    log[f"Metrics/{key}_ladder"] = value
-                # ladders without riser boards (open under the treads, as the paper's): the curriculum
-                # fades the risers out, so this is the rate that must rise for climbing to carry over
-                open_ = ~self.terrain.ladder.params.risers[ids]
-                if open_.any():
-                    log["Metrics/goal_reached_ladder_open"] = reached[lad][open_].mean()
+            for key, value in self.terrain.episode_metrics(ended, reached, self.height_gained(ended)).items():
+                log[f"Metrics/{key}"] = value
         log["Metrics/final_goal_distance_m"] = self.goal_dist[env_ids].mean()
         log.update(self.terrain.stats())
         log["Sim/bad_world_resets"] = self.bad_world_resets.float()

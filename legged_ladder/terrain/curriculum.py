@@ -5,15 +5,16 @@ from __future__ import annotations
 
 import torch
 
-TYPES = ("rough", "ladder")
-
 
 class TerrainCurriculum:
+    """``fractions``: each terrain type's share of the worlds, by name, in the order of the type indices;
+    the first type takes the worlds the others leave (its value is not read)."""
+
     def __init__(
         self,
         num_envs: int,
         num_levels: int,
-        ladder_fraction: float,
+        fractions: dict[str, float | None],
         initial_max_level: int,
         enabled: bool,
         device,
@@ -21,18 +22,32 @@ class TerrainCurriculum:
     ):
         if num_levels < 1:
             raise ValueError(f"num_levels must be >= 1, got {num_levels}")
-        if not 0.0 <= ladder_fraction <= 1.0:
-            raise ValueError(f"ladder_fraction must be in [0, 1], got {ladder_fraction}")
+        self.names = tuple(fractions)
+        shares = {name: fractions[name] for name in self.names[1:]}
+        for name, share in shares.items():
+            if not 0.0 <= share <= 1.0:
+                raise ValueError(f"{name}_fraction must be in [0, 1], got {share}")
+        if sum(shares.values()) > 1.0:
+            raise ValueError(f"terrain fractions {shares} add up to more than 1")
         self.num_levels, self.enabled = num_levels, enabled
-        # the first round(f * N) envs are ladder worlds: a fixed, reproducible split
+        # a fixed, reproducible split: the first round(f * N) worlds are of the second type, the next of the
+        # third, ...; the rest of the first
         self.type = torch.zeros(num_envs, dtype=torch.long, device=device)
-        self.type[: int(round(ladder_fraction * num_envs))] = TYPES.index("ladder")
+        start = 0
+        for name, share in shares.items():
+            count = int(round(share * num_envs))
+            self.type[start : start + count] = self.names.index(name)
+            start += count
         top = min(max(initial_max_level, 0), num_levels - 1)
         self.level = torch.randint(0, top + 1, (num_envs,), device=device, generator=gen)
 
+    def of_type(self, name: str) -> torch.Tensor:
+        """[num_envs] bool: the worlds of terrain type ``name``."""
+        return self.type == self.names.index(name)
+
     @property
     def is_ladder(self) -> torch.Tensor:
-        return self.type == TYPES.index("ladder")
+        return self.of_type("ladder")
 
     def progress(self, env_ids: torch.Tensor) -> torch.Tensor:
         """Level mapped to [0, 1] (0 easiest)."""
@@ -46,8 +61,8 @@ class TerrainCurriculum:
         self.level[env_ids] = (self.level[env_ids] + step).clamp(0, self.num_levels - 1)
 
     def stats(self) -> dict[str, torch.Tensor]:
-        out = {"Terrain/ladder_share": self.is_ladder.float().mean()}
-        for t, name in enumerate(TYPES):
+        out = {f"Terrain/{name}_share": self.of_type(name).float().mean() for name in self.names[1:]}
+        for t, name in enumerate(self.names):
             mask = self.type == t
             if mask.any():
                 out[f"Terrain/mean_level_{name}"] = self.level[mask].float().mean()
@@ -62,7 +77,7 @@ class TerrainCurriculum:
         ladder_fraction, play.py), each world draws its level from the checkpoint's levels of its type."""
         level, kind = state["level"].to(self.level.device), state["type"].to(self.level.device)
         if level.shape != self.level.shape or not torch.equal(kind, self.type):
-            for t in range(len(TYPES)):
+            for t in range(len(self.names)):
                 mine, theirs = self.type == t, level[kind == t]
                 if mine.any() and len(theirs):
                     pick = torch.randint(len(theirs), (int(mine.sum()),), device=level.device, generator=gen)

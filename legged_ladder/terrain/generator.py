@@ -6,9 +6,8 @@ the world resets; goals and spawn poses follow the sample (ladder worlds: goal o
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Protocol
 
 import mujoco
 import mujoco_warp as mjw
@@ -16,8 +15,8 @@ import numpy as np
 import torch
 
 from legged_ladder.terrain.curriculum import TerrainCurriculum
-from legged_ladder.terrain.ladder import LadderRanges, LadderTerrain, add_ladder_geoms, sample_ladders
-from legged_ladder.terrain.rough import RoughTerrain, add_rough_geoms
+from legged_ladder.terrain.ladder import LadderRanges, LadderTerrain
+from legged_ladder.terrain.rough import RoughTerrain
 from legged_ladder.utils.math import quat_rotate_inverse, wrap_to_pi
 
 if TYPE_CHECKING:
@@ -31,7 +30,8 @@ GEOM_FIELDS = ("geom_pos", "geom_quat", "geom_size")
 class TerrainSection:
     """Terrain config: the mix of types, the curriculum, rough-terrain and ladder ranges."""
 
-    ladder_fraction: float = 0.0  # share of worlds with a ladder (the rest rough); fixed per world
+    ladder_fraction: float = 0.0  # share of worlds with a ladder (the rest rough); fixed per world. Each
+    # terrain type but the first (generator.TERRAIN_TYPES) has its <name>_fraction here
     flat_fraction: float = 0.25  # share of rough-type resets that come out flat (no boxes)
     curriculum: bool = True
     num_levels: int = 10
@@ -59,41 +59,64 @@ class TerrainSection:
     ladder_demote_below_m: float = 0.1
 
 
+class TerrainType(Protocol):
+    """One kind of world: its geoms (added to the spec once, parked where unused), how a world of this kind
+    gets its terrain and goal on reset, and how an episode on it moves the curriculum. A new kind: a class
+    with these members in ``TERRAIN_TYPES`` and a ``<name>_fraction`` in ``TerrainSection``."""
+
+    name: str
+    changes_sizes: bool  # sampling writes geom sizes: bounding boxes need set_const(FIXED) afterwards
+    geom_ids: torch.Tensor  # [K] all of its geoms
+
+    @staticmethod
+    def add_geoms(spec: mujoco.MjSpec, cfg: TerrainSection, rng: np.random.Generator): ...  # -> names
+
+    def park(self, env_ids: torch.Tensor) -> None: ...  # out of reach: those worlds are of another type
+
+    def sample_worlds(self, env_ids, progress, goals: EpisodeGoals, rows) -> None: ...  # may move goals[rows]
+
+    def curriculum_outcome(self, env_ids, reached, final_dist, start_dist, height_gained): ...  # promoted, failed
+
+    def episode_metrics(self, env_ids, reached, height_gained) -> dict[str, torch.Tensor]: ...  # logged as is
+
+
+# the terrain types by name, in the order of the curriculum's type indices; the first takes the worlds the
+# others' fractions leave, and is always built (it also gives the flat-ground flag)
+TERRAIN_TYPES: dict[str, type] = {"rough": RoughTerrain, "ladder": LadderTerrain}
+
+
 class TerrainGenerator:
     def __init__(self, cfg: TerrainSection, num_envs: int, seed: int):
         self.cfg, self.num_envs = cfg, num_envs
         self._rng = np.random.default_rng(seed)
-        self.has_ladders = cfg.ladder_fraction > 0
-        self.fixed_ladders = None  # set by fix_ladders (evaluation): ladder worlds always get these
+        first, *others = TERRAIN_TYPES
+        self.fractions = {first: None} | {name: float(getattr(cfg, f"{name}_fraction")) for name in others}
+        # the types with worlds in this env (the first always): the others add no geoms
+        self.built = [name for name, share in self.fractions.items() if share is None or share > 0]
+        self.has_ladders = "ladder" in self.built
 
     def add_geoms(self, spec: mujoco.MjSpec) -> None:
-        self._rough_names = add_rough_geoms(spec, self.cfg, self._rng)
-        lad = self.cfg.ladder
-        self._ladder_names = (
-            add_ladder_geoms(spec, lad.max_rungs, self.cfg.friction, lad.riser_rungs if lad.has_risers else 0)
-            if self.has_ladders
-            else None
-        )
+        self._names = {name: TERRAIN_TYPES[name].add_geoms(spec, self.cfg, self._rng) for name in self.built}
 
     def bind(self, sim, gen: torch.Generator) -> None:
         self.sim, self.gen, dev = sim, gen, sim.device
-        self.rough = RoughTerrain(self.cfg, sim, self._rough_names, gen)
-        self.ladder = LadderTerrain(sim, self._ladder_names, self.cfg.ladder.max_rungs) if self.has_ladders else None
+        # name -> the type's instance, None where it has no worlds in this env
+        self.types: dict[str, TerrainType | None] = {
+            name: TERRAIN_TYPES[name](self.cfg, sim, self._names[name], gen) if name in self.built else None
+            for name in TERRAIN_TYPES
+        }
+        self.rough, self.ladder = self.types["rough"], self.types["ladder"]
         self.curriculum = TerrainCurriculum(
             self.num_envs,
             self.cfg.num_levels,
-            self.cfg.ladder_fraction,
+            self.fractions,
             self.cfg.initial_max_level,
             self.cfg.curriculum,
             dev,
             gen,
         )
         self.flat = self.rough.flat  # delta_f: flat ground (rough-type worlds without boxes)
-        # (terrain, its placer) in the order of curriculum.TYPES; None: the type has no geoms in this env
-        self.types = ((self.rough, self._place_rough), (self.ladder, self._place_ladder))
-        self.geom_ids = (
-            self.rough.geom_ids if self.ladder is None else torch.cat([self.rough.geom_ids, self.ladder.all_ids])
-        )
+        self.geom_ids = torch.cat([t.geom_ids for t in self.types.values() if t is not None])
 
     @property
     def is_ladder(self) -> torch.Tensor:
@@ -103,49 +126,30 @@ class TerrainGenerator:
         """U(0, 1) draws from the terrain's random stream (terrain samples and the goals drawn with them)."""
         return torch.rand(*shape, device=self.sim.device, generator=self.gen)
 
+    def _by_type(self, env_ids: torch.Tensor):
+        """(index, type, mask over env_ids) for each type with worlds in this env."""
+        kind = self.curriculum.type[env_ids]
+        return [(t, terrain, kind == t) for t, terrain in enumerate(self.types.values()) if terrain is not None]
+
     def reset(self, env_ids: torch.Tensor, goals: EpisodeGoals) -> None:
         """New terrain for ``env_ids`` at their curriculum levels, each world by its type: the other types
-        park their geoms there, its own places a sample and may move the world's ``goals`` (in place)."""
+        park their geoms there, its own samples the world's terrain and may move its ``goals`` (in place)."""
         progress = self.curriculum.progress(env_ids)
-        kind = self.curriculum.type[env_ids]
-        for t, (terrain, place) in enumerate(self.types):
-            if terrain is None:
-                continue
-            mine = kind == t
+        for _, terrain, mine in self._by_type(env_ids):
             if (~mine).any():
                 terrain.park(env_ids[~mine])
             if mine.any():
-                place(env_ids[mine], progress[mine], goals, mine)
-        if self.has_ladders:
-            self.sim.set_const(int(mjw.SetConstGroup.FIXED))  # rung sizes changed: bounding boxes only
+                terrain.sample_worlds(env_ids[mine], progress[mine], goals, mine)
+        if any(t is not None and t.changes_sizes for t in self.types.values()):
+            self.sim.set_const(int(mjw.SetConstGroup.FIXED))  # sizes changed: bounding boxes only
         self.sim.sync_static_geoms(env_ids, self.geom_ids)
-
-    def _place_rough(self, env_ids, progress, goals: EpisodeGoals, rows: torch.Tensor) -> None:
-        """Boxes and slopes kept clear of the rough goal drawn for the world."""
-        self.rough.sample(env_ids, goals.pos_w[rows, :2], progress, flat_fraction=self.cfg.flat_fraction)
-
-    def _place_ladder(self, env_ids, progress, goals: EpisodeGoals, rows: torch.Tensor) -> None:
-        """A ladder from the curriculum (or the fixed one of the world), the goal on its platform facing on,
-        the spawn facing the ladder within ladder_spawn_yaw_deg."""
-        cfg = self.cfg
-        if self.fixed_ladders is None:
-            batch = sample_ladders(cfg.ladder, progress, self.gen)
-        else:
-            batch = self.fixed_ladders.take(env_ids)
-        self.ladder.place(env_ids, batch)
-        plat = batch.platform_top_point(cfg.ladder_goal_past_edge_m)
-        plat[:, 2] += goals.pos_w[rows, 2]  # the goal's base height above the platform top
-        goals.pos_w[rows] = plat
-        goals.yaw[rows] = 0.0  # facing on, away from the ladder
-        spread = math.radians(cfg.ladder_spawn_yaw_deg)
-        goals.spawn_yaw[rows] = (self.uniform(len(env_ids)) * 2 - 1) * spread
 
     def fix_ladders(self, batch) -> None:
         """From now on every reset of ladder world i places ladder i of ``batch`` (a LadderBatch of
         num_envs ladders) instead of sampling one from the curriculum; None samples again."""
         if batch is not None and batch.length_m.shape[0] != self.num_envs:
             raise ValueError(f"fixed ladders: need one per world ({self.num_envs}), got {batch.length_m.shape[0]}")
-        self.fixed_ladders = batch
+        self.ladder.fixed = batch
 
     def end_episodes(
         self,
@@ -156,27 +160,25 @@ class TerrainGenerator:
         height_gained: torch.Tensor,
         scored: torch.Tensor,
     ) -> None:
-        """Curriculum update for finished episodes; those with ``scored`` False keep their level.
-        Rough worlds: promoted on the goal, demoted when they end farther than failure_distance_fraction
-        of the start distance. Ladder worlds: promoted on the goal or on climbing
-        ladder_promote_height_fraction of the platform height, demoted when the base rose less than
-        ladder_demote_below_m (``height_gained``, m)."""
-        cfg = self.cfg
-        promoted = reached
-        failed = final_dist > cfg.failure_distance_fraction * start_dist
-        if self.has_ladders:
-            lad = self.is_ladder[env_ids]
-            climb = self.ladder.params.top()[env_ids, 2]
-            if cfg.ladder_promote_height_fraction > 0:
-                promoted = reached | (lad & (height_gained >= cfg.ladder_promote_height_fraction * climb))
-            failed = torch.where(lad, height_gained < cfg.ladder_demote_below_m, failed)
+        """Curriculum update for finished episodes, by each world's type (``curriculum_outcome``); those
+        with ``scored`` False keep their level."""
+        promoted, failed = torch.zeros_like(reached), torch.zeros_like(reached)
+        for _, terrain, mine in self._by_type(env_ids):
+            if mine.any():
+                outcome = terrain.curriculum_outcome(
+                    env_ids[mine], reached[mine], final_dist[mine], start_dist[mine], height_gained[mine]
+                )
+                promoted[mine], failed[mine] = outcome
         self.curriculum.update(env_ids, promoted & scored, failed & scored)
 
-    def climb_metrics(self, env_ids: torch.Tensor, height_gained: torch.Tensor) -> dict[str, torch.Tensor]:
-        """Of ladder worlds among ``env_ids``: the mean height the base gained (m) and the share that rose
-        above the first rung's top (the base at least that much higher than at its start)."""
-        first = self.ladder.params.first_rung_top_z()[env_ids]
-        return {"climb_height_m": height_gained.mean(), "above_first_rung": (height_gained >= first).float().mean()}
+    def episode_metrics(self, env_ids: torch.Tensor, reached: torch.Tensor, height_gained: torch.Tensor) -> dict:
+        """For the finished episodes ``env_ids``: the goal and tip-over rates are the env's; here each type's
+        own metrics (``episode_metrics``) over its worlds among them."""
+        out = {}
+        for _, terrain, mine in self._by_type(env_ids):
+            if mine.any():
+                out.update(terrain.episode_metrics(env_ids[mine], reached[mine], height_gained[mine]))
+        return out
 
     # ---------------------------------------------------------------------------- observations
     def ladder_state(self) -> torch.Tensor:

@@ -300,16 +300,27 @@ def stack_params(params: list[LadderParams], device) -> LadderBatch:
 
 
 class LadderTerrain:
-    """Writes ladder samples of chosen worlds into the batched geom fields (and parks them)."""
+    """Ladder worlds, a terrain type (``generator.TerrainType``): a ladder per world from the curriculum (or a
+    fixed one, ``fixed``), the goal on its platform; writes the samples into the batched geom fields (and
+    parks them)."""
 
-    def __init__(self, sim, names: dict[str, list[str]], max_rungs: int):
-        self.sim, self.max_rungs = sim, max_rungs
+    name = "ladder"
+    changes_sizes = True  # rung sizes differ per sample: set_const(FIXED) after placing
+
+    @staticmethod
+    def add_geoms(spec: mujoco.MjSpec, cfg, rng: np.random.Generator) -> dict[str, list[str]]:
+        lad = cfg.ladder
+        return add_ladder_geoms(spec, lad.max_rungs, cfg.friction, lad.riser_rungs if lad.has_risers else 0)
+
+    def __init__(self, cfg, sim, names: dict[str, list[str]], generator: torch.Generator):
+        self.cfg, self.sim, self.gen, self.max_rungs = cfg, sim, generator, cfg.ladder.max_rungs
+        self.fixed = None  # a LadderBatch of one ladder per world (evaluation), placed instead of sampling
         dev = sim.device
         ids = lambda role: torch.tensor([sim.geom_id(n) for n in names[role]], device=dev, dtype=torch.long)
         self.cyl_a, self.cyl_b, self.box = ids("rung_cyl_a"), ids("rung_cyl_b"), ids("rung_box")
         self.rails, self.platform = ids("rail"), ids("platform")
         self.risers = ids("riser") if names.get("riser") else torch.zeros(0, dtype=torch.long, device=dev)
-        self.all_ids = torch.cat([self.cyl_a, self.cyl_b, self.box, self.rails, self.platform, self.risers])
+        self.geom_ids = torch.cat([self.cyl_a, self.cyl_b, self.box, self.rails, self.platform, self.risers])
         self.geom_pos, self.geom_quat = sim.model_field("geom_pos"), sim.model_field("geom_quat")
         self.geom_size = sim.model_field("geom_size")
         n = sim.num_envs
@@ -317,10 +328,48 @@ class LadderTerrain:
         self.present = torch.zeros(n, dtype=torch.bool, device=dev)
         self.params = LadderBatch(z(), z(), z(), z(), z(), z(), z(), z(), torch.zeros(n, dtype=torch.bool, device=dev))
 
+    def sample_worlds(self, env_ids: torch.Tensor, progress: torch.Tensor, goals, rows: torch.Tensor) -> None:
+        """A ladder from the curriculum (or the world's fixed one), the goal on its platform facing on, the
+        spawn facing the ladder within ladder_spawn_yaw_deg."""
+        cfg = self.cfg
+        batch = sample_ladders(cfg.ladder, progress, self.gen) if self.fixed is None else self.fixed.take(env_ids)
+        self.place(env_ids, batch)
+        plat = batch.platform_top_point(cfg.ladder_goal_past_edge_m)
+        plat[:, 2] += goals.pos_w[rows, 2]  # the goal's base height above the platform top
+        goals.pos_w[rows] = plat
+        goals.yaw[rows] = 0.0  # facing on, away from the ladder
+        spread = math.radians(cfg.ladder_spawn_yaw_deg)
+        u = torch.rand(len(env_ids), device=self.sim.device, generator=self.gen)
+        goals.spawn_yaw[rows] = (u * 2 - 1) * spread
+
+    def curriculum_outcome(self, env_ids, reached, final_dist, start_dist, height_gained):
+        """Promoted on the goal or on climbing ladder_promote_height_fraction of the platform height (0:
+        the goal alone), demoted when the base rose less than ladder_demote_below_m (``height_gained``, m)."""
+        cfg = self.cfg
+        promoted = reached
+        if cfg.ladder_promote_height_fraction > 0:
+            climb = self.params.top()[env_ids, 2]
+            promoted = reached | (height_gained >= cfg.ladder_promote_height_fraction * climb)
+        return promoted, height_gained < cfg.ladder_demote_below_m
+
+    def episode_metrics(self, env_ids, reached, height_gained) -> dict[str, torch.Tensor]:
+        """The mean height the base gained (m), the share that rose above the first rung's top, and the goal
+        rate on ladders without riser boards (open under the treads, as the paper's: the curriculum fades
+        the risers out, so this is the rate that must rise for climbing to carry over)."""
+        first = self.params.first_rung_top_z()[env_ids]
+        out = {
+            "climb_height_m_ladder": height_gained.mean(),
+            "above_first_rung_ladder": (height_gained >= first).float().mean(),
+        }
+        open_ = ~self.params.risers[env_ids]
+        if open_.any():
+            out["goal_reached_ladder_open"] = reached[open_].float().mean()
+        return out
+
     def park(self, env_ids: torch.Tensor) -> None:
         self.present[env_ids] = False
-        ids = env_ids[:, None].expand(-1, len(self.all_ids))
-        self.geom_pos[ids, self.all_ids[None].expand_as(ids), 2] = PARKED_Z_M
+        ids = env_ids[:, None].expand(-1, len(self.geom_ids))
+        self.geom_pos[ids, self.geom_ids[None].expand_as(ids), 2] = PARKED_Z_M
 
     def place(self, env_ids: torch.Tensor, lad: LadderBatch) -> None:
         """Puts ladder ``lad`` (a batch of len(env_ids)) into worlds ``env_ids``. Call

@@ -100,7 +100,15 @@ def sample_rough_layout(
 
 
 class RoughTerrain:
-    """Samples boxes and slopes per world around the spawn point (the origin of every world)."""
+    """Samples boxes and slopes per world around the spawn point (the origin of every world). A terrain type
+    (``generator.TerrainType``): the goal stays the random one every world draws."""
+
+    name = "rough"
+    changes_sizes = False  # the boxes keep their sizes: no set_const after sampling
+
+    @staticmethod
+    def add_geoms(spec: mujoco.MjSpec, cfg, rng: np.random.Generator) -> list[str]:
+        return add_rough_geoms(spec, cfg, rng)
 
     def __init__(self, cfg, sim, geom_names: list[str], generator: torch.Generator):
         self.cfg, self.sim, self.gen = cfg, sim, generator
@@ -118,6 +126,18 @@ class RoughTerrain:
         ids = env_ids[:, None].expand(-1, len(self.geom_ids))
         self.geom_pos[ids, self.geom_ids[None].expand_as(ids), 2] = PARKED_Z_M
         self.flat[env_ids] = False
+
+    def sample_worlds(self, env_ids: torch.Tensor, progress: torch.Tensor, goals, rows: torch.Tensor) -> None:
+        """Boxes and slopes at curriculum ``progress``, kept clear of the goal drawn for the world."""
+        self.sample(env_ids, goals.pos_w[rows, :2], progress, flat_fraction=self.cfg.flat_fraction)
+
+    def curriculum_outcome(self, env_ids, reached, final_dist, start_dist, height_gained):
+        """Promoted on the goal, demoted when the episode ended farther than failure_distance_fraction of
+        the start distance."""
+        return reached, final_dist > self.cfg.failure_distance_fraction * start_dist
+
+    def episode_metrics(self, env_ids, reached, height_gained) -> dict[str, torch.Tensor]:
+        return {}
 
     def sample(
         self, env_ids: torch.Tensor, goals_xy: torch.Tensor, difficulty: torch.Tensor, flat_fraction: float = 0.0

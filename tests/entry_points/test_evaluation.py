@@ -99,7 +99,7 @@ def test_success_rule_on_scripted_rollouts(eval_env):
     assert [c["success_rate"] for c in summary["cells"]] == [0.5, 0.0]
     assert summary["cells"][0]["failures"]["tipped_over"] == 1
     assert summary["cells"][1]["failures"]["timed_out_below_first_rung"] == 2
-    assert env.terrain.fixed_ladders is None  # training's sampling is back
+    assert env.terrain.ladder.fixed is None  # training's sampling is back
 
 
 def test_tiny_evaluation_writes_csv_json_png(tmp_path, tiny_training):
@@ -241,7 +241,7 @@ def test_rope_pulls_are_applied_in_their_windows_and_plotted(eval_env, tmp_path)
     assert len(series) == 10 and torch.isfinite(series).all()
     paths = evaluation.perturbation_plots(series, q, tmp_path)
     assert [p.name for p in paths] == ["foot_force.png", "base.png"] and all(p.is_file() for p in paths)
-    assert env.terrain.fixed_ladders is None
+    assert env.terrain.ladder.fixed is None
     env.reset_worlds(torch.arange(env.num_envs))
 
 

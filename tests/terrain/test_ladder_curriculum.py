@@ -133,9 +133,9 @@ def test_a_new_ladder_fraction_takes_effect_on_resume():
     """Restoring a curriculum saved with another world split keeps this config's split; levels are drawn
     per type from the saved ones."""
     gen = torch.Generator().manual_seed(0)
-    old = TerrainCurriculum(8, 10, 0.5, 0, True, "cpu", gen)
+    old = TerrainCurriculum(8, 10, {"rough": None, "ladder": 0.5}, 0, True, "cpu", gen)
     old.level[:] = torch.tensor([7, 7, 7, 7, 2, 2, 2, 2])  # ladder worlds 0-3 at 7, rough 4-7 at 2
-    new = TerrainCurriculum(8, 10, 0.75, 0, True, "cpu", gen)
+    new = TerrainCurriculum(8, 10, {"rough": None, "ladder": 0.75}, 0, True, "cpu", gen)
     new.load_state_dict(old.state_dict(), gen)
     assert new.is_ladder.tolist() == [True] * 6 + [False] * 2
     assert new.level.tolist() == [7] * 6 + [2] * 2

@@ -142,10 +142,13 @@ def test_ladder_pose_in_the_base_frame(ladder_env):
     assert env.terrain.ladder_pose_b(base_pos, quat_from_yaw(yaw), yaw)[2].abs().sum() == 0  # no ladder
 
 
+LADDER_HALF = {"rough": None, "ladder": 0.5}
+
+
 def test_curriculum_promotes_demotes_and_round_trips():
     gen = torch.Generator().manual_seed(0)
     cur = TerrainCurriculum(
-        6, num_levels=5, ladder_fraction=0.5, initial_max_level=0, enabled=True, device="cpu", gen=gen
+        6, num_levels=5, fractions=LADDER_HALF, initial_max_level=0, enabled=True, device="cpu", gen=gen
     )
     assert cur.is_ladder.tolist() == [True] * 3 + [False] * 3 and (cur.level == 0).all()
     ids = torch.arange(6)
@@ -158,7 +161,7 @@ def test_curriculum_promotes_demotes_and_round_trips():
         cur.update(ids, torch.ones(6, dtype=torch.bool), torch.zeros(6, dtype=torch.bool))
     assert (cur.level == 4).all()  # bounded by num_levels - 1
     saved = cur.state_dict()
-    other = TerrainCurriculum(6, 5, 0.5, 0, True, "cpu", gen)
+    other = TerrainCurriculum(6, 5, LADDER_HALF, 0, True, "cpu", gen)
     other.load_state_dict(saved, gen)
     assert torch.equal(other.level, cur.level)
     stats = cur.stats()
@@ -249,3 +252,73 @@ def test_cut_episodes_leave_the_curriculum_alone(ladder_env):
     env._end_episodes(torch.tensor([1]))
     assert cur.level.tolist() == [2, 1, 2, 2]
     cur.level[:] = saved
+
+
+class BlockTerrain:
+    """A toy terrain type for the protocol test: one box per world a metre ahead, the goal on it."""
+
+    name, changes_sizes = "block", False
+
+    @staticmethod
+    def add_geoms(spec, cfg, rng):
+        import mujoco
+
+        from legged_ladder.robots.anymal_d import TERRAIN_CONAFFINITY, TERRAIN_CONTYPE
+
+        spec.worldbody.add_geom(
+            name="block_0",
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=[0.3, 0.3, 0.05],
+            pos=[0, 0, -20.0],
+            contype=TERRAIN_CONTYPE,
+            conaffinity=TERRAIN_CONAFFINITY,
+        )
+        return ["block_0"]
+
+    def __init__(self, cfg, sim, names, gen):
+        self.geom_ids = torch.tensor([sim.geom_id(n) for n in names])
+        self.geom_pos = sim.model_field("geom_pos")
+
+    def park(self, env_ids):
+        self.geom_pos[env_ids, self.geom_ids[0], 2] = -20.0
+
+    def sample_worlds(self, env_ids, progress, goals, rows):
+        self.geom_pos[env_ids, self.geom_ids[0]] = torch.tensor([1.0, 0.0, 0.05])
+        goals.pos_w[rows, :2] = torch.tensor([1.0, 0.0])
+
+    def curriculum_outcome(self, env_ids, reached, final_dist, start_dist, height_gained):
+        return reached, ~reached  # every miss demotes
+
+    def episode_metrics(self, env_ids, reached, height_gained):
+        return {"block_episodes": torch.tensor(float(len(env_ids)))}
+
+
+def test_a_new_terrain_type_is_one_class_and_a_fraction(monkeypatch):
+    from legged_ladder.terrain import generator
+    from legged_ladder.utils.registry import get_cfgs, make_env
+
+    monkeypatch.setitem(generator.TERRAIN_TYPES, "block", BlockTerrain)
+    cfg, _ = get_cfgs("anymal_d_rough")
+    cfg.terrain.block_fraction = 0.5
+    env = make_env("anymal_d_rough", cfg, num_envs=4, device="cpu")
+    assert env.terrain.curriculum.names == ("rough", "ladder", "block") and env.terrain.ladder is None
+    block = env.terrain.curriculum.of_type("block")
+    assert block.tolist() == [True, True, False, False]
+    env.reset_idx(torch.arange(4))
+    torch.testing.assert_close(env.goal_pos_w[:2, :2], torch.tensor([[1.0, 0.0]] * 2))
+    gid = int(env.terrain.types["block"].geom_ids[0])
+    z = env.sim.model_field("geom_pos")[:, gid, 2]
+    assert (z[:2] > 0).all() and (z[2:] < -10).all()  # placed in its worlds, parked in the rough ones
+    env.terrain.curriculum.level[:] = 2
+    env.terrain.end_episodes(
+        torch.arange(4),
+        torch.zeros(4, dtype=torch.bool),  # no goal reached
+        torch.full((4,), 0.2),  # ended 0.2 m from the goal
+        torch.ones(4),  # of 1 m at the start
+        torch.zeros(4),
+        torch.ones(4, dtype=torch.bool),
+    )
+    assert env.terrain.curriculum.level.tolist() == [1, 1, 2, 2]  # its rule demotes; rough's keeps (came close)
+    assert env.terrain.episode_metrics(torch.arange(4), torch.zeros(4), torch.zeros(4)) == {
+        "block_episodes": torch.tensor(2.0)
+    }
