@@ -119,7 +119,6 @@ class LadderEnv(LeggedEnv):
         base = self.base_id
         foot_pos = self.sim.xpos[:, self.foot_ids] - self.sim.xpos[:, base, None]
         self.foot_pos_b = quat_rotate_inverse(self.sim.xquat[:, base, None].expand(-1, 4, -1), foot_pos)
-        self.costs = constraint_costs(self)
 
     def _advance_state(self, env_ids: torch.Tensor | None = None) -> None:
         super()._advance_state(env_ids)
@@ -143,7 +142,9 @@ class LadderEnv(LeggedEnv):
         return obs, rew, dones, extras
 
     def _compute_rewards(self) -> torch.Tensor:
-        # the step's costs, before auto-reset recomputes the state; none for a bad (NaN) world
+        # the step's costs, once per step from the state after the sim step (before the auto-reset: the
+        # next step's are computed from that one); none for a bad (NaN) world
+        self.costs = constraint_costs(self)
         self._step_costs = torch.where(self.bad_buf[:, None], 0.0, self.costs)
         self.violation_steps += (self._step_costs > 0).float()
         return super()._compute_rewards()
