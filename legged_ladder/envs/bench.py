@@ -5,14 +5,17 @@ next to the raw simulation figure of the same robot, measured in the same proces
     python -m legged_ladder.envs.bench --task ladder_teacher --num_envs 4096 control.actuator=net
     python -m legged_ladder.envs.bench --task anymal_d_rough --num_envs 4 --device cpu --steps 20 --no_raw
     python -m legged_ladder.envs.bench --task ladder_teacher --num_envs 4096 --profile   # time per phase
+    python -m legged_ladder.envs.bench --task ladder_teacher --num_envs 4096 --no_raw --profile \
+        --policy resources/policies/ladder_teacher/latest.pt sim.broadphase=sap_tile   # a trained policy's
+    python -m legged_ladder.envs.bench --task ladder_teacher --num_envs 16 --contacts --policy <checkpoint>
     python -m legged_ladder.envs.bench --task ladder_teacher --num_envs 4096 --train 5 \
         --policy resources/policies/ladder_teacher/latest.pt        # rsl-rl's loop: collection, learning
 
-Actions are random (uniform +-0.3) as an untrained policy's would be; figures come after a warm-up that
-compiles kernels and records graphs. ``--profile`` adds the milliseconds per env step spent in each phase
-(physics, state update, rewards, resets, observations and, inside them, the height scan), measured with
-a device synchronization around every phase: the syncs cost a little, so the profiled run's own
-steps/s is printed apart from the unprofiled figure.
+Actions are random (uniform +-0.3) as an untrained policy's would be, or a checkpoint's (``--policy``);
+figures come after a warm-up that compiles kernels and records graphs. ``--profile`` adds the milliseconds
+per env step spent in each phase (physics, state update, rewards, resets, observations and, inside them, the
+height scan), measured with a device synchronization around every phase: the syncs cost a little, so the
+profiled run's own steps/s is printed apart from the unprofiled figure.
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ from __future__ import annotations
 import argparse
 import json
 import time
+from pathlib import Path
 
 import torch
 
@@ -50,6 +54,22 @@ def random_actions(env):
     """Uniform +-0.3 actions, as an untrained policy's would be, from a seeded generator."""
     gen = torch.Generator(device=env.device).manual_seed(0)
     return lambda: (torch.rand(env.num_envs, env.num_actions, device=env.device, generator=gen) * 2 - 1) * 0.3
+
+
+def policy_actions(env, train_cfg, policy: str):
+    """A checkpoint's policy acting on the env's latest observations (a trained policy's contacts and resets
+    differ from random actions')."""
+    from legged_ladder.utils.registry import make_runner
+
+    runner = make_runner(env, train_cfg, log_dir=None)
+    runner.load(policy, map_location=str(env.device), weights_only=True)
+    act = runner.get_inference_policy(device=env.device)
+
+    def actions():
+        with torch.inference_mode():
+            return act(env.get_observations())
+
+    return actions
 
 
 def timed_steps(env, act, steps: int, warmup: int) -> float:
@@ -128,11 +148,14 @@ def run(
     overrides: list[str],
     raw: bool = True,
     profile: bool = False,
+    policy: str | None = None,
 ) -> dict:
-    env_cfg, _ = get_cfgs(task)
-    apply_overrides(env_cfg, overrides)
+    env_cfg, train_cfg = get_cfgs(task)
+    env_over, train_over = cli_split(overrides)
+    apply_overrides(env_cfg, env_over)
+    apply_overrides(train_cfg, train_over)
     env = make_env(task, env_cfg, num_envs=num_envs, device=device)
-    act = random_actions(env)
+    act = policy_actions(env, train_cfg, policy) if policy else random_actions(env)
     sps = timed_steps(env, act, steps, warmup)
     out = {
         "task": task,
@@ -140,6 +163,7 @@ def run(
         "num_envs": env.num_envs,
         "foot": env_cfg.asset.foot,
         "actuator": env_cfg.control.actuator,
+        "policy": policy,
         "overrides": overrides,
         "env_steps_per_s": round(sps),
         "bad_world_resets": int(env.bad_world_resets),
@@ -229,21 +253,13 @@ def contact_census(
     apply_overrides(env_cfg, env_over)
     apply_overrides(train_cfg, train_over)
     env = make_env(task, env_cfg, num_envs=num_envs, device=device)
-    if policy:
-        from legged_ladder.utils.registry import make_runner
-
-        runner = make_runner(env, train_cfg, log_dir=None)
-        runner.load(policy, map_location=str(env.device), weights_only=True)
-        act_fn, obs = runner.get_inference_policy(device=env.device), env.get_observations()
-    else:
-        act_fn, obs = None, None
-    rand = random_actions(env)
+    act = policy_actions(env, train_cfg, policy) if policy else random_actions(env)
     mjm, d = env.mjm, env.sim.data
     kinds = [geom_kind(mjm.geom(g).name) for g in range(mjm.ngeom)]
     pairs, candidates, contacts, nefc, niter = Counter(), 0, 0, [], []
     with torch.inference_mode():
         for _ in range(steps):
-            obs, *_ = env.step(act_fn(obs) if act_fn else rand())
+            env.step(act())
             n = int(d.nacon.numpy()[0])
             candidates += int(d.ncollision.numpy()[0])
             contacts += n
@@ -286,7 +302,7 @@ def main(argv=None) -> dict:
     p.add_argument(
         "--contacts", action="store_true", help="instead: the contact census (candidates, contacts by pair, rows)"
     )
-    p.add_argument("--policy", metavar="FILE", help="--train/--contacts: this checkpoint's weights")
+    p.add_argument("--policy", metavar="FILE", help="act with this checkpoint's policy (default: random actions)")
     p.add_argument(
         "overrides",
         nargs="*",
@@ -294,6 +310,8 @@ def main(argv=None) -> dict:
         help="env overrides; train ones as train.key=value (--train)",
     )
     a = p.parse_args(argv)
+    if a.policy and not Path(a.policy).is_file():
+        p.error(f"--policy {a.policy}: no such checkpoint file")
     if a.train is not None:
         if a.train < 1:
             p.error(f"--train {a.train}: time at least one iteration")
@@ -304,9 +322,7 @@ def main(argv=None) -> dict:
         result = contact_census(a.task, a.num_envs, a.device, a.steps, a.overrides, a.policy)
         print(json.dumps(result))
         return result
-    if a.policy:
-        p.error("--policy goes with --train or --contacts")
-    result = run(a.task, a.num_envs, a.device, a.steps, a.warmup, a.overrides, raw=not a.no_raw, profile=a.profile)
+    result = run(a.task, a.num_envs, a.device, a.steps, a.warmup, a.overrides, not a.no_raw, a.profile, a.policy)
     print(json.dumps(result))
     return result
 

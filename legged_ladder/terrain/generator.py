@@ -127,15 +127,15 @@ class TerrainGenerator:
         return torch.rand(*shape, device=self.sim.device, generator=self.gen)
 
     def _by_type(self, env_ids: torch.Tensor):
-        """(index, type, mask over env_ids) for each type with worlds in this env."""
+        """(type, mask over env_ids) for each type with worlds in this env."""
         kind = self.curriculum.type[env_ids]
-        return [(t, terrain, kind == t) for t, terrain in enumerate(self.types.values()) if terrain is not None]
+        return [(terrain, kind == t) for t, terrain in enumerate(self.types.values()) if terrain is not None]
 
     def reset(self, env_ids: torch.Tensor, goals: EpisodeGoals) -> None:
         """New terrain for ``env_ids`` at their curriculum levels, each world by its type: the other types
         park their geoms there, its own samples the world's terrain and may move its ``goals`` (in place)."""
         progress = self.curriculum.progress(env_ids)
-        for _, terrain, mine in self._by_type(env_ids):
+        for terrain, mine in self._by_type(env_ids):
             if (~mine).any():
                 terrain.park(env_ids[~mine])
             if mine.any():
@@ -163,7 +163,7 @@ class TerrainGenerator:
         """Curriculum update for finished episodes, by each world's type (``curriculum_outcome``); those
         with ``scored`` False keep their level."""
         promoted, failed = torch.zeros_like(reached), torch.zeros_like(reached)
-        for _, terrain, mine in self._by_type(env_ids):
+        for terrain, mine in self._by_type(env_ids):
             if mine.any():
                 outcome = terrain.curriculum_outcome(
                     env_ids[mine], reached[mine], final_dist[mine], start_dist[mine], height_gained[mine]
@@ -175,7 +175,7 @@ class TerrainGenerator:
         """For the finished episodes ``env_ids``: the goal and tip-over rates are the env's; here each type's
         own metrics (``episode_metrics``) over its worlds among them."""
         out = {}
-        for _, terrain, mine in self._by_type(env_ids):
+        for terrain, mine in self._by_type(env_ids):
             if mine.any():
                 out.update(terrain.episode_metrics(env_ids[mine], reached[mine], height_gained[mine]))
         return out

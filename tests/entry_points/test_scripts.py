@@ -115,16 +115,19 @@ def test_training_benchmark_times_collection_and_learning():
     assert out["collection_steps_per_s"] > out["end_to_end_steps_per_s"] > 0 and out["learn_s_per_iteration"] > 0
     assert out["collection_over_env"] == pytest.approx(out["collection_steps_per_s"] / out["env_steps_per_s"], rel=0.01)
     with pytest.raises(SystemExit):
-        bench.main(["--task", "anymal_d_rough", "--policy", "x.pt"])  # --policy belongs to --train
+        bench.main(["--task", "anymal_d_rough", "--policy", "missing.pt"])  # no such checkpoint
 
 
 def test_contact_census_counts_contacts_by_part_and_terrain():
     from legged_ladder.envs import bench
 
-    args = ["--task", "anymal_d_rough", "--num_envs", "2", "--device", "cpu", "--steps", "4", "--contacts"]
-    out = bench.main(args)
+    args = ["--task", "ladder_teacher", "--num_envs", "2", "--device", "cpu", "--steps", "4", "--contacts"]
+    from legged_ladder.utils.cli import REPO_ROOT
+
+    teacher = str(REPO_ROOT / "resources/policies/ladder_teacher/latest.pt")
+    out = bench.main([*args, "--policy", teacher])  # the committed teacher acting
     by_pair = out["contacts_per_world_by_pair"]
-    assert out["nxn_pairs_per_world"] > 0 and by_pair.get("foot-ground", 0) > 0  # it stands on the ground
+    assert out["nxn_pairs_per_world"] > 0 and any("foot" in pair for pair in by_pair)  # it stands on its feet
     assert sum(by_pair.values()) == pytest.approx(out["contacts_per_world"], abs=0.01)
     assert out["constraint_rows_per_world"]["max"] >= out["constraint_rows_per_world"]["mean"] > 0
     assert bench.geom_kind("LF_foot_hull3") == "foot" and bench.geom_kind("ladder_rung2_cyl_a") == "rung"
