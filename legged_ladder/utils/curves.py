@@ -56,8 +56,10 @@ def read_run(run_dir: str | Path) -> dict[int, dict[str, float]]:
     return rows
 
 
-def append_csv(rows: dict[int, dict[str, float]], path: str | Path) -> int:
-    """Appends the rows of iterations past the CSV's last one; returns how many were written."""
+def append_csv(rows: dict[int, dict[str, float]], path: str | Path, continue_numbering: bool = False) -> int:
+    """Appends the rows of iterations past the CSV's last one; returns how many were written.
+    ``continue_numbering``: a run that counts from 0 again (``train.py --init_from``: fresh iteration counter)
+    is shifted to start right after the CSV's last iteration, all its rows kept."""
     path = Path(path)
     last = -1
     if path.is_file() and path.stat().st_size:
@@ -76,6 +78,9 @@ def append_csv(rows: dict[int, dict[str, float]], path: str | Path) -> int:
                     old = dict(zip(header, line))
                     writer.writerow([old.get(name, "") for name in HEADER])
         last = max((int(line[0]) for line in lines), default=-1)
+    if continue_numbering and rows:
+        shift = last + 1 - min(rows)
+        rows = {it + shift: row for it, row in rows.items()}
     new = [it for it in sorted(rows) if it > last]
     path.parent.mkdir(parents=True, exist_ok=True)
     with path.open("a", newline="") as f:
@@ -95,10 +100,22 @@ def main(argv=None) -> None:
     p = argparse.ArgumentParser(description="Append a run's training curves to a CSV")
     p.add_argument("run_dir", nargs="+", help="run folder(s) with tensorboard events, oldest first")
     p.add_argument("--csv", required=True, help="the CSV to append to (created with a header if absent)")
+    p.add_argument(
+        "--continue_numbering",
+        action="store_true",
+        help="the run counts its iterations from 0 again (train.py --init_from): number its rows on from the "
+        "CSV's last iteration instead of skipping them",
+    )
     args = p.parse_args(argv)
     for run in args.run_dir:
-        n = append_csv(read_run(run), args.csv)
+        rows = read_run(run)
+        n = append_csv(rows, args.csv, args.continue_numbering)
         print(f"{run}: {n} new rows -> {args.csv}")
+        if rows and n == 0 and not args.continue_numbering:
+            print(
+                f"  all {len(rows)} iterations of {run} are at or before the CSV's last one: already appended, or a "
+                "run that counts from 0 again (--init_from): then add --continue_numbering"
+            )
 
 
 if __name__ == "__main__":

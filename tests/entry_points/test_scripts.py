@@ -441,6 +441,10 @@ def test_curves_csv_gains_new_columns_without_losing_rows(tmp_path):
     lines = out.read_text().splitlines()
     assert lines[0].split(",") == curves.HEADER and len(lines) == 4
     assert lines[1].split(",")[:3] == ["0", "0.1", "0.2"] and lines[3].startswith("2,0.5")
+    restarted = {0: {"goal_reached_rough": 0.7}, 1: {"goal_reached_rough": 0.8}}  # an --init_from run
+    assert curves.append_csv(restarted, out) == 0
+    assert curves.append_csv(restarted, out, continue_numbering=True) == 2
+    assert [line.split(",")[0] for line in out.read_text().splitlines()[1:]] == ["0", "1", "2", "3", "4"]
     (tmp_path / "alien.csv").write_text("step,loss\n0,1\n")
     with pytest.raises(ValueError, match="has columns"):
         curves.append_csv({}, tmp_path / "alien.csv")
