@@ -56,6 +56,15 @@ def random_actions(env):
     return lambda: (torch.rand(env.num_envs, env.num_actions, device=env.device, generator=gen) * 2 - 1) * 0.3
 
 
+def build(task: str, num_envs: int, device: str | None, overrides: list[str]):
+    """The task's env with ``overrides`` (train ones as train.key=value) applied; (env, env_cfg, train_cfg)."""
+    env_cfg, train_cfg = get_cfgs(task)
+    env_over, train_over = cli_split(overrides)
+    apply_overrides(env_cfg, env_over)
+    apply_overrides(train_cfg, train_over)
+    return make_env(task, env_cfg, num_envs=num_envs, device=device), env_cfg, train_cfg
+
+
 def policy_actions(env, train_cfg, policy: str):
     """A checkpoint's policy acting on the env's latest observations (a trained policy's contacts and resets
     differ from random actions')."""
@@ -150,11 +159,7 @@ def run(
     profile: bool = False,
     policy: str | None = None,
 ) -> dict:
-    env_cfg, train_cfg = get_cfgs(task)
-    env_over, train_over = cli_split(overrides)
-    apply_overrides(env_cfg, env_over)
-    apply_overrides(train_cfg, train_over)
-    env = make_env(task, env_cfg, num_envs=num_envs, device=device)
+    env, env_cfg, train_cfg = build(task, num_envs, device, overrides)
     act = policy_actions(env, train_cfg, policy) if policy else random_actions(env)
     sps = timed_steps(env, act, steps, warmup)
     out = {
@@ -189,11 +194,7 @@ def train_run(
     from legged_ladder.utils import cli
     from legged_ladder.utils.registry import is_student, make_runner
 
-    env_cfg, train_cfg = get_cfgs(task)
-    env_over, train_over = cli_split(overrides)
-    apply_overrides(env_cfg, env_over)
-    apply_overrides(train_cfg, train_over)
-    env = make_env(task, env_cfg, num_envs=num_envs, device=device)
+    env, _, train_cfg = build(task, num_envs, device, overrides)
     runner = make_runner(env, train_cfg, log_dir=None)
     if policy:
         runner.load(policy, map_location=str(env.device), weights_only=True)
@@ -248,11 +249,7 @@ def contact_census(
     rows and the solver iterations; the policy's actions (``policy``: a checkpoint) or random ones."""
     from collections import Counter
 
-    env_cfg, train_cfg = get_cfgs(task)
-    env_over, train_over = cli_split(overrides)
-    apply_overrides(env_cfg, env_over)
-    apply_overrides(train_cfg, train_over)
-    env = make_env(task, env_cfg, num_envs=num_envs, device=device)
+    env, _, train_cfg = build(task, num_envs, device, overrides)
     act = policy_actions(env, train_cfg, policy) if policy else random_actions(env)
     mjm, d = env.mjm, env.sim.data
     kinds = [geom_kind(mjm.geom(g).name) for g in range(mjm.ngeom)]
