@@ -119,6 +119,7 @@ def sample_protocol_ladders(p: Protocol, device) -> tuple[LadderBatch, torch.Ten
         platform_gap_m=pick(gap),
         foot_x_m=pick(foot_x),
         risers=torch.full((len(cell),), p.risers, dtype=torch.bool, device=device),
+        riser_lift=torch.zeros(len(cell), device=device),
     )
     if (num_rungs(batch.length_m, batch.spacing_m) < 1).any():
         raise ValueError("a protocol ladder has no rung")

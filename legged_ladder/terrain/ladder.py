@@ -49,9 +49,12 @@ class LadderParams:
     platform_gap_m: float = 0.10
     foot_x_m: float = 1.2
     risers: bool = False  # boards under the treads (training's easy levels)
+    riser_lift: float = 0.0  # share of each board's height left open below it (0: closed down to the ground)
 
     def __post_init__(self):
         errors = []
+        if not 0.0 <= self.riser_lift < 1.0:
+            errors.append(f"riser_lift={self.riser_lift} must be in [0, 1)")
         if not 0.0 < self.theta_deg <= 90.0:
             errors.append(f"theta_deg={self.theta_deg} must be in (0, 90]")
         for name in ("length_m", "width_m", "spacing_m", "rung_major_m", "rung_minor_m"):
@@ -104,6 +107,9 @@ def min_platform_clearance_m(theta_deg, clearance_at_90_m: float = 0.08, from_de
     return clearance_at_90_m * min(max(frac, 0.0), 1.0)
 
 
+RISER_FADES = ("drop", "lift")
+
+
 @dataclass
 class LadderRanges:
     """Training ladders by curriculum progress p in [0, 1] (0 easiest): angle and length are drawn from
@@ -115,8 +121,11 @@ class LadderRanges:
     with the earlier 30 deg end (a 0.15 m first step) the ladder level stayed 0 for 550 iterations, from 5 deg
     it rose (README Status). The 60-90 deg / 1-3 m ladders of the paper come from p = 0.65 on. Risers
     (boards that close the space under each tread, so that the rungs become a staircase and the front
-    shanks cannot catch under rung 1: LADDER_LEARNING.md, "the trap at the foot") are present with
-    probability 1 - p / risers_until_progress; 0 disables them."""
+    shanks cannot catch under rung 1: LADDER_LEARNING.md, "the trap at the foot") fade out by
+    risers_until_progress (0 disables them), as ``riser_fade`` says: "drop", each ladder has them with
+    probability 1 - p / risers_until_progress; "lift", every ladder has them up to that progress, each board
+    lifted off the ground by p / risers_until_progress of its height, so that the space under the treads
+    opens from the ground up as the levels rise instead of all at once."""
 
     theta_deg: tuple[float, float] = (5.0, 90.0)
     length_m: tuple[float, float] = (0.4, 3.0)
@@ -130,6 +139,7 @@ class LadderRanges:
     max_rungs: int = 12  # rung slots in the model (3 m / 0.25 m -> 11)
     risers_until_progress: float = 0.4  # risers fade out by this progress (level 4 of 10); 0: never
     riser_rungs: int = 6  # riser slots in the model: the lowest rungs get one (longer ladders have none)
+    riser_fade: str = "drop"  # "drop" or "lift" (see above)
 
     def __post_init__(self):
         for name in ("theta_deg", "length_m", "rung_major_m", "width_m", "spacing_m", "foot_x_m"):
@@ -153,6 +163,8 @@ class LadderRanges:
                 f"ladder.risers_until_progress={self.risers_until_progress} must be >= 0 and "
                 f"riser_rungs={self.riser_rungs} in [0, max_rungs={self.max_rungs})"
             )
+        if self.riser_fade not in RISER_FADES:
+            raise ValueError(f"ladder.riser_fade={self.riser_fade!r}; choose one of {list(RISER_FADES)}")
 
     @property
     def has_risers(self) -> bool:
@@ -222,6 +234,7 @@ class LadderBatch:
     platform_gap_m: torch.Tensor
     foot_x_m: torch.Tensor
     risers: torch.Tensor  # bool: boards under the treads (a staircase)
+    riser_lift: torch.Tensor  # share of each board's height left open below it
 
     @property
     def direction(self) -> torch.Tensor:
@@ -273,8 +286,15 @@ def sample_ladders(ranges: LadderRanges, progress: torch.Tensor, gen: torch.Gene
     spacing = ranges.spacing_m[0] + (spacing_hi - ranges.spacing_m[0]) * u()
     gap_lo = min_platform_clearance_m(theta, ranges.clearance_at_90_m)
     length = torch.maximum(length, spacing * 1.01 + 1e-3)
+    lift = torch.zeros(m, device=dev)
     if ranges.has_risers:  # and only where a board fits under every rung
-        risers = (u() < 1.0 - p / ranges.risers_until_progress) & (num_rungs(length, spacing) <= ranges.riser_rungs)
+        fade, fits = p / ranges.risers_until_progress, num_rungs(length, spacing) <= ranges.riser_rungs
+        draw = u()
+        if ranges.riser_fade == "drop":
+            risers = (draw < 1.0 - fade) & fits
+        else:
+            risers = (fade < 1.0) & fits
+            lift = torch.where(risers, fade.clamp(max=1.0), lift)
     else:
         risers = torch.zeros(m, dtype=torch.bool, device=dev)
     return LadderBatch(
@@ -287,6 +307,7 @@ def sample_ladders(ranges: LadderRanges, progress: torch.Tensor, gen: torch.Gene
         platform_gap_m=gap_lo + (MAX_PLATFORM_GAP_M - gap_lo) * u(),
         foot_x_m=lerp(ranges.foot_x_m, u()),
         risers=risers,
+        riser_lift=lift,
     )
 
 
@@ -326,7 +347,9 @@ class LadderTerrain:
         n = sim.num_envs
         z = lambda: torch.zeros(n, device=dev)
         self.present = torch.zeros(n, dtype=torch.bool, device=dev)
-        self.params = LadderBatch(z(), z(), z(), z(), z(), z(), z(), z(), torch.zeros(n, dtype=torch.bool, device=dev))
+        self.params = LadderBatch(
+            z(), z(), z(), z(), z(), z(), z(), z(), torch.zeros(n, dtype=torch.bool, device=dev), z()
+        )
 
     def sample_worlds(self, env_ids: torch.Tensor, progress: torch.Tensor, goals, rows: torch.Tensor) -> None:
         """A ladder from the curriculum (or the world's fixed one), the goal on its platform facing on, the
@@ -415,9 +438,10 @@ class LadderTerrain:
             self._place_risers(env_ids, lad, centers)
 
     def _place_risers(self, env_ids: torch.Tensor, lad: LadderBatch, centers: torch.Tensor) -> None:
-        """Riser k fills the space under rung k from the ground to the rung's top, from the rung's front
-        edge back to the next rung's front edge (the last one to the platform): a staircase whose treads
-        are the rungs. Worlds without risers, and rungs beyond the riser slots, get theirs parked."""
+        """Riser k fills the space under rung k from the ground (or ``riser_lift`` of the way up) to the
+        rung's top, from the rung's front edge back to the next rung's front edge (the last one to the
+        platform): a staircase whose treads are the rungs. Worlds without risers, and rungs beyond the riser
+        slots, get theirs parked."""
         m, k = len(env_ids), len(self.risers)
         a, b = lad.rung_major_m[:, None], lad.rung_minor_m[:, None]
         n = lad.num_rungs[:, None]
@@ -427,14 +451,15 @@ class LadderTerrain:
         plat_edge = (lad.top()[:, 0] + lad.platform_gap_m)[:, None]
         back = torch.where(idx + 1 >= n, plat_edge.expand(m, k), nxt)
         top = centers[:, :k, 2] + b
+        bottom = lad.riser_lift[:, None] * top
         half_x = (0.5 * (back - front)).clamp(min=0.005)
-        pos = torch.stack([front + half_x, torch.zeros_like(front), 0.5 * top], -1)
+        pos = torch.stack([front + half_x, torch.zeros_like(front), 0.5 * (top + bottom)], -1)
         used = lad.risers[:, None] & (idx < n) & (n <= k)  # a ladder with more rungs than slots gets none
         rows, cols = env_ids[:, None].expand(m, k), self.risers[None].expand(m, k)
         self.geom_pos[rows, cols] = torch.where(used[..., None], pos, pos.new_tensor([0.0, 0.0, PARKED_Z_M]))
         self.geom_size[rows, cols, 0] = half_x
         self.geom_size[rows, cols, 1] = 0.5 * lad.width_m[:, None].expand(m, k)
-        self.geom_size[rows, cols, 2] = (0.5 * top).clamp(min=0.005)
+        self.geom_size[rows, cols, 2] = (0.5 * (top - bottom)).clamp(min=0.005)
         self.geom_quat[rows, cols] = pos.new_tensor([1.0, 0.0, 0.0, 0.0])
 
     def state_vector(self) -> torch.Tensor:

@@ -46,6 +46,39 @@ def test_risers_can_be_switched_off():
     assert not r.has_risers and not _sample(0.0, ranges=r).risers.any()
 
 
+@pytest.mark.parametrize("p", [0.0, 0.2, 0.3, 0.4, 0.6])
+def test_lifted_risers_open_the_space_under_the_treads_from_the_ground_up(p):
+    """riser_fade="lift": every ladder that fits boards has them below risers_until_progress, lifted off the
+    ground by p / risers_until_progress of their height; none from there on."""
+    r = LadderRanges(riser_fade="lift")
+    b = _sample(p, ranges=r)
+    fits = b.num_rungs <= r.riser_rungs
+    fade = p / r.risers_until_progress
+    assert torch.equal(b.risers, fits & (fade < 1.0))
+    expected = torch.where(b.risers, torch.tensor(min(fade, 1.0)), torch.tensor(0.0))
+    torch.testing.assert_close(b.riser_lift, expected)
+    drop = _sample(p)  # the default fade draws the same ladders otherwise
+    torch.testing.assert_close(drop.length_m, b.length_m)
+    torch.testing.assert_close(drop.width_m, b.width_m)
+    assert not drop.riser_lift.any()
+
+
+def test_a_lifted_riser_board_leaves_the_floor_open_below_it(ladder_env):
+    env, world = ladder_env, 0
+    p = LadderParams(length_m=1.0, theta_deg=40.0, spacing_m=0.3, risers=True, riser_lift=0.5)
+    env.terrain.ladder.place(torch.tensor([world]), stack_params([p], "cpu"))
+    board = int(env.terrain.ladder.risers[0])
+    z, half_z = env.sim.model_field("geom_pos")[world, board, 2], env.sim.model_field("geom_size")[world, board, 2]
+    top = float(p.rung_centers()[0][2] + p.rung_minor_m)
+    assert float(z + half_z) == pytest.approx(top, abs=1e-5)  # its top is still the tread
+    assert float(z - half_z) == pytest.approx(0.5 * top, abs=1e-5)  # half of its height open below
+    with pytest.raises(ValueError, match="riser_lift=1.0"):
+        LadderParams(risers=True, riser_lift=1.0)
+    with pytest.raises(ValueError, match="riser_fade='up'"):
+        LadderRanges(riser_fade="up")
+    env.terrain.reset(torch.arange(env.num_envs), sample_goals(env.num_envs, (1.0, 5.0), 0.55, torch.rand))
+
+
 def test_ladder_ranges_reject_impossible_values():
     with pytest.raises(ValueError, match=r"theta_deg=\(30.0, 95.0\) must lie in \(0, 90\]"):
         LadderRanges(theta_deg=(30.0, 95.0))
