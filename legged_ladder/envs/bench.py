@@ -238,7 +238,7 @@ def geom_kind(name: str) -> str:
     for part in ("foot", "shank", "thigh", "rung", "rail", "platform", "riser", "slope", "box", "ground"):
         if part in name.lower():
             return part
-    return "base" if name == "base" else name
+    return name  # the base
 
 
 def contact_census(
@@ -309,17 +309,14 @@ def main(argv=None) -> dict:
     a = p.parse_args(argv)
     if a.policy and not Path(a.policy).is_file():
         p.error(f"--policy {a.policy}: no such checkpoint file")
+    if a.train is not None and a.train < 1:
+        p.error(f"--train {a.train}: time at least one iteration")
     if a.train is not None:
-        if a.train < 1:
-            p.error(f"--train {a.train}: time at least one iteration")
         result = train_run(a.task, a.num_envs, a.device, a.train, a.overrides, a.policy)
-        print(json.dumps(result))
-        return result
-    if a.contacts:
+    elif a.contacts:
         result = contact_census(a.task, a.num_envs, a.device, a.steps, a.overrides, a.policy)
-        print(json.dumps(result))
-        return result
-    result = run(a.task, a.num_envs, a.device, a.steps, a.warmup, a.overrides, not a.no_raw, a.profile, a.policy)
+    else:
+        result = run(a.task, a.num_envs, a.device, a.steps, a.warmup, a.overrides, not a.no_raw, a.profile, a.policy)
     print(json.dumps(result))
     return result
 

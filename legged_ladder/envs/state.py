@@ -39,8 +39,7 @@ class RobotState:
     @staticmethod
     def read(sim, sensors: RobotSensors) -> RobotState:
         base_quat = sim.qpos[:, 3:7]
-        gravity = torch.tensor([0.0, 0.0, -1.0], device=sim.device).expand(sim.num_envs, 3)
-        projected_gravity = quat_rotate_inverse(base_quat, gravity)
+        projected_gravity = quat_rotate_inverse(base_quat, sensors.gravity)
         foot = torch.stack(sensors.feet, 1)  # [N, 4, 4]: found, force of the foot on the terrain
         # foot velocity from the com-based spatial velocity about the robot's subtree com
         cvel = sim.cvel[:, sensors.foot_ids]
@@ -65,8 +64,8 @@ class RobotState:
 
 
 class RobotSensors:
-    """Where ``RobotState`` is read from, found once per sim: the base and foot bodies and live views of the
-    contact sensors (feet in ``anymal_d.LEGS`` order; thighs then shanks)."""
+    """Where ``RobotState`` is read from, found once per sim: the base and foot bodies, live views of the
+    contact sensors (feet in ``anymal_d.LEGS`` order; thighs then shanks) and the gravity direction."""
 
     def __init__(self, sim):
         self.base_id = sim.body_id("base")
@@ -74,3 +73,5 @@ class RobotSensors:
         self.feet = [sim.sensor(f"{leg}_foot_contact") for leg in anymal_d.LEGS]
         self.legs = [sim.sensor(f"{leg}_{part}_contact") for part in ("thigh", "shank") for leg in anymal_d.LEGS]
         self.base = sim.sensor("base_contact")
+        # the world's unit gravity direction per world, made once (not a host-to-device copy every step)
+        self.gravity = torch.tensor([0.0, 0.0, -1.0], device=sim.device).expand(sim.num_envs, 3)

@@ -289,12 +289,12 @@ def sample_ladders(ranges: LadderRanges, progress: torch.Tensor, gen: torch.Gene
     lift = torch.zeros(m, device=dev)
     if ranges.has_risers:  # and only where a board fits under every rung
         fade, fits = p / ranges.risers_until_progress, num_rungs(length, spacing) <= ranges.riser_rungs
-        draw = u()
+        draw = u()  # drawn in both modes: the ladders' other draws stay the same whichever fade is chosen
         if ranges.riser_fade == "drop":
             risers = (draw < 1.0 - fade) & fits
         else:
             risers = (fade < 1.0) & fits
-            lift = torch.where(risers, fade.clamp(max=1.0), lift)
+            lift = torch.where(risers, fade, lift)
     else:
         risers = torch.zeros(m, dtype=torch.bool, device=dev)
     return LadderBatch(
