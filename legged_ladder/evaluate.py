@@ -46,9 +46,12 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--noise_free", action="store_true", help="no observation noise and no pushes")
     p.add_argument(
         "--risers",
-        action="store_true",
-        help="diagnostics, not the paper's ladders: boards under the "
-        "treads (a staircase) as on the first curriculum levels",
+        type=float,
+        nargs="?",
+        const=0.0,
+        metavar="LIFT",
+        help="diagnostics, not the paper's ladders: boards under the treads (a staircase) as on the first "
+        "curriculum levels; LIFT in [0, 1) raises each off the ground by that share of its height (riser_fade=lift)",
     )
     p.add_argument("--out", help="output folder (default: eval_<protocol|noise_free> next to the checkpoint)")
     p.add_argument(
@@ -87,7 +90,8 @@ def protocol_from_args(a: argparse.Namespace) -> evaluation.Protocol:
         time_limit_s=a.time_limit,
         noise_free=a.noise_free,
         seed=0 if a.seed is None else a.seed,
-        risers=a.risers,
+        risers=a.risers is not None,
+        riser_lift=a.risers or 0.0,
     )
 
 
