@@ -49,9 +49,10 @@ def parse_args(argv=None) -> argparse.Namespace:
         type=float,
         nargs="?",
         const=0.0,
-        metavar="LIFT",
+        metavar="OPEN",
         help="diagnostics, not the paper's ladders: boards under the treads (a staircase) as on the first "
-        "curriculum levels; LIFT in [0, 1) raises each off the ground by that share of its height (riser_fade=lift)",
+        "curriculum levels; OPEN in [0, 1) cuts each back from the next rung by that share of the run "
+        "(riser_fade=narrow)",
     )
     p.add_argument("--out", help="output folder (default: eval_<protocol|noise_free> next to the checkpoint)")
     p.add_argument(
@@ -91,7 +92,7 @@ def protocol_from_args(a: argparse.Namespace) -> evaluation.Protocol:
         noise_free=a.noise_free,
         seed=0 if a.seed is None else a.seed,
         risers=a.risers is not None,
-        riser_lift=a.risers or 0.0,
+        riser_open=a.risers or 0.0,
     )
 
 

@@ -51,7 +51,7 @@ class Protocol:
     noise_free: bool = False
     seed: int = 0
     risers: bool = False  # not the paper's: boards under the treads, as on the curriculum's first levels
-    riser_lift: float = 0.0  # with risers: share of each board's height left open below it (riser_fade=lift)
+    riser_open: float = 0.0  # with risers: share of each tread-to-tread run left open (riser_fade=narrow)
 
     def __post_init__(self):
         errors = []
@@ -73,8 +73,8 @@ class Protocol:
             errors.append(f"num_envs={self.num_envs} must be at least the number of cells ({self.num_cells})")
         if self.time_limit_s <= 0 or self.push_interval_s <= 0 or self.push_std_m_s < 0:
             errors.append("time_limit_s and push_interval_s must be positive, push_std_m_s >= 0")
-        if not 0.0 <= self.riser_lift < 1.0 or (self.riser_lift and not self.risers):
-            errors.append(f"riser_lift={self.riser_lift} must be in [0, 1), and nonzero only with risers")
+        if not 0.0 <= self.riser_open < 1.0 or (self.riser_open and not self.risers):
+            errors.append(f"riser_open={self.riser_open} must be in [0, 1), and nonzero only with risers")
         if errors:
             raise ValueError("invalid evaluation protocol: " + "; ".join(errors))
 
@@ -122,7 +122,7 @@ def sample_protocol_ladders(p: Protocol, device) -> tuple[LadderBatch, torch.Ten
         platform_gap_m=pick(gap),
         foot_x_m=pick(foot_x),
         risers=torch.full((len(cell),), p.risers, dtype=torch.bool, device=device),
-        riser_lift=torch.full((len(cell),), p.riser_lift, device=device),
+        riser_open=torch.full((len(cell),), p.riser_open, device=device),
     )
     if (num_rungs(batch.length_m, batch.spacing_m) < 1).any():
         raise ValueError("a protocol ladder has no rung")

@@ -207,13 +207,19 @@ class LadderEnv(LeggedEnv):
     def staircase_starts(self, env_ids: torch.Tensor, where: torch.Tensor | None = None):
         """Start states (qpos, qvel) on the staircases of riser ladder worlds ``env_ids``: the base at
         ``where`` in [0, 1] (default uniform) of the way from "front feet on the first tread" to "hind feet
-        on the platform", pitched along the steps, each foot above its tread (see LadderStartSection)."""
+        on the platform", pitched along the steps, each foot above its tread (see LadderStartSection), on its
+        board where narrowed boards leave gaps."""
         s, ik, m, dev = self.cfg.ladder_starts, self.leg_ik, len(env_ids), self.device
         rand = lambda: torch.rand(m, device=dev, generator=self.gen)
         lad = self.terrain.ladder
         treads = lad.tread_edges(env_ids)
         front, _, plat_edge = treads
         edges = torch.cat([front, plat_edge[:, None]], -1)  # [m, r + 1]
+        # narrowed boards (riser_fade="narrow") leave a gap of riser_open x the run before each next edge
+        last = front.gather(1, (lad.params.num_rungs[env_ids].long() - 1)[:, None])
+        prev = torch.cat([edges[:, :1], front[:, :-1], last], -1)
+        run = torch.where(torch.isfinite(edges), edges - prev, torch.zeros_like(edges))
+        gap = lad.params.riser_open[env_ids, None] * run
         default = self.default_joint_pos.reshape(4, 3)
         stance = ik.forward(default[:, 1], default[:, 2])  # [4, 2] default foot centres (base x, z)
         reach = stance[:, 0].max()
@@ -226,7 +232,7 @@ class LadderEnv(LeggedEnv):
         for _ in range(3):  # the default stance's feet under the pitched base, then the pitch of their treads
             foot_x = base_x[:, None] + stance[None, :, 0] * torch.cos(pitch)[:, None]
             near = foot_x[..., None] - edges[:, None, :]  # [m, 4, r + 1]: foot x minus each edge x
-            close = (near > -s.riser_gap_m) & (near < s.edge_margin_m)  # on the edge or the shank at the riser
+            close = (near > -s.riser_gap_m - gap[:, None]) & (near < s.edge_margin_m)  # edge, gap or shank at riser
             shift = torch.where(close, s.edge_margin_m - near, torch.zeros_like(near)).sum(-1)
             foot_x = foot_x + shift  # onto the upper tread, clear of the edge
             h = lad.staircase_height(env_ids, foot_x, treads)

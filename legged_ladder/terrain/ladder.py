@@ -49,12 +49,12 @@ class LadderParams:
     platform_gap_m: float = 0.10
     foot_x_m: float = 1.2
     risers: bool = False  # boards under the treads (training's easy levels)
-    riser_lift: float = 0.0  # share of each board's height left open below it (0: closed down to the ground)
+    riser_open: float = 0.0  # share of each tread-to-tread run left open behind its board (0: a full staircase)
 
     def __post_init__(self):
         errors = []
-        if not 0.0 <= self.riser_lift < 1.0:
-            errors.append(f"riser_lift={self.riser_lift} must be in [0, 1)")
+        if not 0.0 <= self.riser_open < 1.0:
+            errors.append(f"riser_open={self.riser_open} must be in [0, 1)")
         if not 0.0 < self.theta_deg <= 90.0:
             errors.append(f"theta_deg={self.theta_deg} must be in (0, 90]")
         for name in ("length_m", "width_m", "spacing_m", "rung_major_m", "rung_minor_m"):
@@ -107,7 +107,7 @@ def min_platform_clearance_m(theta_deg, clearance_at_90_m: float = 0.08, from_de
     return clearance_at_90_m * min(max(frac, 0.0), 1.0)
 
 
-RISER_FADES = ("drop", "lift")
+RISER_FADES = ("drop", "narrow")
 
 
 @dataclass
@@ -123,9 +123,9 @@ class LadderRanges:
     (boards that close the space under each tread, so that the rungs become a staircase and the front
     shanks cannot catch under rung 1: LADDER_LEARNING.md, "the trap at the foot") fade out by
     risers_until_progress (0 disables them), as ``riser_fade`` says: "drop", each ladder has them with
-    probability 1 - p / risers_until_progress; "lift", every ladder has them up to that progress, each board
-    lifted off the ground by p / risers_until_progress of its height, so that the space under the treads
-    opens from the ground up as the levels rise instead of all at once."""
+    probability 1 - p / risers_until_progress; "narrow", every ladder has them up to that progress, each board
+    cut back from the next rung by p / risers_until_progress of the run between the rungs, so that the gap
+    between the treads (the one a foot falls into) widens with the levels instead of opening all at once."""
 
     theta_deg: tuple[float, float] = (5.0, 90.0)
     length_m: tuple[float, float] = (0.4, 3.0)
@@ -139,7 +139,7 @@ class LadderRanges:
     max_rungs: int = 12  # rung slots in the model (3 m / 0.25 m -> 11)
     risers_until_progress: float = 0.4  # risers fade out by this progress (level 4 of 10); 0: never
     riser_rungs: int = 6  # riser slots in the model: the lowest rungs get one (longer ladders have none)
-    riser_fade: str = "drop"  # "drop" or "lift" (see above)
+    riser_fade: str = "drop"  # "drop" or "narrow" (see above)
 
     def __post_init__(self):
         for name in ("theta_deg", "length_m", "rung_major_m", "width_m", "spacing_m", "foot_x_m"):
@@ -234,7 +234,7 @@ class LadderBatch:
     platform_gap_m: torch.Tensor
     foot_x_m: torch.Tensor
     risers: torch.Tensor  # bool: boards under the treads (a staircase)
-    riser_lift: torch.Tensor  # share of each board's height left open below it
+    riser_open: torch.Tensor  # share of each tread-to-tread run left open behind its board
 
     @property
     def direction(self) -> torch.Tensor:
@@ -286,7 +286,7 @@ def sample_ladders(ranges: LadderRanges, progress: torch.Tensor, gen: torch.Gene
     spacing = ranges.spacing_m[0] + (spacing_hi - ranges.spacing_m[0]) * u()
     gap_lo = min_platform_clearance_m(theta, ranges.clearance_at_90_m)
     length = torch.maximum(length, spacing * 1.01 + 1e-3)
-    lift = torch.zeros(m, device=dev)
+    open_ = torch.zeros(m, device=dev)
     if ranges.has_risers:  # and only where a board fits under every rung
         fade, fits = p / ranges.risers_until_progress, num_rungs(length, spacing) <= ranges.riser_rungs
         draw = u()  # drawn in both modes: the ladders' other draws stay the same whichever fade is chosen
@@ -294,7 +294,7 @@ def sample_ladders(ranges: LadderRanges, progress: torch.Tensor, gen: torch.Gene
             risers = (draw < 1.0 - fade) & fits
         else:
             risers = (fade < 1.0) & fits
-            lift = torch.where(risers, fade, lift)
+            open_ = torch.where(risers, fade, open_)
     else:
         risers = torch.zeros(m, dtype=torch.bool, device=dev)
     return LadderBatch(
@@ -307,7 +307,7 @@ def sample_ladders(ranges: LadderRanges, progress: torch.Tensor, gen: torch.Gene
         platform_gap_m=gap_lo + (MAX_PLATFORM_GAP_M - gap_lo) * u(),
         foot_x_m=lerp(ranges.foot_x_m, u()),
         risers=risers,
-        riser_lift=lift,
+        riser_open=open_,
     )
 
 
@@ -438,10 +438,10 @@ class LadderTerrain:
             self._place_risers(env_ids, lad, centers)
 
     def _place_risers(self, env_ids: torch.Tensor, lad: LadderBatch, centers: torch.Tensor) -> None:
-        """Riser k fills the space under rung k from the ground (or ``riser_lift`` of the way up) to the
-        rung's top, from the rung's front edge back to the next rung's front edge (the last one to the
-        platform): a staircase whose treads are the rungs. Worlds without risers, and rungs beyond the riser
-        slots, get theirs parked."""
+        """Riser k fills the space under rung k from the ground to the rung's top, from the rung's front edge
+        back to the next rung's front edge (the last one to the platform), less ``riser_open`` of that run at
+        its back: a staircase whose treads are the rungs, with a gap before each next tread. Worlds without
+        risers, and rungs beyond the riser slots, get theirs parked."""
         m, k = len(env_ids), len(self.risers)
         a, b = lad.rung_major_m[:, None], lad.rung_minor_m[:, None]
         n = lad.num_rungs[:, None]
@@ -450,16 +450,16 @@ class LadderTerrain:
         nxt = centers[:, 1 : k + 1, 0] - a
         plat_edge = (lad.top()[:, 0] + lad.platform_gap_m)[:, None]
         back = torch.where(idx + 1 >= n, plat_edge.expand(m, k), nxt)
+        back = back - lad.riser_open[:, None] * (back - front)
         top = centers[:, :k, 2] + b
-        bottom = lad.riser_lift[:, None] * top
         half_x = (0.5 * (back - front)).clamp(min=0.005)
-        pos = torch.stack([front + half_x, torch.zeros_like(front), 0.5 * (top + bottom)], -1)
+        pos = torch.stack([front + half_x, torch.zeros_like(front), 0.5 * top], -1)
         used = lad.risers[:, None] & (idx < n) & (n <= k)  # a ladder with more rungs than slots gets none
         rows, cols = env_ids[:, None].expand(m, k), self.risers[None].expand(m, k)
         self.geom_pos[rows, cols] = torch.where(used[..., None], pos, pos.new_tensor([0.0, 0.0, PARKED_Z_M]))
         self.geom_size[rows, cols, 0] = half_x
         self.geom_size[rows, cols, 1] = 0.5 * lad.width_m[:, None].expand(m, k)
-        self.geom_size[rows, cols, 2] = (0.5 * (top - bottom)).clamp(min=0.005)
+        self.geom_size[rows, cols, 2] = (0.5 * top).clamp(min=0.005)
         self.geom_quat[rows, cols] = pos.new_tensor([1.0, 0.0, 0.0, 0.0])
 
     def state_vector(self) -> torch.Tensor:

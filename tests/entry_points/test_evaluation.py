@@ -29,17 +29,17 @@ def test_protocol_ladders_lie_in_the_paper_ranges_with_cylindrical_rungs():
     assert torch.equal(again.length_m, lad.length_m)  # same seed, same ladders
 
 
-def test_risers_flag_closes_or_lifts_the_boards_of_every_protocol_ladder():
+def test_risers_flag_closes_or_narrows_the_boards_of_every_protocol_ladder():
     base = ["--task", "ladder_teacher", "--thetas", "10", "--radii", "2.5", "--num_envs", "4", "--ladders", "2"]
-    for extra, lift in ((["--risers"], 0.0), (["--risers", "0.5"], 0.5)):
+    for extra, open_ in ((["--risers"], 0.0), (["--risers", "0.5"], 0.5)):
         p = evaluate.protocol_from_args(evaluate.parse_args(base + extra))
         lad, _, _ = evaluation.sample_protocol_ladders(p, "cpu")
-        assert lad.risers.all() and torch.allclose(lad.riser_lift, torch.tensor(lift))
+        assert lad.risers.all() and torch.allclose(lad.riser_open, torch.tensor(open_))
     assert not evaluate.protocol_from_args(evaluate.parse_args(base)).risers
-    with pytest.raises(ValueError, match="riser_lift=1.0 must be in"):
-        Protocol(risers=True, riser_lift=1.0)
+    with pytest.raises(ValueError, match="riser_open=1.0 must be in"):
+        Protocol(risers=True, riser_open=1.0)
     with pytest.raises(ValueError, match="nonzero only with risers"):
-        Protocol(riser_lift=0.5)
+        Protocol(riser_open=0.5)
 
 
 def test_push_schedule_every_five_seconds_with_one_meter_per_second_std():

@@ -1,6 +1,7 @@
 """The ladder curriculum's easy end: sampled ladders per level, risers (a staircase on the first levels),
 promotion on height climbed, and curriculum state that follows the configured world split."""
 
+import dataclasses
 import math
 
 import pytest
@@ -47,33 +48,37 @@ def test_risers_can_be_switched_off():
 
 
 @pytest.mark.parametrize("p", [0.0, 0.2, 0.3, 0.4, 0.6])
-def test_lifted_risers_open_the_space_under_the_treads_from_the_ground_up(p):
-    """riser_fade="lift": every ladder that fits boards has them below risers_until_progress, lifted off the
-    ground by p / risers_until_progress of their height; none from there on."""
-    r = LadderRanges(riser_fade="lift")
+def test_narrowed_risers_open_the_gap_between_the_treads_with_the_levels(p):
+    """riser_fade="narrow": every ladder that fits boards has them below risers_until_progress, each cut back
+    from the next rung by p / risers_until_progress of the run; none from there on."""
+    r = LadderRanges(riser_fade="narrow")
     b = _sample(p, ranges=r)
     fits = b.num_rungs <= r.riser_rungs
     fade = p / r.risers_until_progress
     assert torch.equal(b.risers, fits & (fade < 1.0))
     expected = torch.where(b.risers, torch.tensor(min(fade, 1.0)), torch.tensor(0.0))
-    torch.testing.assert_close(b.riser_lift, expected)
+    torch.testing.assert_close(b.riser_open, expected)
     drop = _sample(p)  # the default fade draws the same ladders otherwise
     torch.testing.assert_close(drop.length_m, b.length_m)
     torch.testing.assert_close(drop.width_m, b.width_m)
-    assert not drop.riser_lift.any()
+    assert not drop.riser_open.any()
 
 
-def test_a_lifted_riser_board_leaves_the_floor_open_below_it(ladder_env):
+def test_a_narrowed_riser_board_leaves_a_gap_before_the_next_tread(ladder_env):
     env, world = ladder_env, 0
-    p = LadderParams(length_m=1.0, theta_deg=40.0, spacing_m=0.3, risers=True, riser_lift=0.5)
+    p = LadderParams(length_m=1.0, theta_deg=40.0, spacing_m=0.3, risers=True, riser_open=0.25)
     env.terrain.ladder.place(torch.tensor([world]), stack_params([p], "cpu"))
     board = int(env.terrain.ladder.risers[0])
-    z, half_z = env.sim.model_field("geom_pos")[world, board, 2], env.sim.model_field("geom_size")[world, board, 2]
-    top = float(p.rung_centers()[0][2] + p.rung_minor_m)
-    assert float(z + half_z) == pytest.approx(top, abs=1e-5)  # its top is still the tread
-    assert float(z - half_z) == pytest.approx(0.5 * top, abs=1e-5)  # half of its height open below
-    with pytest.raises(ValueError, match="riser_lift=1.0"):
-        LadderParams(risers=True, riser_lift=1.0)
+    pos, size = env.sim.model_field("geom_pos")[world, board], env.sim.model_field("geom_size")[world, board]
+    rungs = p.rung_centers()
+    front, next_front = float(rungs[0][0] - p.rung_major_m), float(rungs[1][0] - p.rung_major_m)
+    top = float(rungs[0][2] + p.rung_minor_m)
+    assert float(pos[2] + size[2]) == pytest.approx(top, abs=1e-5)  # its top is the tread
+    assert float(pos[2] - size[2]) == pytest.approx(0.0, abs=1e-5)  # down to the ground
+    assert float(pos[0] - size[0]) == pytest.approx(front, abs=1e-5)  # from under the rung's front edge
+    assert float(pos[0] + size[0]) == pytest.approx(front + 0.75 * (next_front - front), abs=1e-5)  # a gap
+    with pytest.raises(ValueError, match="riser_open=1.0"):
+        LadderParams(risers=True, riser_open=1.0)
     with pytest.raises(ValueError, match="riser_fade='up'"):
         LadderRanges(riser_fade="up")
     env.terrain.reset(torch.arange(env.num_envs), sample_goals(env.num_envs, (1.0, 5.0), 0.55, torch.rand))
@@ -244,6 +249,30 @@ def test_staircase_starts_are_collision_free_and_settle(staircase_env):
     assert not tipped.any() and not base_hit.any()
     assert (env.robot.foot_contact.sum(-1) >= 2).all()
     assert env.robot.base_pos[-1, 2] > env.robot.base_pos[0, 2] + 0.15  # the last start stands high up the staircase
+
+
+def test_staircase_starts_keep_the_feet_off_the_gaps_of_narrowed_boards(staircase_env):
+    """With boards cut back by half the run (riser_fade="narrow"), every foot of a start stands above a
+    board (from a rung's front edge to its board's back), the floor before the ladder or the platform."""
+    env, ids = staircase_env, torch.arange(8)
+    lad = env.terrain.ladder
+    full = lad.params.take(ids)
+    narrowed = dataclasses.replace(full, riser_open=torch.full((8,), 0.5))
+    lad.place(ids, narrowed)
+    try:
+        qpos, qvel = env.staircase_starts(ids, torch.linspace(0.0, 1.0, 8))
+        env.sim.reset(ids, qpos, qvel)
+        env._update_state()
+        x = env.sim.xpos[:, env.foot_ids, 0]  # [8, 4]
+        front, _, plat_edge = lad.tread_edges(ids)
+        n = narrowed.num_rungs
+        nxt = torch.where(torch.arange(front.shape[1])[None] + 1 >= n[:, None], plat_edge[:, None], front.roll(-1, 1))
+        back = front + 0.5 * (nxt - front)
+        on_board = ((x[..., None] >= front[:, None]) & (x[..., None] <= back[:, None])).any(-1)
+        assert (on_board | (x < front[:, :1]) | (x >= plat_edge[:, None])).all()
+        assert on_board.any()
+    finally:
+        lad.place(ids, full)
 
 
 def test_ladder_starts_are_drawn_on_riser_worlds_and_logged_apart(staircase_env):
