@@ -214,12 +214,14 @@ class LadderEnv(LeggedEnv):
         lad = self.terrain.ladder
         treads = lad.tread_edges(env_ids)
         front, _, plat_edge = treads
-        edges = torch.cat([front, plat_edge[:, None]], -1)  # [m, r + 1]
-        # narrowed boards (riser_fade="narrow") leave a gap of riser_open x the run before each next edge
-        last = front.gather(1, (lad.params.num_rungs[env_ids].long() - 1)[:, None])
-        prev = torch.cat([edges[:, :1], front[:, :-1], last], -1)
-        run = torch.where(torch.isfinite(edges), edges - prev, torch.zeros_like(edges))
-        gap = lad.params.riser_open[env_ids, None] * run
+        # the edges a foot keeps clear of: the first tread's, then where each tread's run ends (the next
+        # tread, the platform), each with the gap that a narrowed board (riser_fade="narrow") leaves before it
+        sub = lad.params.take(env_ids)
+        _, end = sub.tread_runs(lad.max_rungs)
+        used = torch.isfinite(front)
+        edges = torch.cat([front[:, :1], torch.where(used, end, front)], -1)  # [m, r + 1]
+        open_run = torch.where(used, sub.riser_open[:, None] * (end - front), torch.zeros_like(end))
+        gap = torch.cat([torch.zeros_like(front[:, :1]), open_run], -1)
         default = self.default_joint_pos.reshape(4, 3)
         stance = ik.forward(default[:, 1], default[:, 2])  # [4, 2] default foot centres (base x, z)
         reach = stance[:, 0].max()

@@ -260,6 +260,15 @@ class LadderBatch:
         k = torch.arange(1, max_rungs + 1, device=self.length_m.device, dtype=torch.float32)
         return self.foot()[:, None] + (k[None, :, None] * self.spacing_m[:, None, None]) * self.direction[:, None]
 
+    def tread_runs(self, slots: int) -> tuple[torch.Tensor, torch.Tensor]:
+        """x of each tread's front edge (its rung's) and of where its run ends (the next rung's front edge,
+        the platform edge after the last rung), [m, slots] each; slots past the rung count hold positions
+        past the top. A riser board spans the run less ``riser_open`` of it at its end."""
+        front = self.rung_centers(slots + 1)[..., 0] - self.rung_major_m[:, None]
+        last = torch.arange(slots, device=front.device)[None] + 1 >= self.num_rungs[:, None]
+        plat_edge = (self.top()[:, 0] + self.platform_gap_m)[:, None]
+        return front[:, :slots], torch.where(last, plat_edge.expand_as(last), front[:, 1:])
+
     def platform_top_center(self) -> torch.Tensor:
         """Middle of the platform's top face."""
         return self.platform_top_point(PLATFORM_HALF_SIZE_M[0])
@@ -443,15 +452,11 @@ class LadderTerrain:
         its back: a staircase whose treads are the rungs, with a gap before each next tread. Worlds without
         risers, and rungs beyond the riser slots, get theirs parked."""
         m, k = len(env_ids), len(self.risers)
-        a, b = lad.rung_major_m[:, None], lad.rung_minor_m[:, None]
         n = lad.num_rungs[:, None]
         idx = torch.arange(k, device=env_ids.device)[None]
-        front = centers[:, :k, 0] - a  # [m, k]
-        nxt = centers[:, 1 : k + 1, 0] - a
-        plat_edge = (lad.top()[:, 0] + lad.platform_gap_m)[:, None]
-        back = torch.where(idx + 1 >= n, plat_edge.expand(m, k), nxt)
-        back = back - lad.riser_open[:, None] * (back - front)
-        top = centers[:, :k, 2] + b
+        front, end = lad.tread_runs(k)  # [m, k]
+        back = end - lad.riser_open[:, None] * (end - front)
+        top = centers[:, :k, 2] + lad.rung_minor_m[:, None]
         half_x = (0.5 * (back - front)).clamp(min=0.005)
         pos = torch.stack([front + half_x, torch.zeros_like(front), 0.5 * top], -1)
         used = lad.risers[:, None] & (idx < n) & (n <= k)  # a ladder with more rungs than slots gets none
