@@ -10,6 +10,8 @@ next to the raw simulation figure of the same robot, measured in the same proces
     python -m legged_ladder.envs.bench --task ladder_teacher --num_envs 16 --contacts --policy <checkpoint>
     python -m legged_ladder.envs.bench --task ladder_teacher --num_envs 4096 --train 5 \
         --policy resources/policies/ladder_teacher/latest.pt        # rsl-rl's loop: collection, learning
+    python -m legged_ladder.envs.bench --task ladder_teacher --num_envs 4096 --train 3 --trace /tmp/trace \
+        --policy resources/policies/ladder_teacher/latest.pt        # + one iteration under torch's profiler
 
 Actions are random (uniform +-0.3) as an untrained policy's would be, or a checkpoint's (``--policy``);
 figures come after a warm-up that compiles kernels and records graphs. ``--profile`` adds the milliseconds
@@ -185,12 +187,19 @@ def run(
 
 
 def train_run(
-    task: str, num_envs: int, device: str | None, iterations: int, overrides: list[str], policy: str | None = None
+    task: str,
+    num_envs: int,
+    device: str | None,
+    iterations: int,
+    overrides: list[str],
+    policy: str | None = None,
+    trace_dir: str | None = None,
 ) -> dict:
     """rsl-rl's training loop on the task for 1 + ``iterations`` iterations (the first warms up): collection
     steps/s, learning seconds per iteration and end-to-end steps/s, next to the same env stepped alone with
     random actions (collection over env: what the runner's loop adds). ``policy``: start from these weights
-    (a trained policy's contacts and resets differ from an untrained one's)."""
+    (a trained policy's contacts and resets differ from an untrained one's). ``trace_dir``: one more
+    iteration under torch's profiler (see ``trace_iteration``)."""
     from legged_ladder.utils import cli
     from legged_ladder.utils.registry import is_student, make_runner
 
@@ -230,7 +239,50 @@ def train_run(
     }
     if env.device.type == "cuda":
         out["gpu"] = torch.cuda.get_device_name(env.device)
+    if trace_dir:
+        out["trace"] = trace_iteration(runner, Path(trace_dir))
     return out
+
+
+# calls that make the host wait for the device (each one drains the launch queue): the CUDA runtime's, and
+# the ATen ops that need a device value on the host (.item(), bool(tensor), nonzero, masked indexing), which
+# are counted on the CPU device too
+HOST_WAITS = (
+    "cudaStreamSynchronize",
+    "cudaDeviceSynchronize",
+    "cudaEventSynchronize",
+    "cudaMemcpy",
+    "aten::_local_scalar_dense",
+    "aten::nonzero",
+)
+
+
+def trace_iteration(runner, out_dir: Path) -> dict:
+    """One training iteration under torch's profiler: writes ``ops.txt`` (ops by self device time and by self
+    host time) and ``trace.json.gz`` (a chrome://tracing / Perfetto timeline) to ``out_dir`` and returns the
+    count of host waits per env step (synchronizing CUDA calls): where the host waits, the GPU idles while
+    the next step's launches queue up, so these are what keep collection slower than the device allows."""
+    from torch.profiler import ProfilerActivity, profile
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    acts = [ProfilerActivity.CPU] + ([ProfilerActivity.CUDA] if torch.cuda.is_available() else [])
+    with profile(activities=acts, record_shapes=False) as prof:
+        runner.learn(num_learning_iterations=1)
+    table = prof.key_averages()
+    by_device = "self_cuda_time_total" if torch.cuda.is_available() else "self_cpu_time_total"
+    (out_dir / "ops.txt").write_text(
+        table.table(sort_by=by_device, row_limit=40) + "\n\n" + table.table(sort_by="self_cpu_time_total", row_limit=40)
+    )
+    prof.export_chrome_trace(str(out_dir / "trace.json"))
+    import gzip
+    import shutil
+
+    with open(out_dir / "trace.json", "rb") as src, gzip.open(out_dir / "trace.json.gz", "wb") as dst:
+        shutil.copyfileobj(src, dst)
+    (out_dir / "trace.json").unlink()
+    steps = runner.cfg["num_steps_per_env"]
+    waits = {e.key: e.count for e in table if e.key.startswith(HOST_WAITS)}
+    return {"host_waits_per_env_step": {k: round(v / steps, 2) for k, v in waits.items()}, "dir": str(out_dir)}
 
 
 def geom_kind(name: str) -> str:
@@ -300,6 +352,7 @@ def main(argv=None) -> dict:
         "--contacts", action="store_true", help="instead: the contact census (candidates, contacts by pair, rows)"
     )
     p.add_argument("--policy", metavar="FILE", help="act with this checkpoint's policy (default: random actions)")
+    p.add_argument("--trace", metavar="DIR", help="with --train: profile one more iteration, write ops.txt, trace")
     p.add_argument(
         "overrides",
         nargs="*",
@@ -309,10 +362,12 @@ def main(argv=None) -> dict:
     a = p.parse_args(argv)
     if a.policy and not Path(a.policy).is_file():
         p.error(f"--policy {a.policy}: no such checkpoint file")
+    if a.trace and a.train is None:
+        p.error("--trace profiles a training iteration: give --train N too")
     if a.train is not None and a.train < 1:
         p.error(f"--train {a.train}: time at least one iteration")
     if a.train is not None:
-        result = train_run(a.task, a.num_envs, a.device, a.train, a.overrides, a.policy)
+        result = train_run(a.task, a.num_envs, a.device, a.train, a.overrides, a.policy, a.trace)
     elif a.contacts:
         result = contact_census(a.task, a.num_envs, a.device, a.steps, a.overrides, a.policy)
     else:

@@ -57,10 +57,10 @@ class EpisodeSnapshot:
     def maybe_take(self, episode_length: torch.Tensor, base_contact: torch.Tensor, qpos, qvel) -> None:
         """Records the worlds whose episode reached its snapshot step with the base clear of contact."""
         take = (episode_length == self.step) & ~base_contact
-        if take.any():
-            self.qpos[take] = qpos[take]
-            self.qvel[take] = qvel[take]
-            self.valid |= take
+        # masked by where, not by indexing: runs every step, and x[mask] would make the host wait for the GPU
+        self.qpos.copy_(torch.where(take[:, None], qpos, self.qpos))
+        self.qvel.copy_(torch.where(take[:, None], qvel, self.qvel))
+        self.valid |= take
 
     def rearm(self, env_ids: torch.Tensor) -> None:
         """New episodes: no snapshot yet, a new random step to take it at."""

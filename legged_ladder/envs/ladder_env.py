@@ -185,6 +185,7 @@ class LadderEnv(LeggedEnv):
             self._begin_episodes(fresh)
         if len(cont):
             self._resume_previous_state(cont)
+        self.sim.apply_staged_resets()  # fresh and resumed worlds in one reset
         self.snapshot.rearm(env_ids)
         self.joint_vel_hist[env_ids] = 0.0
         self.tracking_err_hist[env_ids] = 0.0

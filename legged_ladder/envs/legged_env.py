@@ -298,6 +298,7 @@ class LeggedEnv(VecEnv):
             return
         self._end_episodes(env_ids)
         self._begin_episodes(env_ids)
+        self.sim.apply_staged_resets()
 
     def _begin_episodes(self, env_ids: torch.Tensor) -> None:
         """New goals, terrain and spawn states for ``env_ids`` (their episodes were ended already)."""
@@ -346,8 +347,9 @@ class LeggedEnv(VecEnv):
         return self.max_base_z[env_ids] - self.start_base_z[env_ids]
 
     def _start_episodes(self, env_ids: torch.Tensor, qpos: torch.Tensor, qvel: torch.Tensor) -> None:
-        """Puts the worlds into their start states and clears the per-episode buffers."""
-        self.sim.reset(env_ids, qpos, qvel)
+        """Puts the worlds into their start states (staged: ``reset_idx`` applies all of a step's resets
+        at once) and clears the per-episode buffers."""
+        self.sim.stage_reset(env_ids, qpos, qvel)
         domain_rand.sample_external_wrenches(self, env_ids)
         self.actions[env_ids] = 0.0
         for buf in (self.q_target, self.last_q_target, self.last_last_q_target):

@@ -332,6 +332,14 @@ class Simulator:
         env_ids = env_ids.long().flatten()
         if env_ids.numel() and (env_ids.min() < 0 or env_ids.max() >= self.num_envs):
             raise ValueError(f"env ids must lie in [0, {self.num_envs}), got {env_ids.tolist()}")
+        self.stage_reset(env_ids, qpos, qvel)
+        self.apply_staged_resets()
+
+    def stage_reset(self, env_ids: torch.Tensor, qpos: torch.Tensor, qvel: torch.Tensor | None = None) -> None:
+        """``reset`` in two parts, for callers that reset several groups of worlds in one env step: this
+        records the start states of ``env_ids`` (valid indices, unchecked: checking them would make a CUDA
+        host wait for the device); ``apply_staged_resets`` then resets every staged world in one launch (one
+        forward pass of all worlds instead of one per group)."""
         qpos = torch.as_tensor(qpos, dtype=torch.float32, device=self.device)
         if qpos.shape[-1] != self.nq:
             raise ValueError(f"qpos must have {self.nq} columns, got shape {tuple(qpos.shape)}")
@@ -342,8 +350,11 @@ class Simulator:
         )
         if qvel.shape[-1] != self.nv:
             raise ValueError(f"qvel must have {self.nv} columns, got shape {tuple(qvel.shape)}")
-        self._reset_mask.zero_()
         self._reset_mask[env_ids] = True
         self._reset_qpos[env_ids] = qpos
         self._reset_qvel[env_ids] = qvel
+
+    def apply_staged_resets(self) -> None:
+        """Resets the worlds staged since the last call (see ``stage_reset``)."""
         self._run(self._reset_worlds, "_reset_graph")
+        self._reset_mask.zero_()

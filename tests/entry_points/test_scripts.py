@@ -105,17 +105,22 @@ def test_env_benchmark_reports_steps_per_second():
     assert out["env_steps_per_s"] > 0 and out["raw_policy_steps_per_s"] > 0 and 0 < out["env_over_raw"]
 
 
-def test_training_benchmark_times_collection_and_learning():
+def test_training_benchmark_times_collection_and_learning(tmp_path):
     from legged_ladder.envs import bench
 
-    out = bench.main(
-        ["--task", "anymal_d_rough", "--num_envs", "2", "--device", "cpu", "--train", "2", "train.num_steps_per_env=4"]
-    )
+    args = ["--task", "anymal_d_rough", "--num_envs", "2", "--device", "cpu", "--train", "2"]
+    out = bench.main([*args, "--trace", str(tmp_path / "trace"), "train.num_steps_per_env=4"])
+    # the traced iteration: ops by time and a timeline; on CPU the host waits are the ops that would be ones
+    assert "aten::_local_scalar_dense" in out["trace"]["host_waits_per_env_step"]
+    assert "aten::addmm" in (tmp_path / "trace" / "ops.txt").read_text()
+    assert (tmp_path / "trace" / "trace.json.gz").stat().st_size > 0
     assert out["steps_per_iteration"] == 8 and out["iterations"] == 2
     assert out["collection_steps_per_s"] > out["end_to_end_steps_per_s"] > 0 and out["learn_s_per_iteration"] > 0
     assert out["collection_over_env"] == pytest.approx(out["collection_steps_per_s"] / out["env_steps_per_s"], rel=0.01)
     with pytest.raises(SystemExit):
         bench.main(["--task", "anymal_d_rough", "--policy", "missing.pt"])  # no such checkpoint
+    with pytest.raises(SystemExit):
+        bench.main(["--task", "anymal_d_rough", "--trace", str(tmp_path)])  # a trace needs --train
 
 
 def test_contact_census_counts_contacts_by_part_and_terrain():

@@ -1,0 +1,69 @@
+"""Counts the places where torch code would make the host wait for a CUDA device, on any device.
+
+On CUDA, a host wait (the launch queue drains, the GPU then idles while Python queues the next kernels)
+comes from reading a device value on the host: ``.item()``, ``bool(t)`` / ``if t.any():``, ``int(t)``,
+``.tolist()``, and from ops whose output size depends on the data: ``nonzero``, boolean-mask
+indexing ``x[mask]`` and ``x[mask] = v``, ``masked_select``, ``unique``, ``repeat_interleave`` with tensor
+repeats. On the CPU device these cost nothing, so they go unseen in CPU tests; this dispatch mode names them
+by call site, so that a test on CPU can bound the syncs of an env step that runs on a GPU. Not seen:
+copies to the host (``.cpu()``, ``.numpy()``), which are no ops on the CPU device.
+
+    with HostSyncCounter() as syncs:
+        env.step(actions)
+    print(syncs.total, syncs.by_site.most_common(5))
+"""
+
+from __future__ import annotations
+
+import collections
+import traceback
+
+import torch
+from torch.utils._python_dispatch import TorchDispatchMode
+
+_DATA_DEPENDENT = {
+    "aten::nonzero",
+    "aten::masked_select",
+    "aten::_local_scalar_dense",
+    "aten::is_nonzero",
+    "aten::item",
+    "aten::unique_dim",
+    "aten::_unique2",
+    "aten::_unique",
+    "aten::repeat_interleave",
+}
+
+
+def _is_bool_index(indices) -> bool:
+    return any(isinstance(i, torch.Tensor) and i.dtype == torch.bool for i in indices or ())
+
+
+class HostSyncCounter(TorchDispatchMode):
+    """Counts host waits by op and by the first call site outside torch (``file:line``). ``skip``: path
+    fragments of frames not to name as the site (the libraries around the code under test)."""
+
+    def __init__(self, skip: tuple[str, ...] = ()):
+        super().__init__()
+        self.by_op: collections.Counter[str] = collections.Counter()
+        self.by_site: collections.Counter[str] = collections.Counter()
+        self.skip = ("torch/", "host_syncs.py", *skip)
+
+    @property
+    def total(self) -> int:
+        return sum(self.by_op.values())
+
+    def _record(self, op: str) -> None:
+        self.by_op[op] += 1
+        frames = [f for f in traceback.extract_stack()[:-3] if not any(s in f.filename for s in self.skip)]
+        f = frames[-1] if frames else None
+        self.by_site[f"{f.filename}:{f.lineno}" if f else "?"] += 1
+
+    def __torch_dispatch__(self, func, types, args=(), kwargs=None):
+        kwargs = kwargs or {}
+        name = func._schema.name
+        if name in _DATA_DEPENDENT:
+            self._record(name)
+        elif name in ("aten::index", "aten::index_put", "aten::index_put_", "aten::_index_put_impl_"):
+            if _is_bool_index(args[1]):
+                self._record(f"{name} (bool mask)")
+        return func(*args, **kwargs)
