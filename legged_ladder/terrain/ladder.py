@@ -139,7 +139,9 @@ class LadderRanges:
     max_rungs: int = 12  # rung slots in the model (3 m / 0.25 m -> 11)
     risers_until_progress: float = 0.4  # risers fade out by this progress (level 4 of 10); 0: never
     riser_rungs: int = 6  # riser slots in the model: the lowest rungs get one (longer ladders have none)
-    riser_fade: str = "drop"  # "drop" or "narrow" (see above)
+    # "narrow" (ours: the committed teacher trains with it since iteration 1373, so that resuming it keeps its
+    # curriculum; README Status) or "drop" (see above)
+    riser_fade: str = "narrow"
 
     def __post_init__(self):
         for name in ("theta_deg", "length_m", "rung_major_m", "width_m", "spacing_m", "foot_x_m"):

@@ -30,7 +30,8 @@ def test_level_zero_is_a_low_one_rung_ladder_with_risers():
 
 @pytest.mark.parametrize("p", [0.25, 0.6, 1.0])
 def test_harder_levels_widen_angle_length_and_spacing_and_fade_the_risers(p):
-    r, b = LadderRanges(), _sample(p)
+    r = LadderRanges(riser_fade="drop")
+    b = _sample(p, ranges=r)
     lerp = lambda lo_hi: lo_hi[0] + (lo_hi[1] - lo_hi[0]) * p
     assert (b.theta_deg >= r.theta_deg[0]).all() and (b.theta_deg <= lerp(r.theta_deg) + 1e-4).all()
     assert b.theta_deg.max() > lerp(r.theta_deg) - 2.0  # the range is used up to its bound
@@ -51,14 +52,15 @@ def test_risers_can_be_switched_off():
 def test_narrowed_risers_open_the_gap_between_the_treads_with_the_levels(p):
     """riser_fade="narrow": every ladder that fits boards has them below risers_until_progress, each cut back
     from the next rung by p / risers_until_progress of the run; none from there on."""
-    r = LadderRanges(riser_fade="narrow")
+    r = LadderRanges()
+    assert r.riser_fade == "narrow"  # the default
     b = _sample(p, ranges=r)
     fits = b.num_rungs <= r.riser_rungs
     fade = p / r.risers_until_progress
     assert torch.equal(b.risers, fits & (fade < 1.0))
     expected = torch.where(b.risers, torch.tensor(min(fade, 1.0)), torch.tensor(0.0))
     torch.testing.assert_close(b.riser_open, expected)
-    drop = _sample(p)  # the default fade draws the same ladders otherwise
+    drop = _sample(p, ranges=LadderRanges(riser_fade="drop"))  # the other fade draws the same ladders otherwise
     torch.testing.assert_close(drop.length_m, b.length_m)
     torch.testing.assert_close(drop.width_m, b.width_m)
     assert not drop.riser_open.any()
@@ -218,6 +220,7 @@ def staircase_env():
     ids = torch.arange(8)
     batch = sample_ladders(cfg.terrain.ladder, torch.linspace(0.0, 0.39, 8), torch.Generator().manual_seed(1))
     batch.risers[:] = True
+    batch.riser_open[:] = 0.0  # closed boards (the narrowed ones of the default fade: a test below)
     env.terrain.ladder.place(ids, batch)
     env.sim.set_const()
     env.sim.sync_static_geoms(ids, env.terrain.geom_ids)
