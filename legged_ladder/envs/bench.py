@@ -23,7 +23,9 @@ profiled run's own steps/s is printed apart from the unprofiled figure.
 from __future__ import annotations
 
 import argparse
+import gzip
 import json
+import shutil
 import time
 from pathlib import Path
 
@@ -245,8 +247,8 @@ def train_run(
 
 
 # calls that make the host wait for the device (each one drains the launch queue): the CUDA runtime's, and
-# the ATen ops that need a device value on the host (.item(), bool(tensor), nonzero, masked indexing), which
-# are counted on the CPU device too
+# the innermost ATen ops under every device read (.item(), bool(tensor), nonzero, masked indexing), which the
+# profiler lists on the CPU device too (utils/host_syncs.py names them by call site, for tests)
 HOST_WAITS = (
     "cudaStreamSynchronize",
     "cudaDeviceSynchronize",
@@ -274,9 +276,6 @@ def trace_iteration(runner, out_dir: Path) -> dict:
         table.table(sort_by=by_device, row_limit=40) + "\n\n" + table.table(sort_by="self_cpu_time_total", row_limit=40)
     )
     prof.export_chrome_trace(str(out_dir / "trace.json"))
-    import gzip
-    import shutil
-
     with open(out_dir / "trace.json", "rb") as src, gzip.open(out_dir / "trace.json.gz", "wb") as dst:
         shutil.copyfileobj(src, dst)
     (out_dir / "trace.json").unlink()
