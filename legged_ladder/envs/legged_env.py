@@ -180,7 +180,11 @@ class LeggedEnv(VecEnv):
                 )
             self.reward_scales[name] = float(scale) * self.dt
             self.reward_functions[name] = REWARDS[name]
-        self.episode_sums = {name: torch.zeros(self.num_envs, device=self.device) for name in self.reward_scales}
+        # the terms side by side ([num_envs, terms]): a step adds, logs and clears all of them in one op each
+        # (a GPU step is bound by the host's kernel launches); episode_sums holds per-name views of its columns
+        self._scale_row = torch.tensor(list(self.reward_scales.values()), device=self.device)
+        self._episode_sum_table = torch.zeros(self.num_envs, len(self.reward_scales), device=self.device)
+        self.episode_sums = dict(zip(self.reward_scales, self._episode_sum_table.unbind(1)))
 
     # -------------------------------------------------------------------------------------- VecEnv
     def get_observations(self) -> TensorDict:
@@ -361,13 +365,13 @@ class LeggedEnv(VecEnv):
         self.start_goal_dist[env_ids] = (self.goal_pos_w[env_ids, :2] - qpos[:, :2]).norm(dim=-1)
         self.start_base_z[env_ids] = qpos[:, 2]
         self.max_base_z[env_ids] = qpos[:, 2]
-        for total in self.episode_sums.values():
-            total[env_ids] = 0.0
+        self._episode_sum_table[env_ids] = 0.0
 
     def _log_episodes(self, env_ids: torch.Tensor) -> None:
         log = self.extras.setdefault("log", {})
-        for name, total in self.episode_sums.items():
-            log[f"Episode_Reward/{name}"] = total[env_ids].mean() / self.cfg.env.episode_length_s
+        means = self._episode_sum_table[env_ids].mean(0) / self.cfg.env.episode_length_s
+        for name, mean in zip(self.episode_sums, means.unbind()):
+            log[f"Episode_Reward/{name}"] = mean
         reached = self.goal_reached_ever[env_ids].float()
         log["Metrics/goal_reached"] = reached.mean()
         if len(self.terrain.built) > 1:  # the same split by world type (a key is absent when none ended)
@@ -388,13 +392,14 @@ class LeggedEnv(VecEnv):
 
     # ---------------------------------------------------------------------------- rewards & obs
     def _compute_rewards(self) -> torch.Tensor:
-        total = torch.zeros(self.num_envs, device=self.device)
-        self.reward_terms = {}  # this step's scaled term per reward name (for inspection and the tests)
-        for name, fn in self.reward_functions.items():
-            term = torch.where(self.bad_buf, 0.0, fn(self) * self.reward_scales[name])  # a bad world's state is NaN
-            total += term
-            self.episode_sums[name] += term
-            self.reward_terms[name] = term
+        if not self.reward_functions:  # every scale 0
+            self.reward_terms = {}
+            return torch.zeros(self.num_envs, device=self.device)
+        raw = torch.stack([fn(self) for fn in self.reward_functions.values()], 1)
+        terms = torch.where(self.bad_buf[:, None], 0.0, raw * self._scale_row)  # a bad world's state is NaN
+        self._episode_sum_table += terms
+        self.reward_terms = dict(zip(self.reward_functions, terms.unbind(1)))  # this step's scaled terms by name
+        total = terms.sum(1)
         if self.cfg.rewards.only_positive_rewards:
             total.clamp_(min=0.0)
         return total

@@ -148,3 +148,23 @@ def test_the_documented_live_views_share_the_sims_memory(rough_env):
     for f in fields(env.robot):
         shares = getattr(env.robot, f.name).untyped_storage().data_ptr() in sim_memory
         assert shares == (f.name in LIVE_FIELDS), f.name
+
+
+def test_episode_rewards_are_logged_as_the_sum_of_the_episodes_terms(rough_env):
+    """Episode_Reward/<term>: the term summed over the ended episode, per second of the episode length."""
+    env = rough_env
+    env.episode_length_buf[:] = 1
+    for _ in range(2):  # sums to clear
+        env.step(torch.zeros(8, 12))
+    env.reset_worlds(torch.tensor([2]))
+    totals = dict.fromkeys(env.reward_scales, 0.0)
+    for step in range(4):
+        if step == 3:
+            env.episode_length_buf[2] = env.max_episode_length - 1  # world 2 alone times out in this step
+        _, _, dones, extras = env.step(torch.zeros(8, 12))
+        for name, term in env.reward_terms.items():
+            totals[name] += term[2].item()
+    assert dones.nonzero().flatten().tolist() == [2]
+    for name, total in totals.items():
+        logged = extras["log"][f"Episode_Reward/{name}"]
+        assert logged.item() == pytest.approx(total / env.cfg.env.episode_length_s, rel=1e-5, abs=1e-7), name
