@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import types
 import warnings
 
 import torch
@@ -183,6 +184,7 @@ class LeggedEnv(VecEnv):
         # the terms side by side ([num_envs, terms]): a step adds, logs and clears all of them in one op each
         # (a GPU step is bound by the host's kernel launches); episode_sums holds per-name views of its columns
         self._scale_row = torch.tensor(list(self.reward_scales.values()), device=self.device)
+        self.reward_scales = types.MappingProxyType(self.reward_scales)  # read-only: the row above is what acts
         self._episode_sum_table = torch.zeros(self.num_envs, len(self.reward_scales), device=self.device)
         self.episode_sums = dict(zip(self.reward_scales, self._episode_sum_table.unbind(1)))
 
