@@ -110,7 +110,7 @@ def test_training_benchmark_times_collection_and_learning(tmp_path):
 
     args = ["--task", "anymal_d_rough", "--num_envs", "2", "--device", "cpu", "--train", "2"]
     out = bench.main([*args, "--trace", str(tmp_path / "trace"), "train.num_steps_per_env=4"])
-    # the traced iteration: ops by time and a timeline; on CPU the host waits are the ops that would be ones
+    # the traced iteration: ops by time and a timeline; on CPU it counts the ops that would make a CUDA host wait
     assert "aten::_local_scalar_dense" in out["trace"]["host_waits_per_env_step"]
     assert "aten::addmm" in (tmp_path / "trace" / "ops.txt").read_text()
     assert (tmp_path / "trace" / "trace.json.gz").stat().st_size > 0
