@@ -192,7 +192,7 @@ def run_protocol(env, policy, p: Protocol, progress: bool = True, on_step=None) 
     obs = env.get_observations()
     lad = env.terrain.ladder
     first_rung = lad.params.first_rung_top_z()
-    plat_edge = lad.params.top()[:, 0] + lad.params.platform_gap_m
+    plat_edge = lad.params.platform_edge_x()
     plat_top = lad.params.top()[:, 2]
     start_z = env.robot.base_pos[:, 2].clone()
     rung1, _ = lad.bottom_rung_w()  # the trap at the foot (LADDER_LEARNING.md): front feet under rung 1

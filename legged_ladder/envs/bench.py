@@ -23,9 +23,7 @@ profiled run's own steps/s is printed apart from the unprofiled figure.
 from __future__ import annotations
 
 import argparse
-import gzip
 import json
-import shutil
 import time
 from pathlib import Path
 
@@ -275,10 +273,7 @@ def trace_iteration(runner, out_dir: Path) -> dict:
     (out_dir / "ops.txt").write_text(
         table.table(sort_by=by_device, row_limit=40) + "\n\n" + table.table(sort_by="self_cpu_time_total", row_limit=40)
     )
-    prof.export_chrome_trace(str(out_dir / "trace.json"))
-    with open(out_dir / "trace.json", "rb") as src, gzip.open(out_dir / "trace.json.gz", "wb") as dst:
-        shutil.copyfileobj(src, dst)
-    (out_dir / "trace.json").unlink()
+    prof.export_chrome_trace(str(out_dir / "trace.json.gz"))  # torch gzips a path ending in .gz
     steps = runner.cfg["num_steps_per_env"]
     waits = {e.key: e.count for e in table if e.key.startswith(HOST_WAITS)}
     return {"host_waits_per_env_step": {k: round(v / steps, 2) for k, v in waits.items()}, "dir": str(out_dir)}

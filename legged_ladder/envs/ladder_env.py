@@ -214,14 +214,13 @@ class LadderEnv(LeggedEnv):
         rand = lambda: torch.rand(m, device=dev, generator=self.gen)
         lad = self.terrain.ladder
         treads = lad.tread_edges(env_ids)
-        front, _, plat_edge = treads
+        front, _, plat_edge, end = treads
         # the edges a foot keeps clear of: the first tread's, then where each tread's run ends (the next
         # tread, the platform), each with the gap that a narrowed board (riser_fade="narrow") leaves before it
-        sub = lad.params.take(env_ids)
-        _, end = sub.tread_runs(lad.max_rungs)
         used = torch.isfinite(front)
-        edges = torch.cat([front[:, :1], torch.where(used, end, front)], -1)  # [m, r + 1]
-        open_run = torch.where(used, sub.riser_open[:, None] * (end - front), torch.zeros_like(end))
+        edges = torch.cat([front[:, :1], end], -1)  # [m, r + 1]
+        riser_open = lad.params.riser_open[env_ids, None]
+        open_run = torch.where(used, riser_open * (end - front), torch.zeros_like(end))
         gap = torch.cat([torch.zeros_like(front[:, :1]), open_run], -1)
         default = self.default_joint_pos.reshape(4, 3)
         stance = ik.forward(default[:, 1], default[:, 2])  # [4, 2] default foot centres (base x, z)

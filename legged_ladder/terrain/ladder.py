@@ -268,8 +268,12 @@ class LadderBatch:
         past the top. A riser board spans the run less ``riser_open`` of it at its end."""
         front = self.rung_centers(slots + 1)[..., 0] - self.rung_major_m[:, None]
         last = torch.arange(slots, device=front.device)[None] + 1 >= self.num_rungs[:, None]
-        plat_edge = (self.top()[:, 0] + self.platform_gap_m)[:, None]
+        plat_edge = self.platform_edge_x()[:, None]
         return front[:, :slots], torch.where(last, plat_edge.expand_as(last), front[:, 1:])
+
+    def platform_edge_x(self) -> torch.Tensor:
+        """x of the platform's near edge (the ladder's top plus the gap before the platform)."""
+        return self.top()[:, 0] + self.platform_gap_m
 
     def platform_top_center(self) -> torch.Tensor:
         """Middle of the platform's top face."""
@@ -277,7 +281,7 @@ class LadderBatch:
 
     def platform_top_point(self, past_edge_m: float) -> torch.Tensor:
         """The point of the platform's top face on the ladder's centre line ``past_edge_m`` past its near edge."""
-        top = self.top()
+        top = self.top()  # once: platform_edge_x would compute it again (this runs on every ladder reset)
         x = top[:, 0] + self.platform_gap_m + past_edge_m
         return torch.stack([x, torch.zeros_like(x), top[:, 2]], -1)
 
@@ -485,23 +489,22 @@ class LadderTerrain:
             -1,
         )
 
-    def tread_edges(self, env_ids: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    def tread_edges(self, env_ids: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
         """The staircase of riser ladders ``env_ids``: the near edge x of each tread [m, max_rungs] (the
-        rung's front edge, +inf for unused slots), its height (the rung top) and the platform edge x [m]."""
-        p, r = self.params, self.max_rungs
-        sub = p.take(env_ids)
-        centres = sub.rung_centers(r)
-        used = torch.arange(r, device=env_ids.device)[None] < sub.num_rungs[:, None]
-        front = torch.where(
-            used, centres[..., 0] - sub.rung_major_m[:, None], torch.full_like(centres[..., 0], math.inf)
-        )
-        return front, centres[..., 2] + sub.rung_minor_m[:, None], sub.top()[:, 0] + sub.platform_gap_m
+        rung's front edge), its height (the rung top), the platform edge x [m] and where each tread's run
+        ends [m, max_rungs] (``LadderBatch.tread_runs``); edges and ends are +inf for unused slots."""
+        sub = self.params.take(env_ids)
+        front, end = sub.tread_runs(self.max_rungs)
+        used = torch.arange(self.max_rungs, device=env_ids.device)[None] < sub.num_rungs[:, None]
+        inf = torch.full_like(front, math.inf)
+        top = sub.rung_centers(self.max_rungs)[..., 2] + sub.rung_minor_m[:, None]
+        return torch.where(used, front, inf), top, sub.platform_edge_x(), torch.where(used, end, inf)
 
     def staircase_height(self, env_ids: torch.Tensor, x: torch.Tensor, edges=None) -> torch.Tensor:
         """Ground height [m, K] at world x [m, K] along the centre line of riser ladders ``env_ids``: the
         floor (0) before the first tread, the highest tread whose near edge lies behind x, the platform top
         past its edge. ``edges``: their ``tread_edges``, when the caller has them already."""
-        front, top, plat_edge = self.tread_edges(env_ids) if edges is None else edges
+        front, top, plat_edge, _ = self.tread_edges(env_ids) if edges is None else edges
         on = front[:, None, :] <= x[..., None]
         h = torch.where(on, top[:, None, :], torch.zeros_like(top[:, None, :])).amax(-1)
         plat_top = (self.params.top()[env_ids, 2])[:, None].expand_as(x)

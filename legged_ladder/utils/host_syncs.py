@@ -34,19 +34,20 @@ _DATA_DEPENDENT = {
 }
 
 
+_NOT_SITES = ("torch/", "host_syncs.py")  # frames of torch and of this counter are not call sites
+
+
 def _is_bool_index(indices) -> bool:
     return any(isinstance(i, torch.Tensor) and i.dtype == torch.bool for i in indices or ())
 
 
 class HostSyncCounter(TorchDispatchMode):
-    """Counts host waits by op and by the first call site outside torch (``file:line``). ``skip``: path
-    fragments of frames not to name as the site (the libraries around the code under test)."""
+    """Counts host waits by op and by the first call site outside torch (``file:line``)."""
 
-    def __init__(self, skip: tuple[str, ...] = ()):
+    def __init__(self):
         super().__init__()
         self.by_op: collections.Counter[str] = collections.Counter()
         self.by_site: collections.Counter[str] = collections.Counter()
-        self.skip = ("torch/", "host_syncs.py", *skip)
 
     @property
     def total(self) -> int:
@@ -54,7 +55,7 @@ class HostSyncCounter(TorchDispatchMode):
 
     def _record(self, op: str) -> None:
         self.by_op[op] += 1
-        frames = [f for f in traceback.extract_stack()[:-3] if not any(s in f.filename for s in self.skip)]
+        frames = [f for f in traceback.extract_stack()[:-3] if not any(s in f.filename for s in _NOT_SITES)]
         f = frames[-1] if frames else None
         self.by_site[f"{f.filename}:{f.lineno}" if f else "?"] += 1
 

@@ -267,7 +267,7 @@ def test_staircase_starts_keep_the_feet_off_the_gaps_of_narrowed_boards(staircas
         env.sim.reset(ids, qpos, qvel)
         env._update_state()
         x = env.sim.xpos[:, env.foot_ids, 0]  # [8, 4]
-        front, _, plat_edge = lad.tread_edges(ids)
+        front, _, plat_edge, _ = lad.tread_edges(ids)
         n = narrowed.num_rungs
         nxt = torch.where(torch.arange(front.shape[1])[None] + 1 >= n[:, None], plat_edge[:, None], front.roll(-1, 1))
         back = front + 0.5 * (nxt - front)
@@ -290,7 +290,7 @@ def test_ladder_starts_are_drawn_on_riser_worlds_and_logged_apart(staircase_env)
         env.reset_idx(torch.arange(8))
         assert env.started_on_ladder.all()
         lad = env.terrain.ladder
-        front, _, _ = lad.tread_edges(torch.arange(8))
+        front, _, _, _ = lad.tread_edges(torch.arange(8))
         assert (env.sim.qpos[:, 0] > front[:, 0] - 0.6).all()  # on the ladder, not before it
         env.episode_steps[:] = env.episode_length_buf[:] = 100
         env.goal_reached_ever[:] = True
