@@ -125,7 +125,12 @@ class LadderRanges:
     risers_until_progress (0 disables them), as ``riser_fade`` says: "drop", each ladder has them with
     probability 1 - p / risers_until_progress; "narrow", every ladder has them up to that progress, each board
     cut back from the next rung by p / risers_until_progress of the run between the rungs, so that the gap
-    between the treads (the one a foot falls into) widens with the levels instead of opening all at once."""
+    between the treads (the one a foot falls into) widens with the levels instead of opening all at once.
+
+    ``theta_draw_span`` narrows the angle's draw to the top of its range: the angle is drawn at progress
+    p * U(1 - span, 1), so 1 draws from the easy end (every run of the committed teacher), and 0 gives every
+    world its level's steepest angle (legged_gym's one difficulty per level): more of the worlds on the
+    angles the policy does not climb yet, with the easy ones left to the low levels."""
 
     theta_deg: tuple[float, float] = (5.0, 90.0)
     length_m: tuple[float, float] = (0.4, 3.0)
@@ -142,6 +147,7 @@ class LadderRanges:
     # "narrow" (ours: the committed teacher trains with it since iteration 1373, so that resuming it keeps its
     # curriculum; README Status) or "drop" (see above)
     riser_fade: str = "narrow"
+    theta_draw_span: float = 1.0
 
     def __post_init__(self):
         for name in ("theta_deg", "length_m", "rung_major_m", "width_m", "spacing_m", "foot_x_m"):
@@ -149,6 +155,8 @@ class LadderRanges:
                 raise ValueError(f"ladder.{name}={getattr(self, name)} must be a (easy, hard) or (lo, hi) pair")
         if not (0.0 < min(self.theta_deg) and max(self.theta_deg) <= 90.0):
             raise ValueError(f"ladder.theta_deg={self.theta_deg} must lie in (0, 90]")
+        if not 0.0 <= self.theta_draw_span <= 1.0:
+            raise ValueError(f"ladder.theta_draw_span={self.theta_draw_span} must lie in [0, 1]")
         if min(self.length_m) <= max(self.spacing_m):
             raise ValueError(
                 f"ladder.length_m={self.length_m} must exceed the largest spacing "
@@ -295,7 +303,8 @@ def sample_ladders(ranges: LadderRanges, progress: torch.Tensor, gen: torch.Gene
     u = lambda: torch.rand(m, device=dev, generator=gen)
     lerp = lambda lo_hi, p: lo_hi[0] + (lo_hi[1] - lo_hi[0]) * p
     p = progress.clamp(0, 1)
-    theta = lerp(ranges.theta_deg, p * u())
+    span = ranges.theta_draw_span
+    theta = lerp(ranges.theta_deg, p * (span * u() + (1.0 - span)))  # span 1: p * u exactly
     length = lerp(ranges.length_m, p * u())
     spacing_hi = lerp((ranges.spacing_easy_max_m, ranges.spacing_m[1]), p)
     spacing = ranges.spacing_m[0] + (spacing_hi - ranges.spacing_m[0]) * u()
