@@ -128,9 +128,10 @@ class LadderRanges:
     between the treads (the one a foot falls into) widens with the levels instead of opening all at once.
 
     ``theta_draw_span`` narrows the angle's draw to the top of its range: the angle is drawn at progress
-    p * U(1 - span, 1), so 1 draws from the easy end (every run of the committed teacher), and 0 gives every
-    world its level's steepest angle (legged_gym's one difficulty per level): more of the worlds on the
-    angles the policy does not climb yet, with the easy ones left to the low levels."""
+    p * U(1 - span, 1), so 1 draws from the easy end (the committed teacher up to iteration 2012), and 0 gives
+    every world its level's steepest angle (legged_gym's one difficulty per level). 0.5 (ours, since iteration
+    2013) doubled the share of worlds on 40 deg and steeper at the same levels; 423 iterations with it took
+    the teacher from 38% to 75% at 40 deg and from 0% to 12.5% at 60 deg (README Status)."""
 
     theta_deg: tuple[float, float] = (5.0, 90.0)
     length_m: tuple[float, float] = (0.4, 3.0)
@@ -147,7 +148,7 @@ class LadderRanges:
     # "narrow" (ours: the committed teacher trains with it since iteration 1373, so that resuming it keeps its
     # curriculum; README Status) or "drop" (see above)
     riser_fade: str = "narrow"
-    theta_draw_span: float = 1.0
+    theta_draw_span: float = 0.5
 
     def __post_init__(self):
         for name in ("theta_deg", "length_m", "rung_major_m", "width_m", "spacing_m", "foot_x_m"):

@@ -43,16 +43,17 @@ def test_harder_levels_widen_angle_length_and_spacing_and_fade_the_risers(p):
     assert b.risers.float().mean().item() == pytest.approx(share, abs=0.03)
 
 
-@pytest.mark.parametrize("span", [0.0, 0.3])
+@pytest.mark.parametrize("span", [0.0, 0.3, 0.5])
 def test_a_narrow_theta_draw_span_puts_the_worlds_on_their_levels_steepest_angles(span):
+    assert LadderRanges().theta_draw_span == 0.5  # the default
     r, p = LadderRanges(theta_draw_span=span), 0.8
-    b, wide = _sample(p, ranges=r), _sample(p)
+    b, wide = _sample(p, ranges=r), _sample(p, ranges=LadderRanges(theta_draw_span=1.0))
     steepest = r.theta_deg[0] + (r.theta_deg[1] - r.theta_deg[0]) * p
     lowest = r.theta_deg[0] + (r.theta_deg[1] - r.theta_deg[0]) * p * (1 - span)
     assert (b.theta_deg >= lowest - 1e-4).all() and (b.theta_deg <= steepest + 1e-4).all()
     if span > 0:
         assert b.theta_deg.min() < lowest + 1.0 and b.theta_deg.max() > steepest - 1.0  # the span is used
-    assert wide.theta_deg.min() < r.theta_deg[0] + 1.0  # the default draws from the easy end
+    assert wide.theta_deg.min() < r.theta_deg[0] + 1.0  # span 1 draws from the easy end
     assert torch.equal(b.length_m, wide.length_m)  # only the angle's draw changes
 
 
