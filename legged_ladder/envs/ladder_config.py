@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 from legged_ladder.envs.base_config import (
     AssetSection,
     DomainRandSection,
+    EnvSection,
     IPOAlgorithmCfg,
     LeggedEnvCfg,
     NoiseSection,
@@ -68,8 +69,18 @@ class LadderStartSection:
     foot_clearance_m: float = 0.005  # sole above its tread at spawn
 
 
+# The teacher's batch layout (ours): the paper's batch of 4096 worlds x 48 steps, laid out as 8192 worlds x 24
+# steps. A step's host time (the torch ops and launches of state, rewards, observations and resets) hardly
+# grows with the worlds, so twice the worlds per step spread it over twice the samples: on one H100,
+# `envs.bench --train 5` gave 98 k steps/s end to end at 4096 x 48 and 139 k at 8192 x 24 (README,
+# Benchmarks). `--num_envs 4096 train.num_steps_per_env=48` restores the paper's layout.
+TEACHER_NUM_ENVS = 8192
+TEACHER_STEPS_PER_ENV = 24
+
+
 @dataclass
 class LadderEnvCfg(LeggedEnvCfg):
+    env: EnvSection = field(default_factory=lambda: EnvSection(num_envs=TEACHER_NUM_ENVS))
     rewards: RewardsSection = field(default_factory=lambda: RewardsSection(scales=LadderRewardScales()))
     # ours: three quarters ladder worlds (the paper does not give its mix); ladders lag rough walking
     terrain: TerrainSection = field(default_factory=lambda: TerrainSection(ladder_fraction=0.75))
@@ -86,10 +97,12 @@ class LadderEnvCfg(LeggedEnvCfg):
 
 
 def teacher_train_cfg(experiment: str) -> TrainCfg:
-    """IPO with the IMU-encoder teacher network (paper: 15,000 epochs of 48 steps)."""
+    """IPO with the IMU-encoder teacher network (paper: 15,000 epochs of 4096 worlds x 48 steps; ours: the same
+    batch as 8192 x 24, see TEACHER_NUM_ENVS)."""
     cfg = TrainCfg(
         experiment_name=experiment,
         max_iterations=15000,
+        num_steps_per_env=TEACHER_STEPS_PER_ENV,
         actor=TeacherModelCfg(),
         critic=TeacherModelCfg(),
         algorithm=IPOAlgorithmCfg(),

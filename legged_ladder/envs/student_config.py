@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from legged_ladder.envs.base_config import PolicyModelCfg, TeacherModelCfg
+from legged_ladder.envs.base_config import EnvSection, PolicyModelCfg, TeacherModelCfg
 from legged_ladder.envs.ladder_config import LadderEnvCfg
 from legged_ladder.utils.config import to_dict
 
@@ -46,6 +46,7 @@ class StudentNoiseSection:
 
 @dataclass
 class StudentLadderEnvCfg(LadderEnvCfg):
+    env: EnvSection = field(default_factory=EnvSection)  # the paper's 4096 worlds (the teacher's layout is ours)
     student_noise: StudentNoiseSection = field(default_factory=StudentNoiseSection)
 
 
