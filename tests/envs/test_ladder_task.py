@@ -423,3 +423,14 @@ def test_ppo_baseline_task_is_the_teacher_with_ppo_and_the_costs_as_a_penalty():
     assert env_cfg.rewards.scales.joint_limits < 0
     assert teacher_env_cfg.rewards.scales.joint_limits == 0
     assert train_cfg.obs_groups == teacher_train.obs_groups
+
+
+@pytest.mark.parametrize("task", ["ladder_teacher", "ladder_teacher_ball", "ladder_teacher_ppo", "ladder_student"])
+def test_teacher_tasks_lay_out_the_papers_batch_over_more_worlds(task):
+    """The teachers' 8192 worlds x 24 steps is the paper's 4096 x 48 batch (README, Benchmarks); the student
+    keeps the paper's 4096 worlds x 120 steps."""
+    from legged_ladder.utils.registry import get_cfgs
+
+    env_cfg, train_cfg = get_cfgs(task)
+    layout = (env_cfg.env.num_envs, train_cfg.num_steps_per_env)
+    assert layout == ((4096, 120) if task == "ladder_student" else (8192, 24))
