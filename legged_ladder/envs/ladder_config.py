@@ -71,9 +71,8 @@ class LadderStartSection:
 
 # The teacher's batch layout (ours): the paper's batch of 4096 worlds x 48 steps, laid out as 8192 worlds x 24
 # steps. A step's host time (the torch ops and launches of state, rewards, observations and resets) hardly
-# grows with the worlds, so twice the worlds per step spread it over twice the samples: on one H100,
-# `envs.bench --train 5` gave 98 k steps/s end to end at 4096 x 48 and 139 k at 8192 x 24 (README,
-# Benchmarks). `--num_envs 4096 train.num_steps_per_env=48` restores the paper's layout.
+# grows with the worlds, so twice the worlds per step spread it over twice the samples (1.41x end to end on
+# one H100: README, Benchmarks). `--num_envs 4096 train.num_steps_per_env=48` restores the paper's layout.
 TEACHER_NUM_ENVS = 8192
 TEACHER_STEPS_PER_ENV = 24
 

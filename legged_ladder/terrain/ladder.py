@@ -113,8 +113,9 @@ RISER_FADES = ("drop", "narrow")
 @dataclass
 class LadderRanges:
     """Training ladders by curriculum progress p in [0, 1] (0 easiest): angle and length are drawn from
-    [easy, lerp(easy, hard, p)], the rung spacing from [lo, lerp(spacing_easy_max_m, hi, p)], the rung's
-    major semi-axis is lerp(easy, hard, p) (a cylinder at p = 1).
+    [easy, lerp(easy, hard, p)] (the angle from the top of that range, see theta_draw_span), the rung spacing
+    from [lo, lerp(spacing_easy_max_m, hi, p)], the rung's major semi-axis is lerp(easy, hard, p) (a cylinder
+    at p = 1).
 
     The easy end is ours (the paper trains on 1-3 m, 60-90 deg ladders but gives no curriculum): at p = 0 a
     5 deg, 0.4 m ladder has one rung (its top 5 cm up, legged_gym's first stair) and a 3.5 cm platform;
