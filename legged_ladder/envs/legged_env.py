@@ -181,12 +181,11 @@ class LeggedEnv(VecEnv):
                 )
             self.reward_scales[name] = float(scale) * self.dt
             self.reward_functions[name] = REWARDS[name]
-        # the terms side by side ([num_envs, terms]): a step adds, logs and clears all of them in one op each
-        # (a GPU step is bound by the host's kernel launches); episode_sums holds per-name views of its columns
+        # the terms side by side ([num_envs, terms], columns in the order of reward_scales): a step adds, logs
+        # and clears all of them in one op each (a GPU step is bound by the host's kernel launches)
         self._scale_row = torch.tensor(list(self.reward_scales.values()), device=self.device)
         self.reward_scales = types.MappingProxyType(self.reward_scales)  # read-only: the row above is what acts
         self._episode_sum_table = torch.zeros(self.num_envs, len(self.reward_scales), device=self.device)
-        self.episode_sums = dict(zip(self.reward_scales, self._episode_sum_table.unbind(1)))
 
     # -------------------------------------------------------------------------------------- VecEnv
     def get_observations(self) -> TensorDict:
@@ -372,7 +371,7 @@ class LeggedEnv(VecEnv):
     def _log_episodes(self, env_ids: torch.Tensor) -> None:
         log = self.extras.setdefault("log", {})
         means = self._episode_sum_table[env_ids].mean(0) / self.cfg.env.episode_length_s
-        for name, mean in zip(self.episode_sums, means.unbind()):
+        for name, mean in zip(self.reward_scales, means.unbind()):
             log[f"Episode_Reward/{name}"] = mean
         reached = self.goal_reached_ever[env_ids].float()
         log["Metrics/goal_reached"] = reached.mean()
