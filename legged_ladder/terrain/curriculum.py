@@ -20,8 +20,8 @@ class TerrainCurriculum:
         device,
         gen: torch.Generator,
     ):
-        if num_levels < 1:
-            raise ValueError(f"num_levels must be >= 1, got {num_levels}")
+        if not 1 <= num_levels <= 127:  # checkpoints store levels as int8
+            raise ValueError(f"num_levels must be in [1, 127], got {num_levels}")
         self.names = tuple(fractions)
         shares = {name: fractions[name] for name in self.names[1:]}
         for name, share in shares.items():
@@ -69,13 +69,16 @@ class TerrainCurriculum:
         return out
 
     def state_dict(self) -> dict:
-        return {"level": self.level.detach().cpu().clone(), "type": self.type.detach().cpu().clone()}
+        """Levels and types as int8 (a level < num_levels, a type index < a handful): 2 bytes a world, so
+        that the curriculum of 16384 worlds keeps a slim checkpoint within its 5 MB."""
+        return {"level": self.level.detach().to("cpu", torch.int8), "type": self.type.detach().to("cpu", torch.int8)}
 
     def load_state_dict(self, state: dict, gen: torch.Generator) -> None:
         """Restores the levels. The world types always come from this env's config (ladder_fraction): with
         the checkpoint's split, levels are restored world by world; with another split or env count (a new
         ladder_fraction, play.py), each world draws its level from the checkpoint's levels of its type."""
-        level, kind = state["level"].to(self.level.device), state["type"].to(self.level.device)
+        level = state["level"].to(self.level.device, self.level.dtype)  # int64 in checkpoints before int8
+        kind = state["type"].to(self.type.device, self.type.dtype)
         if level.shape != self.level.shape or not torch.equal(kind, self.type):
             for t in range(len(self.names)):
                 mine, theirs = self.type == t, level[kind == t]

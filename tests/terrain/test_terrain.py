@@ -161,9 +161,15 @@ def test_curriculum_promotes_demotes_and_round_trips():
         cur.update(ids, torch.ones(6, dtype=torch.bool), torch.zeros(6, dtype=torch.bool))
     assert (cur.level == 4).all()  # bounded by num_levels - 1
     saved = cur.state_dict()
+    assert saved["level"].dtype == saved["type"].dtype == torch.int8  # 2 bytes a world in a slim checkpoint
     other = TerrainCurriculum(6, 5, LADDER_HALF, 0, True, "cpu", gen)
     other.load_state_dict(saved, gen)
-    assert torch.equal(other.level, cur.level)
+    assert torch.equal(other.level, cur.level) and other.level.dtype == torch.int64
+    old = TerrainCurriculum(6, 5, LADDER_HALF, 0, True, "cpu", gen)  # checkpoints before int8 held int64
+    old.load_state_dict({k: v.long() for k, v in saved.items()}, gen)
+    assert torch.equal(old.level, cur.level)
+    with pytest.raises(ValueError, match="num_levels must be in \\[1, 127\\], got 200"):
+        TerrainCurriculum(6, 200, LADDER_HALF, 0, True, "cpu", gen)
     stats = cur.stats()
     assert stats["Terrain/ladder_share"] == pytest.approx(0.5) and stats["Terrain/mean_level_ladder"] == 4
 
