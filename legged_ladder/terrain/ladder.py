@@ -113,7 +113,7 @@ RISER_FADES = ("drop", "narrow")
 @dataclass
 class LadderRanges:
     """Training ladders by curriculum progress p in [0, 1] (0 easiest): angle and length are drawn from
-    [easy, lerp(easy, hard, p)] (the angle from the top of that range, see theta_draw_span), the rung spacing
+    [easy, lerp(easy, hard, p)] (or from the top of that range: theta_draw_span, length_draw_span), the spacing
     from [lo, lerp(spacing_easy_max_m, hi, p)], the rung's major semi-axis is lerp(easy, hard, p) (a cylinder
     at p = 1).
 
@@ -132,7 +132,11 @@ class LadderRanges:
     p * U(1 - span, 1), so 1 draws from the easy end (the committed teacher up to iteration 2012), and 0 gives
     every world its level's steepest angle (legged_gym's one difficulty per level). 0.5 (ours, since iteration
     2013) doubled the share of worlds on 40 deg and steeper at the same levels; 423 iterations with it took
-    the teacher from 38% to 75% at 40 deg and from 0% to 12.5% at 60 deg (README Status)."""
+    the teacher from 38% to 75% at 40 deg and from 0% to 12.5% at 60 deg (README Status).
+    ``length_draw_span`` does the same for the length: 1 (the default, every run so far) draws it from
+    [easy, lerp(easy, hard, p)], 0.5 from the upper half of that range. At iteration 2922 the teacher
+    climbed 12 of 16 ladders of 0.6-0.9 m at 30 and 40 deg but 1 of 16 of 1.2-2 m, though 28% of its
+    ladder worlds drew ladders longer than 1.3 m: the short draws set the level (README Status)."""
 
     theta_deg: tuple[float, float] = (5.0, 90.0)
     length_m: tuple[float, float] = (0.4, 3.0)
@@ -150,6 +154,7 @@ class LadderRanges:
     # curriculum; README Status) or "drop" (see above)
     riser_fade: str = "narrow"
     theta_draw_span: float = 0.5
+    length_draw_span: float = 1.0
 
     def __post_init__(self):
         for name in ("theta_deg", "length_m", "rung_major_m", "width_m", "spacing_m", "foot_x_m"):
@@ -157,8 +162,9 @@ class LadderRanges:
                 raise ValueError(f"ladder.{name}={getattr(self, name)} must be a (easy, hard) or (lo, hi) pair")
         if not (0.0 < min(self.theta_deg) and max(self.theta_deg) <= 90.0):
             raise ValueError(f"ladder.theta_deg={self.theta_deg} must lie in (0, 90]")
-        if not 0.0 <= self.theta_draw_span <= 1.0:
-            raise ValueError(f"ladder.theta_draw_span={self.theta_draw_span} must lie in [0, 1]")
+        for name in ("theta_draw_span", "length_draw_span"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ValueError(f"ladder.{name}={getattr(self, name)} must lie in [0, 1]")
         if min(self.length_m) <= max(self.spacing_m):
             raise ValueError(
                 f"ladder.length_m={self.length_m} must exceed the largest spacing "
@@ -305,9 +311,9 @@ def sample_ladders(ranges: LadderRanges, progress: torch.Tensor, gen: torch.Gene
     u = lambda: torch.rand(m, device=dev, generator=gen)
     lerp = lambda lo_hi, p: lo_hi[0] + (lo_hi[1] - lo_hi[0]) * p
     p = progress.clamp(0, 1)
-    span = ranges.theta_draw_span
-    theta = lerp(ranges.theta_deg, p * (span * u() + (1.0 - span)))  # span 1: p * u exactly
-    length = lerp(ranges.length_m, p * u())
+    upper = lambda span: p * (span * u() + (1.0 - span))  # progress drawn from the top span of [0, p]
+    theta = lerp(ranges.theta_deg, upper(ranges.theta_draw_span))  # span 1: p * u exactly
+    length = lerp(ranges.length_m, upper(ranges.length_draw_span))
     spacing_hi = lerp((ranges.spacing_easy_max_m, ranges.spacing_m[1]), p)
     spacing = ranges.spacing_m[0] + (spacing_hi - ranges.spacing_m[0]) * u()
     gap_lo = min_platform_clearance_m(theta, ranges.clearance_at_90_m)

@@ -57,6 +57,20 @@ def test_a_narrow_theta_draw_span_puts_the_worlds_on_their_levels_steepest_angle
     assert torch.equal(b.length_m, wide.length_m)  # only the angle's draw changes
 
 
+@pytest.mark.parametrize("span", [0.0, 0.5])
+def test_a_narrow_length_draw_span_puts_the_worlds_on_their_levels_longest_ladders(span):
+    assert LadderRanges().length_draw_span == 1.0  # the default: from the easy end
+    r, p = LadderRanges(length_draw_span=span), 0.8
+    b, wide = _sample(p, ranges=r), _sample(p, ranges=LadderRanges())
+    longest = r.length_m[0] + (r.length_m[1] - r.length_m[0]) * p
+    shortest = r.length_m[0] + (r.length_m[1] - r.length_m[0]) * p * (1 - span)
+    assert (b.length_m >= shortest - 1e-4).all() and (b.length_m <= longest + 1e-4).all()
+    if span > 0:
+        assert b.length_m.min() < shortest + 0.05 and b.length_m.max() > longest - 0.05  # the span is used
+    assert wide.length_m.min() < r.length_m[0] + 0.05  # span 1 draws from the easy end
+    assert torch.equal(b.theta_deg, wide.theta_deg)  # only the length's draw changes
+
+
 def test_risers_can_be_switched_off():
     r = LadderRanges(risers_until_progress=0.0)
     assert not r.has_risers and not _sample(0.0, ranges=r).risers.any()
@@ -109,6 +123,8 @@ def test_ladder_ranges_reject_impossible_values():
         LadderRanges(spacing_easy_max_m=0.4)
     with pytest.raises(ValueError, match=r"theta_draw_span=1.5 must lie in \[0, 1\]"):
         LadderRanges(theta_draw_span=1.5)
+    with pytest.raises(ValueError, match=r"length_draw_span=-0.1 must lie in \[0, 1\]"):
+        LadderRanges(length_draw_span=-0.1)
 
 
 def _centre_line_heights(env, world: int, lo: float, hi: float) -> torch.Tensor:
