@@ -43,32 +43,28 @@ def test_harder_levels_widen_angle_length_and_spacing_and_fade_the_risers(p):
     assert b.risers.float().mean().item() == pytest.approx(share, abs=0.03)
 
 
+# a draw span's field, the quantity it draws, the other quantity (unchanged by it), its default, a tolerance
+DRAW_SPANS = {
+    "theta": ("theta_draw_span", "theta_deg", "length_m", 0.5, 1.0),
+    "length": ("length_draw_span", "length_m", "theta_deg", 1.0, 0.05),
+}
+
+
+@pytest.mark.parametrize("quantity", list(DRAW_SPANS))
 @pytest.mark.parametrize("span", [0.0, 0.3, 0.5])
-def test_a_narrow_theta_draw_span_puts_the_worlds_on_their_levels_steepest_angles(span):
-    assert LadderRanges().theta_draw_span == 0.5  # the default
-    r, p = LadderRanges(theta_draw_span=span), 0.8
-    b, wide = _sample(p, ranges=r), _sample(p, ranges=LadderRanges(theta_draw_span=1.0))
-    steepest = r.theta_deg[0] + (r.theta_deg[1] - r.theta_deg[0]) * p
-    lowest = r.theta_deg[0] + (r.theta_deg[1] - r.theta_deg[0]) * p * (1 - span)
-    assert (b.theta_deg >= lowest - 1e-4).all() and (b.theta_deg <= steepest + 1e-4).all()
+def test_a_narrow_draw_span_puts_the_worlds_on_their_levels_hardest_ladders(quantity, span):
+    field, name, other, default, tol = DRAW_SPANS[quantity]
+    assert getattr(LadderRanges(), field) == default
+    r, p = LadderRanges(**{field: span}), 0.8
+    b, wide = _sample(p, ranges=r), _sample(p, ranges=LadderRanges(**{field: 1.0}))
+    easy, hard = getattr(r, name)
+    hardest, lowest = easy + (hard - easy) * p, easy + (hard - easy) * p * (1 - span)
+    drawn = getattr(b, name)
+    assert (drawn >= lowest - 1e-4).all() and (drawn <= hardest + 1e-4).all()
     if span > 0:
-        assert b.theta_deg.min() < lowest + 1.0 and b.theta_deg.max() > steepest - 1.0  # the span is used
-    assert wide.theta_deg.min() < r.theta_deg[0] + 1.0  # span 1 draws from the easy end
-    assert torch.equal(b.length_m, wide.length_m)  # only the angle's draw changes
-
-
-@pytest.mark.parametrize("span", [0.0, 0.5])
-def test_a_narrow_length_draw_span_puts_the_worlds_on_their_levels_longest_ladders(span):
-    assert LadderRanges().length_draw_span == 1.0  # the default: from the easy end
-    r, p = LadderRanges(length_draw_span=span), 0.8
-    b, wide = _sample(p, ranges=r), _sample(p, ranges=LadderRanges())
-    longest = r.length_m[0] + (r.length_m[1] - r.length_m[0]) * p
-    shortest = r.length_m[0] + (r.length_m[1] - r.length_m[0]) * p * (1 - span)
-    assert (b.length_m >= shortest - 1e-4).all() and (b.length_m <= longest + 1e-4).all()
-    if span > 0:
-        assert b.length_m.min() < shortest + 0.05 and b.length_m.max() > longest - 0.05  # the span is used
-    assert wide.length_m.min() < r.length_m[0] + 0.05  # span 1 draws from the easy end
-    assert torch.equal(b.theta_deg, wide.theta_deg)  # only the length's draw changes
+        assert drawn.min() < lowest + tol and drawn.max() > hardest - tol  # the span is used
+    assert getattr(wide, name).min() < easy + tol  # span 1 draws from the easy end
+    assert torch.equal(getattr(b, other), getattr(wide, other))  # only this quantity's draw changes
 
 
 def test_risers_can_be_switched_off():
