@@ -134,9 +134,8 @@ class LadderRanges:
     2013) doubled the share of worlds on 40 deg and steeper at the same levels; 423 iterations with it took
     the teacher from 38% to 75% at 40 deg and from 0% to 12.5% at 60 deg (README Status).
     ``length_draw_span`` does the same for the length: 1 (the default, every run so far) draws it from
-    [easy, lerp(easy, hard, p)], 0.5 from the upper half of that range. At iteration 2922 the teacher
-    climbed 12 of 16 ladders of 0.6-0.9 m at 30 and 40 deg but 1 of 16 of 1.2-2 m, though 28% of its
-    ladder worlds drew ladders longer than 1.3 m: the short draws set the level (README Status)."""
+    [easy, lerp(easy, hard, p)], 0.5 from the upper half of that range: the next experiment, as the
+    iteration-2922 teacher climbs short ladders and stalls on long ones of the same angles (README Status)."""
 
     theta_deg: tuple[float, float] = (5.0, 90.0)
     length_m: tuple[float, float] = (0.4, 3.0)
