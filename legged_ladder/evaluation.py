@@ -11,7 +11,10 @@ both. Same seed, same ladders and pushes.
 Failures: ``tipped_over`` (terminated without having risen above the first rung), ``fell_off_ladder``
 (terminated after rising above it), ``timed_out_below_first_rung`` and ``timed_out_on_ladder``.
 Climbing speed of a success: ladder length over the time from the first foot contact above the floor to
-the last foot's first landing on the platform.
+the last foot's first landing on the platform. Two shares of each agent's time before it was resolved say
+how a failure looked: ``front_feet_under_rung1_share`` (the trap at the foot) and ``stalled_share``, the base
+within STALL_DISTANCE_M of where it was STALL_WINDOW_S before (standing still before or on the ladder: how
+the iteration-2922 teacher fails on long ladders, README Status).
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ import torch
 
 from legged_ladder.terrain.ladder import (
     MAX_PLATFORM_GAP_M,
+    PAPER_MIN_LENGTH_M,
     LadderBatch,
     LadderRanges,
     min_platform_clearance_m,
@@ -34,6 +38,9 @@ from legged_ladder.terrain.ladder import (
 FAILURES = ("tipped_over", "fell_off_ladder", "timed_out_below_first_rung", "timed_out_on_ladder")
 OUTCOMES = ("success",) + FAILURES
 FLOOR_CLEARANCE_M = 0.05  # a foot higher than this above the floor stands on the ladder or the platform
+# a base that moved less than this in the last window stands still (a climb at 0.4 m/s moves 0.4 m; a robot
+# standing under zero actions sways at up to 0.1 m/s, so a speed threshold per step would not do)
+STALL_DISTANCE_M, STALL_WINDOW_S = 0.05, 1.0
 
 
 @dataclass
@@ -42,7 +49,7 @@ class Protocol:
     radii_cm: tuple[float, ...] = (2.0, 2.5, 3.0, 3.5)
     ladders_per_cell: int = 50
     num_envs: int = 3072  # agents over all cells
-    lengths_m: tuple[float, float] = (1.0, 3.0)
+    lengths_m: tuple[float, float] = (PAPER_MIN_LENGTH_M, 3.0)
     widths_m: tuple[float, float] = (1.0, 1.25)
     spacings_m: tuple[float, float] = (0.275, 0.325)
     time_limit_s: float = 15.0
@@ -199,6 +206,9 @@ def run_protocol(env, policy, p: Protocol, progress: bool = True, on_step=None) 
     rung1_near_x = rung1[:, 0] - lad.params.rung_major_m
     rung1_bottom_z = rung1[:, 2] - lad.params.rung_minor_m
     under_steps = torch.zeros(n, device=dev)
+    stalled_steps = torch.zeros(n, device=dev)
+    window = max(1, round(STALL_WINDOW_S / env.dt))
+    past_pos = env.robot.base_pos.clone()[None].repeat(window, 1, 1)  # ring of the last window's positions
     alive_steps = torch.zeros(n, device=dev)
     steps = int(math.ceil(p.time_limit_s / env.dt))
     every, pushes = push_schedule(p, n, env.dt)
@@ -240,6 +250,9 @@ def run_protocol(env, policy, p: Protocol, progress: bool = True, on_step=None) 
             on_platform = foot_on.amax(-1)  # the last foot's first landing (NaN until all four landed)
             rose |= alive & (env.robot.base_pos[:, 2] - start_z >= first_rung)
             under_steps += (alive & front_feet_under_rung(feet[..., 0], sole_z, rung1_near_x, rung1_bottom_z)).float()
+            moved = (env.robot.base_pos - past_pos[t % window]).norm(dim=-1)
+            stalled_steps += (alive & (t >= window) & (moved < STALL_DISTANCE_M)).float()
+            past_pos[t % window] = env.robot.base_pos
             alive_steps += alive.float()
             reached = alive & env.at_goal
             time_to_goal = torch.where(reached, now, time_to_goal)
@@ -268,6 +281,7 @@ def run_protocol(env, policy, p: Protocol, progress: bool = True, on_step=None) 
         "width_m": ladders.width_m,
         "spacing_m": ladders.spacing_m,
         "front_feet_under_rung1_share": under_steps / alive_steps.clamp(min=1),
+        "stalled_share": stalled_steps / alive_steps.clamp(min=1),
         "outcome": classify(success, terminated, rose),
         "time_to_goal_s": time_to_goal,
         "climb_speed_m_s": speed,
@@ -292,28 +306,27 @@ def _speed_stats(speed: torch.Tensor) -> dict:
     }
 
 
+# per-agent shares of the unresolved time, summarized per cell over its failures (why a cell is low)
+FAILURE_SHARES = ("front_feet_under_rung1_share", "stalled_share")
+
+
 def summarize(results: dict[str, torch.Tensor], p: Protocol) -> dict:
-    """Per-cell success rate, failure counts and climbing speed, and their means."""
-    cells, under_known = [], "front_feet_under_rung1_share" in results
+    """Per-cell success rate, failure counts, climbing speed and the failures' FAILURE_SHARES, and means."""
+    cells = []
     for c, (theta, radius) in enumerate(p.cells):
         mask = results["cell"] == c
         outcome = results["outcome"][mask]
-        cells.append(
-            {
-                "theta_deg": theta,
-                "radius_cm": radius,
-                "agents": int(mask.sum()),
-                "success_rate": float((outcome == 0).float().mean()),
-                "failures": {name: int((outcome == k + 1).sum()) for k, name in enumerate(FAILURES)},
-                "climb_speed_m_s": _speed_stats(results["climb_speed_m_s"][mask]),
-                # of the failures' time: a front foot past rung 1's near edge and below it (the trap at the foot)
-                "front_feet_under_rung1_share_failures": _mean_or_none(
-                    results["front_feet_under_rung1_share"][mask][outcome != 0]
-                )
-                if under_known
-                else None,
-            }
-        )
+        cell = {
+            "theta_deg": theta,
+            "radius_cm": radius,
+            "agents": int(mask.sum()),
+            "success_rate": float((outcome == 0).float().mean()),
+            "failures": {name: int((outcome == k + 1).sum()) for k, name in enumerate(FAILURES)},
+            "climb_speed_m_s": _speed_stats(results["climb_speed_m_s"][mask]),
+        }
+        for name in FAILURE_SHARES:
+            cell[f"{name}_failures"] = _mean_or_none(results[name][mask][outcome != 0]) if name in results else None
+        cells.append(cell)
     return {
         "mean_success_rate": sum(c["success_rate"] for c in cells) / len(cells),
         "cells": cells,

@@ -32,6 +32,9 @@ RAIL_HALF_WIDTH_M, RAIL_HALF_DEPTH_M = 0.015, 0.03
 RAIL_HALF_LENGTH_M = 1.6  # rails are fixed 3.2 m boxes: a shorter ladder's rails run on below ground
 PLATFORM_HALF_SIZE_M = (0.75, 1.0, 1.6)  # 1.5 m deep, 2 m wide; its top is set to the ladder's top
 MAX_PLATFORM_GAP_M = 0.15  # paper: ladders are randomly offset from the platform by up to 15 cm
+# the paper's evaluation ladders are 1-3 m long; training logs the goal rate on ladders this long apart
+# (Metrics/goal_reached_ladder_long): the teacher of iteration 2922 climbed short ladders, not long ones
+PAPER_MIN_LENGTH_M = 1.0
 _CYL_QUAT_Y = (math.sqrt(0.5), -math.sqrt(0.5), 0.0, 0.0)  # turns a cylinder's z axis onto world y
 
 
@@ -407,17 +410,20 @@ class LadderTerrain:
         return promoted, height_gained < cfg.ladder_demote_below_m
 
     def episode_metrics(self, env_ids, reached, height_gained) -> dict[str, torch.Tensor]:
-        """The mean height the base gained (m), the share that rose above the first rung's top, and the goal
+        """The mean height the base gained (m), the share that rose above the first rung's top, the goal
         rate on ladders without riser boards (open under the treads, as the paper's: the curriculum fades
-        the risers out, so this is the rate that must rise for climbing to carry over)."""
+        the risers out, so this is the rate that must rise for climbing to carry over) and on open ladders
+        at least PAPER_MIN_LENGTH_M long."""
         first = self.params.first_rung_top_z()[env_ids]
         out = {
             "climb_height_m_ladder": height_gained.mean(),
             "above_first_rung_ladder": (height_gained >= first).float().mean(),
         }
         open_ = ~self.params.risers[env_ids]
-        if open_.any():
-            out["goal_reached_ladder_open"] = reached[open_].float().mean()
+        long_ = open_ & (self.params.length_m[env_ids] >= PAPER_MIN_LENGTH_M)
+        for name, mask in (("goal_reached_ladder_open", open_), ("goal_reached_ladder_long", long_)):
+            if mask.any():
+                out[name] = reached[mask].float().mean()
         return out
 
     def park(self, env_ids: torch.Tensor) -> None:

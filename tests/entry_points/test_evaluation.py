@@ -115,6 +115,25 @@ def test_success_rule_on_scripted_rollouts(eval_env):
     assert env.terrain.ladder.fixed is None  # training's sampling is back
 
 
+def test_standing_still_counts_as_stalled():
+    """Under zero actions the robots stand before their ladders: stalled for most of the time after the first
+    window (they settle from the spawn for another half second), and the cell summary gives the failures'
+    mean."""
+    from legged_ladder.utils.registry import get_cfgs, make_env
+
+    p = Protocol(thetas_deg=(70.0,), radii_cm=(2.5,), ladders_per_cell=2, num_envs=2, time_limit_s=4.0)
+    cfg, _ = get_cfgs("ladder_teacher")
+    evaluation.prepare_env_cfg(cfg, p)
+    env = make_env("ladder_teacher", cfg, device="cpu")
+    res = evaluation.run_protocol(env, lambda obs: torch.zeros(env.num_envs, 12), p, progress=False)
+    assert (res["outcome"] == evaluation.OUTCOMES.index("timed_out_below_first_rung")).all()
+    unwatched = evaluation.STALL_WINDOW_S / p.time_limit_s  # the first window: nothing to compare with yet
+    share = res["stalled_share"]
+    assert ((share > 0.5) & (share <= 1.0 - unwatched + 0.01)).all()  # measured: 0.63 of at most 0.75
+    cell = evaluation.summarize(res, p)["cells"][0]
+    assert cell["stalled_share_failures"] == pytest.approx(share.mean().item(), abs=1e-3)
+
+
 def test_tiny_evaluation_writes_csv_json_png(tmp_path, tiny_training):
     run = tiny_training("ladder_teacher")
     out = tmp_path / "eval"
@@ -152,11 +171,12 @@ def test_tiny_evaluation_writes_csv_json_png(tmp_path, tiny_training):
         "width_m",
         "spacing_m",
         "front_feet_under_rung1_share",
+        "stalled_share",
         "outcome",
         "time_to_goal_s",
         "climb_speed_m_s",
     ]
-    assert len(rows) == 5 and all(r.split(",")[8] in evaluation.OUTCOMES for r in rows[1:])
+    assert len(rows) == 5 and all(r.split(",")[9] in evaluation.OUTCOMES for r in rows[1:])
     saved = json.loads((out / "summary.json").read_text())
     assert saved["mode"] == "noise_free" and len(saved["cells"]) == 2 and saved == {**saved, **summary}
     assert 0.0 <= saved["mean_success_rate"] <= 1.0 and math.isfinite(saved["wall_time_s"])

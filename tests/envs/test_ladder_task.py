@@ -10,6 +10,7 @@ import torch
 from legged_ladder.envs import LadderEnv, mdp
 from legged_ladder.envs.base_config import RewardScales
 from legged_ladder.envs.state import RobotState
+from legged_ladder.terrain.ladder import PAPER_MIN_LENGTH_M
 from legged_ladder.utils.math import wrap_to_pi
 
 
@@ -238,6 +239,15 @@ def test_goal_reached_is_also_logged_per_world_type(teacher_env):
         env.extras = {"log": {}}
         env._log_episodes(torch.arange(4))
         assert env.extras["log"]["Metrics/goal_reached_ladder_open"].item() == 1.0
+        lengths = env.terrain.ladder.params.length_m
+        saved_lengths = lengths.clone()
+        for length, logged in ((PAPER_MIN_LENGTH_M + 0.2, True), (PAPER_MIN_LENGTH_M - 0.2, False)):
+            lengths[1] = length  # the open world that reached its goal: a long ladder, then a short one
+            env.extras = {"log": {}}
+            env._log_episodes(torch.arange(4))
+            long_rate = env.extras["log"].get("Metrics/goal_reached_ladder_long")
+            assert (long_rate.item() == 1.0) if logged else long_rate is None  # world 0 has risers: not open
+        lengths[:] = saved_lengths
         risers[:] = True
         env.extras = {"log": {}}
         env._log_episodes(torch.arange(4))
