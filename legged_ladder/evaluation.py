@@ -208,7 +208,7 @@ def run_protocol(env, policy, p: Protocol, progress: bool = True, on_step=None) 
     under_steps = torch.zeros(n, device=dev)
     stalled_steps = torch.zeros(n, device=dev)
     window = max(1, round(STALL_WINDOW_S / env.dt))
-    past_pos = env.robot.base_pos.clone()[None].repeat(window, 1, 1)  # ring of the last window's positions
+    past_pos = env.robot.base_pos[None].repeat(window, 1, 1)  # ring of the last window's positions (a copy)
     alive_steps = torch.zeros(n, device=dev)
     steps = int(math.ceil(p.time_limit_s / env.dt))
     every, pushes = push_schedule(p, n, env.dt)

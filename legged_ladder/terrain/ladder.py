@@ -422,10 +422,10 @@ class LadderTerrain:
         open_ = ~self.params.risers[env_ids]
         long_ = open_ & (self.params.length_m[env_ids] >= PAPER_MIN_LENGTH_M)
         masks = {"goal_reached_ladder_open": open_, "goal_reached_ladder_long": long_}
-        counts = torch.stack([m.sum() for m in masks.values()])
-        for (name, mask), count, known in zip(masks.items(), counts, counts.tolist()):  # one host wait
-            if known:
-                out[name] = (reached.float() * mask).sum() / count
+        counts = torch.stack([m.sum() for m in masks.values()]).tolist()  # one host wait for both
+        for (name, mask), count in zip(masks.items(), counts):
+            if count:
+                out[name] = (reached * mask).sum() / count
         return out
 
     def park(self, env_ids: torch.Tensor) -> None:
