@@ -136,9 +136,10 @@ class LadderRanges:
     every world its level's steepest angle (legged_gym's one difficulty per level). 0.5 (ours, since iteration
     2013) doubled the share of worlds on 40 deg and steeper at the same levels; 423 iterations with it took
     the teacher from 38% to 75% at 40 deg and from 0% to 12.5% at 60 deg (README Status).
-    ``length_draw_span`` does the same for the length: 1 (the default, every run so far) draws it from
-    [easy, lerp(easy, hard, p)], 0.5 from the upper half of that range: the next experiment, as the
-    iteration-2922 teacher climbs short ladders and stalls on long ones of the same angles (README Status)."""
+    ``length_draw_span`` does the same for the length: 1 draws it from [easy, lerp(easy, hard, p)] (the
+    committed teacher up to iteration 2922, which climbed short ladders and stalled on long ones of the same
+    angles), 0.5 (ours, since iteration 2923) from the upper half of that range: in 663 iterations with it
+    the teacher went from 2/32 to 6/32 on 1-3 m ladders at 30-40 deg (README Status)."""
 
     theta_deg: tuple[float, float] = (5.0, 90.0)
     length_m: tuple[float, float] = (0.4, 3.0)
@@ -156,7 +157,7 @@ class LadderRanges:
     # curriculum; README Status) or "drop" (see above)
     riser_fade: str = "narrow"
     theta_draw_span: float = 0.5
-    length_draw_span: float = 1.0
+    length_draw_span: float = 0.5
 
     def __post_init__(self):
         for name in ("theta_deg", "length_m", "rung_major_m", "width_m", "spacing_m", "foot_x_m"):

@@ -46,7 +46,7 @@ def test_harder_levels_widen_angle_length_and_spacing_and_fade_the_risers(p):
 # a draw span's field, the quantity it draws, the other quantity (unchanged by it), its default, a tolerance
 DRAW_SPANS = {
     "theta": ("theta_draw_span", "theta_deg", "length_m", 0.5, 1.0),
-    "length": ("length_draw_span", "length_m", "theta_deg", 1.0, 0.05),
+    "length": ("length_draw_span", "length_m", "theta_deg", 0.5, 0.05),
 }
 
 
@@ -336,7 +336,7 @@ def test_ladder_starts_are_drawn_on_riser_worlds_and_logged_apart(staircase_env)
 
 
 def test_risers_only_where_a_board_fits_under_every_rung():
-    r = LadderRanges(risers_until_progress=1.0, riser_rungs=3)
+    r = LadderRanges(risers_until_progress=1.0, riser_rungs=3, length_draw_span=1.0)  # short ladders too
     b = _sample(0.9, ranges=r)
     assert b.risers.any() and (b.num_rungs[b.risers] <= 3).all()
     with pytest.raises(ValueError, match="riser_rungs=12 in"):
