@@ -58,7 +58,8 @@ class LadderStartSection:
     along the steps and each foot on its tread (sagittal leg IK). Their episodes move no curriculum level
     and log their goal rate apart (Metrics/goal_reached_ladder_start). Every run since iteration 509 of the
     committed teacher used prob 0.3, and its first ladder goals came with it (README, Status; not ablated).
-    prob = 0: every episode starts before the ladder, as in the paper."""
+    ``open_prob`` does the same on open ladders with rung starts (``Metrics/goal_reached_ladder_rung_start``
+    apart as well). prob = open_prob = 0: every episode starts before the ladder, as in the paper."""
 
     prob: float = 0.3
     yaw_deg: float = 5.0  # heading +- this about the climbing direction
@@ -67,6 +68,16 @@ class LadderStartSection:
     edge_margin_m: float = 0.05  # feet are kept this far past a tread's near edge
     riser_gap_m: float = 0.12  # and this far before the next riser (the shank leans toward it)
     foot_clearance_m: float = 0.005  # sole above its tread at spawn
+    # rung starts on open ladders (LadderEnv.rung_starts: hind feet on a rung, front feet a body length of
+    # rungs higher): this share of the fresh resets of open ladder worlds of 2 rungs or more. 0 (every run up
+    # to iteration 3585): none; the iteration-3585 teacher falls off or stalls from them (README Status)
+    open_prob: float = 0.0
+    rung_pitch_fraction: float = 1.0  # base pitch: this share of the slope between hind and front footholds
+    rung_max_pitch_deg: float = 80.0  # (feet within 3 cm of their holds up to 90 deg; termination at 100)
+    # only ladders up to this angle: held at the start's joint targets the robot slides 0.35-0.5 m down a
+    # 30-45 deg ladder in 0.5 s and drops 0.7-0.9 m off a 60-90 deg one (the feet rest on the rungs' tops,
+    # the hooks do not hang on them), a fall no policy can catch
+    rung_max_theta_deg: float = 50.0
 
 
 # The teacher's batch layout (ours): the paper's batch of 4096 worlds x 48 steps, laid out as 8192 worlds x 24

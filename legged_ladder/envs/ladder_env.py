@@ -109,6 +109,7 @@ class LadderEnv(LeggedEnv):
         self.costs = torch.zeros(n, len(COST_NAMES), device=dev)
         self.terrain_flat = torch.zeros(n, dtype=torch.bool, device=dev)  # set with each height scan
         self.started_on_ladder = torch.zeros(n, dtype=torch.bool, device=dev)  # this episode: a ladder start
+        self.started_on_rungs = torch.zeros(n, dtype=torch.bool, device=dev)  # of them, a rung start
         self.violation_steps = torch.zeros(n, len(COST_NAMES), device=dev)  # this episode's steps with cost > 0
 
     # --------------------------------------------------------------------------------- state
@@ -164,6 +165,9 @@ class LadderEnv(LeggedEnv):
         started = self.started_on_ladder[env_ids]
         if started.any():  # the reverse-curriculum starts, apart from the full climbs
             log["Metrics/goal_reached_ladder_start"] = self.goal_reached_ever[env_ids][started].float().mean()
+        rungs = self.started_on_rungs[env_ids]
+        if self.cfg.ladder_starts.open_prob > 0 and rungs.any():  # the rung starts alone
+            log["Metrics/goal_reached_ladder_rung_start"] = self.goal_reached_ever[env_ids][rungs].float().mean()
 
     def _start_episodes(self, env_ids, qpos, qvel) -> None:
         super()._start_episodes(env_ids, qpos, qvel)
@@ -194,15 +198,25 @@ class LadderEnv(LeggedEnv):
 
     def _spawn_states(self, env_ids: torch.Tensor, yaw: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         qpos, qvel = super()._spawn_states(env_ids, yaw)
-        pick = torch.zeros(len(env_ids), dtype=torch.bool, device=self.device)
-        prob = self.cfg.ladder_starts.prob
-        if prob > 0 and self.terrain.has_ladders:
+        pick = rungs = torch.zeros(len(env_ids), dtype=torch.bool, device=self.device)
+        s = self.cfg.ladder_starts
+        if (s.prob > 0 or s.open_prob > 0) and self.terrain.has_ladders:
             lad = self.terrain.ladder
-            eligible = self.terrain.is_ladder[env_ids] & lad.present[env_ids] & lad.params.risers[env_ids]
-            pick = eligible & (torch.rand(len(env_ids), device=self.device, generator=self.gen) < prob)
-            if pick.any():
-                qpos[pick], qvel[pick] = self.staircase_starts(env_ids[pick])
-        self.started_on_ladder[env_ids] = pick
+            on_ladder = self.terrain.is_ladder[env_ids] & lad.present[env_ids]
+            risers = lad.params.risers[env_ids]
+            draw = torch.rand(len(env_ids), device=self.device, generator=self.gen)
+            stairs = on_ladder & risers & (draw < s.prob)
+            p = lad.params
+            fits = (p.num_rungs[env_ids] >= 2) & (p.theta_deg[env_ids] <= s.rung_max_theta_deg)
+            rungs = on_ladder & ~risers & fits & (draw < s.open_prob)
+            for prob, chosen, starts in (
+                (s.prob, stairs, self.staircase_starts),
+                (s.open_prob, rungs, self.rung_starts),
+            ):
+                if prob > 0 and chosen.any():  # (a host sync each: only for a kind of start in use)
+                    qpos[chosen], qvel[chosen] = starts(env_ids[chosen])
+            pick = stairs | rungs
+        self.started_on_ladder[env_ids], self.started_on_rungs[env_ids] = pick, rungs
         return qpos, qvel
 
     def staircase_starts(self, env_ids: torch.Tensor, where: torch.Tensor | None = None):
@@ -251,6 +265,54 @@ class LadderEnv(LeggedEnv):
         qpos = torch.zeros(m, self.sim.nq, device=dev)
         qpos[:, 0], qpos[:, 2] = base_x, base_z
         yaw = (rand() * 2 - 1) * math.radians(s.yaw_deg)
+        qpos[:, 3:7] = quat_from_yaw_pitch(yaw, -pitch)
+        joints = torch.zeros(m, 4, 3, device=dev)
+        joints[..., 1], joints[..., 2] = hfe, kfe
+        qpos[:, 7:] = joints.flatten(1)
+        return qpos, torch.zeros(m, self.sim.nv, device=dev)
+
+    def rung_starts(self, env_ids: torch.Tensor, where: torch.Tensor | None = None):
+        """Start states (qpos, qvel) in a mid-climb stance on open ladders ``env_ids`` (2 rungs or more):
+        hind feet on a rung, front feet ``gap`` rungs higher (the rung spacing nearest the default stance's
+        front-hind foot distance, at most the rungs above); ``where`` in [0, 1] (default uniform) picks the
+        hind rung from the first to the highest that leaves the front feet a rung. Each sole sits
+        ``foot_clearance_m`` above its rung's top (a hook drops onto it), the base pitched
+        ``rung_pitch_fraction`` of the slope between the footholds (sagittal leg IK)."""
+        s, ik, m, dev = self.cfg.ladder_starts, self.leg_ik, len(env_ids), self.device
+        sub = self.terrain.ladder.params.take(env_ids)
+        n = sub.num_rungs
+        if (n < 2).any():
+            raise ValueError(f"rung starts need ladders of 2 rungs or more; worlds {env_ids[n < 2].tolist()} have 1")
+        default = self.default_joint_pos.reshape(4, 3)
+        stance = ik.forward(default[:, 1], default[:, 2])  # [4, 2] default foot centres (base x, z)
+        front_legs = torch.tensor([leg[1] == "F" for leg in anymal_d.LEGS], device=dev)
+        span = stance[front_legs, 0].mean() - stance[~front_legs, 0].mean()
+        gap = torch.minimum((span / sub.spacing_m).round().clamp(min=1).long(), n - 1)  # hind to front rung
+        u = torch.rand(m, device=dev, generator=self.gen) if where is None else where.to(dev).expand(m)
+        hind = (u * (n - gap)).floor().long().clamp(max=n - 1 - gap)  # 0-based rungs; front = hind + gap < n
+        rungs = sub.rung_centers(self.terrain.ladder.max_rungs)  # [m, R, 3]
+        top = rungs[..., [0, 2]] + torch.stack([torch.zeros_like(sub.rung_minor_m), sub.rung_minor_m], -1)[:, None]
+        rows = torch.arange(m, device=dev)
+        hold_front = top[rows, hind + gap]
+        hold_hind = top[rows, hind]
+        lift = self.sole_offset_m + s.foot_clearance_m
+        holds = torch.where(front_legs[None, :, None], hold_front[:, None], hold_hind[:, None])  # [m, 4, 2]
+        holds = holds + torch.tensor([0.0, lift], device=dev)
+        rise = hold_front - hold_hind
+        pitch = (s.rung_pitch_fraction * torch.atan2(rise[:, 1], rise[:, 0])).clamp(
+            max=math.radians(s.rung_max_pitch_deg)
+        )
+        c, sn = torch.cos(pitch)[:, None], torch.sin(pitch)[:, None]
+        # the base where the default stance's mean foot would be at the footholds' mean (base frame nose up)
+        mean = stance.mean(0)
+        base_x = holds[..., 0].mean(-1) - (mean[0] * c[:, 0] - mean[1] * sn[:, 0])
+        base_z = holds[..., 1].mean(-1) - (mean[0] * sn[:, 0] + mean[1] * c[:, 0])
+        dx, dz = holds[..., 0] - base_x[:, None], holds[..., 1] - base_z[:, None]
+        foot_b = torch.stack([dx * c + dz * sn, dz * c - dx * sn], -1)
+        hfe, kfe = ik.inverse(foot_b)
+        qpos = torch.zeros(m, self.sim.nq, device=dev)
+        qpos[:, 0], qpos[:, 2] = base_x, base_z
+        yaw = (torch.rand(m, device=dev, generator=self.gen) * 2 - 1) * math.radians(s.yaw_deg)
         qpos[:, 3:7] = quat_from_yaw_pitch(yaw, -pitch)
         joints = torch.zeros(m, 4, 3, device=dev)
         joints[..., 1], joints[..., 2] = hfe, kfe

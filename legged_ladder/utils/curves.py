@@ -27,6 +27,7 @@ COLUMNS = (
     ("violation_joint_torque", "Metrics/violation_joint_torque"),
     ("violation_joint_position_ladder", "Metrics/violation_joint_position_ladder"),
     ("goal_reached_ladder_start", "Metrics/goal_reached_ladder_start"),
+    ("goal_reached_ladder_rung_start", "Metrics/goal_reached_ladder_rung_start"),
     ("goal_reached_ladder_open", "Metrics/goal_reached_ladder_open"),
     ("goal_reached_ladder_long", "Metrics/goal_reached_ladder_long"),
     ("loss_behavior", "Loss/behavior"),  # the student's distillation losses

@@ -335,6 +335,99 @@ def test_ladder_starts_are_drawn_on_riser_worlds_and_logged_apart(staircase_env)
     assert not env.started_on_ladder.any()
 
 
+@pytest.fixture
+def open_ladder_env(staircase_env):
+    """The staircase worlds with open ladders of the paper's rungs (1.8 m, 0.3 m spacing, 2.5 cm cylinders)
+    at 30-90 deg, for one test."""
+    env, ids = staircase_env, torch.arange(8)
+    lad = env.terrain.ladder
+    full = lad.params.take(ids)
+    fill = lambda v: torch.full((8,), v)
+    open_ = dataclasses.replace(
+        full,
+        theta_deg=torch.linspace(30.0, 90.0, 8),
+        length_m=fill(1.8),
+        spacing_m=fill(0.3),
+        rung_major_m=fill(0.025),
+        rung_minor_m=fill(0.025),
+        risers=torch.zeros(8, dtype=torch.bool),
+        riser_open=fill(0.0),
+    )
+    for batch in (open_, full):
+        lad.place(ids, batch)
+        env.sim.set_const()
+        env.sim.sync_static_geoms(ids, env.terrain.geom_ids)
+        if batch is open_:
+            yield env
+
+
+def test_rung_starts_put_the_feet_over_rungs_clear_of_the_ladder(open_ladder_env):
+    """From the lowest to the highest hind rung, 30-90 deg: no contact at spawn; each foot over a rung
+    (within 3.5 cm of its axis along x, its sole 0-4 cm above the rung's top: the IK reaches), the front
+    feet higher than the hind ones; the hooks catch their rungs within 0.2 s. (No standing-target test: on
+    a steep ladder the stance holds only while the policy pulls.)"""
+    env, ids = open_ladder_env, torch.arange(8)
+    lad = env.terrain.ladder
+    rungs = lad.params.rung_centers(lad.max_rungs)  # [8, R, 3]
+    used = torch.arange(lad.max_rungs)[None] < lad.params.num_rungs[:, None]
+    for where in (0.0, 0.5, 1.0):
+        qpos, qvel = env.rung_starts(ids, torch.full((8,), where))
+        env.sim.reset(ids, qpos, qvel)
+        env._update_state()
+        r = env.robot
+        assert not (r.leg_contact.any() or r.base_contact.any() or r.foot_contact.any()), where
+        feet = env.sim.xpos[:, env.foot_ids]  # [8, 4, 3]
+        sole_above_top = (feet[..., 2, None] - env.sole_offset_m) - (rungs[:, None, :, 2] + 0.025)
+        over = (feet[..., 0, None] - rungs[:, None, :, 0]).abs() <= 0.035
+        on_rung = (over & (sole_above_top >= 0) & (sole_above_top <= 0.04) & used[:, None]).any(-1)
+        assert on_rung.all(), where
+        assert (feet[:, :2, 2].mean(-1) > feet[:, 2:, 2].mean(-1) + 0.2).all()
+    caught = torch.zeros(8, dtype=torch.bool)
+    for _ in range(10):
+        env.sim.q_target[:] = qpos[:, 7:]
+        env.sim.step()
+        env._update_state()
+        caught |= env.robot.foot_contact.any(-1)
+    assert caught.all()
+    with pytest.raises(ValueError, match=r"2 rungs or more; worlds \[0\]"):
+        short = dataclasses.replace(lad.params.take(ids[:1]), length_m=torch.tensor([0.5]))
+        lad.place(ids[:1], short)
+        env.rung_starts(ids[:1])
+
+
+def test_rung_starts_are_drawn_on_open_ladder_worlds_and_logged_apart(staircase_env):
+    """With ladder_starts.open_prob = 1 (and no staircase starts) every fresh reset of an open ladder world up
+    to rung_max_theta_deg starts on its rungs, above the ground, as a ladder start: logged apart, kept out
+    of the curriculum; steeper ladders start before the ladder."""
+    env = staircase_env
+    cur, s = env.terrain.curriculum, env.cfg.ladder_starts
+    saved, saved_levels = (s.prob, s.open_prob), cur.level.clone()
+    s.prob, s.open_prob = 0.0, 1.0
+    cur.level[:] = 6  # open ladders of 33-62 deg: some up to rung_max_theta_deg (50), some steeper
+    try:
+        env.reset_idx(torch.arange(8))
+        lad = env.terrain.ladder
+        fits = lad.params.theta_deg <= s.rung_max_theta_deg
+        assert not lad.params.risers.any() and fits.any() and (~fits).any()  # (58% each, seeded)
+        assert torch.equal(env.started_on_ladder, fits) and torch.equal(env.started_on_rungs, fits)
+        assert (env.sim.qpos[fits, 2] > 0.6).all()  # up on the rungs
+        env.episode_steps[:] = env.episode_length_buf[:] = 100
+        env.goal_reached_ever[:] = False
+        env.goal_reached_ever[torch.nonzero(fits)[0]] = True  # one of the rung starts
+        env.extras = {"log": {}}
+        env._end_episodes(torch.arange(8))
+        log = env.extras["log"]
+        share = 1.0 / fits.sum().item()
+        assert log["Metrics/goal_reached_ladder_rung_start"].item() == pytest.approx(share)
+        assert log["Metrics/goal_reached_ladder_start"].item() == pytest.approx(share)
+        assert (cur.level[fits] == 6).all()  # the rung starts failed, but are not demoted
+    finally:
+        s.prob, s.open_prob = saved
+        cur.level[:] = saved_levels
+        env.reset_idx(torch.arange(8))
+    assert not env.started_on_ladder.any() and not env.started_on_rungs.any()
+
+
 def test_risers_only_where_a_board_fits_under_every_rung():
     r = LadderRanges(risers_until_progress=1.0, riser_rungs=3, length_draw_span=1.0)  # short ladders too
     b = _sample(0.9, ranges=r)
