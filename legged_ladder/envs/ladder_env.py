@@ -257,14 +257,20 @@ class LadderEnv(LeggedEnv):
             pitch = (s.pitch_fraction * torch.atan2(rise, run)).clamp(-max_pitch, max_pitch)
         foot_z = h + self.sole_offset_m + s.foot_clearance_m
         base_z = (foot_z - stance[None, :, 1]).mean(-1)
+        return self._stance_state(base_x, base_z, pitch, foot_x, foot_z)
+
+    def _stance_state(self, base_x, base_z, pitch, foot_x, foot_z) -> tuple[torch.Tensor, torch.Tensor]:
+        """(qpos, qvel) at rest: the base at (base_x, base_z), pitched nose up by ``pitch`` (rad), each [m]; its
+        yaw drawn within ladder_starts.yaw_deg, each leg's foot centre at (foot_x, foot_z) [m, 4] by sagittal
+        leg IK (feet out of reach as close as the leg gets)."""
+        m, dev = len(base_x), self.device
         # foot targets in the base frame (nose up by pitch): rotate the world offsets by -pitch about y
         dx, dz = foot_x - base_x[:, None], foot_z - base_z[:, None]
         c, sn = torch.cos(pitch)[:, None], torch.sin(pitch)[:, None]
-        foot_b = torch.stack([dx * c + dz * sn, dz * c - dx * sn], -1)
-        hfe, kfe = ik.inverse(foot_b)
+        hfe, kfe = self.leg_ik.inverse(torch.stack([dx * c + dz * sn, dz * c - dx * sn], -1))
         qpos = torch.zeros(m, self.sim.nq, device=dev)
         qpos[:, 0], qpos[:, 2] = base_x, base_z
-        yaw = (rand() * 2 - 1) * math.radians(s.yaw_deg)
+        yaw = (torch.rand(m, device=dev, generator=self.gen) * 2 - 1) * math.radians(self.cfg.ladder_starts.yaw_deg)
         qpos[:, 3:7] = quat_from_yaw_pitch(yaw, -pitch)
         joints = torch.zeros(m, 4, 3, device=dev)
         joints[..., 1], joints[..., 2] = hfe, kfe
@@ -297,27 +303,16 @@ class LadderEnv(LeggedEnv):
         hold_hind = top[rows, hind]
         lift = self.sole_offset_m + s.foot_clearance_m
         holds = torch.where(front_legs[None, :, None], hold_front[:, None], hold_hind[:, None])  # [m, 4, 2]
-        holds = holds + torch.tensor([0.0, lift], device=dev)
+        foot_x, foot_z = holds[..., 0], holds[..., 1] + lift
         rise = hold_front - hold_hind
         pitch = (s.rung_pitch_fraction * torch.atan2(rise[:, 1], rise[:, 0])).clamp(
             max=math.radians(s.rung_max_pitch_deg)
         )
-        c, sn = torch.cos(pitch)[:, None], torch.sin(pitch)[:, None]
-        # the base where the default stance's mean foot would be at the footholds' mean (base frame nose up)
-        mean = stance.mean(0)
-        base_x = holds[..., 0].mean(-1) - (mean[0] * c[:, 0] - mean[1] * sn[:, 0])
-        base_z = holds[..., 1].mean(-1) - (mean[0] * sn[:, 0] + mean[1] * c[:, 0])
-        dx, dz = holds[..., 0] - base_x[:, None], holds[..., 1] - base_z[:, None]
-        foot_b = torch.stack([dx * c + dz * sn, dz * c - dx * sn], -1)
-        hfe, kfe = ik.inverse(foot_b)
-        qpos = torch.zeros(m, self.sim.nq, device=dev)
-        qpos[:, 0], qpos[:, 2] = base_x, base_z
-        yaw = (torch.rand(m, device=dev, generator=self.gen) * 2 - 1) * math.radians(s.yaw_deg)
-        qpos[:, 3:7] = quat_from_yaw_pitch(yaw, -pitch)
-        joints = torch.zeros(m, 4, 3, device=dev)
-        joints[..., 1], joints[..., 2] = hfe, kfe
-        qpos[:, 7:] = joints.flatten(1)
-        return qpos, torch.zeros(m, self.sim.nv, device=dev)
+        # the base where the default stance's mean foot lands on the footholds' mean
+        (mx, mz), c, sn = stance.mean(0), torch.cos(pitch), torch.sin(pitch)
+        base_x = foot_x.mean(-1) - (mx * c - mz * sn)
+        base_z = foot_z.mean(-1) - (mx * sn + mz * c)
+        return self._stance_state(base_x, base_z, pitch, foot_x, foot_z)
 
     def _from_the_start(self, env_ids: torch.Tensor) -> torch.Tensor:
         return ~self.started_on_ladder[env_ids]
