@@ -101,6 +101,8 @@ class LadderEnv(LeggedEnv):
 
     def _init_buffers(self) -> None:
         super()._init_buffers()
+        default = self.default_joint_pos.reshape(4, 3)  # the default stance's foot centres (base x, z) [4, 2]
+        self.default_stance_xz = self.leg_ik.forward(default[:, 1], default[:, 2])
         n, dev = self.num_envs, self.device
         self.joint_vel_hist = torch.zeros(n, 3, 12, device=dev)  # [:, 0] now, [:, 1] -0.02 s, [:, 2] -0.04 s
         self.tracking_err_hist = torch.zeros(n, 3, 12, device=dev)
@@ -203,10 +205,10 @@ class LadderEnv(LeggedEnv):
         if (s.prob > 0 or s.open_prob > 0) and self.terrain.has_ladders:
             lad = self.terrain.ladder
             on_ladder = self.terrain.is_ladder[env_ids] & lad.present[env_ids]
-            risers = lad.params.risers[env_ids]
+            p = lad.params
+            risers = p.risers[env_ids]
             draw = torch.rand(len(env_ids), device=self.device, generator=self.gen)
             stairs = on_ladder & risers & (draw < s.prob)
-            p = lad.params
             fits = (p.num_rungs[env_ids] >= 2) & (p.theta_deg[env_ids] <= s.rung_max_theta_deg)
             rungs = on_ladder & ~risers & fits & (draw < s.open_prob)
             for prob, chosen, starts in (
@@ -224,7 +226,7 @@ class LadderEnv(LeggedEnv):
         ``where`` in [0, 1] (default uniform) of the way from "front feet on the first tread" to "hind feet
         on the platform", pitched along the steps, each foot above its tread (see LadderStartSection), on its
         board where narrowed boards leave gaps."""
-        s, ik, m, dev = self.cfg.ladder_starts, self.leg_ik, len(env_ids), self.device
+        s, m, dev = self.cfg.ladder_starts, len(env_ids), self.device
         rand = lambda: torch.rand(m, device=dev, generator=self.gen)
         lad = self.terrain.ladder
         treads = lad.tread_edges(env_ids)
@@ -236,8 +238,7 @@ class LadderEnv(LeggedEnv):
         riser_open = lad.params.riser_open[env_ids, None]
         open_run = torch.where(used, riser_open * (end - front), torch.zeros_like(end))
         gap = torch.cat([torch.zeros_like(front[:, :1]), open_run], -1)
-        default = self.default_joint_pos.reshape(4, 3)
-        stance = ik.forward(default[:, 1], default[:, 2])  # [4, 2] default foot centres (base x, z)
+        stance = self.default_stance_xz
         reach = stance[:, 0].max()
         lo = front[:, 0] - reach + s.edge_margin_m  # front feet on the first tread
         hi = plat_edge + reach + s.edge_margin_m  # hind feet on the platform
@@ -284,26 +285,23 @@ class LadderEnv(LeggedEnv):
         hind rung from the first to the highest that leaves the front feet a rung. Each sole sits
         ``foot_clearance_m`` above its rung's top (a hook drops onto it), the base pitched
         ``rung_pitch_fraction`` of the slope between the footholds (sagittal leg IK)."""
-        s, ik, m, dev = self.cfg.ladder_starts, self.leg_ik, len(env_ids), self.device
+        s, m, dev = self.cfg.ladder_starts, len(env_ids), self.device
         sub = self.terrain.ladder.params.take(env_ids)
         n = sub.num_rungs
         if (n < 2).any():
             raise ValueError(f"rung starts need ladders of 2 rungs or more; worlds {env_ids[n < 2].tolist()} have 1")
-        default = self.default_joint_pos.reshape(4, 3)
-        stance = ik.forward(default[:, 1], default[:, 2])  # [4, 2] default foot centres (base x, z)
+        stance = self.default_stance_xz
         front_legs = torch.tensor([leg[1] == "F" for leg in anymal_d.LEGS], device=dev)
         span = stance[front_legs, 0].mean() - stance[~front_legs, 0].mean()
         gap = torch.minimum((span / sub.spacing_m).round().clamp(min=1).long(), n - 1)  # hind to front rung
         u = torch.rand(m, device=dev, generator=self.gen) if where is None else where.to(dev).expand(m)
         hind = (u * (n - gap)).floor().long().clamp(max=n - 1 - gap)  # 0-based rungs; front = hind + gap < n
-        rungs = sub.rung_centers(self.terrain.ladder.max_rungs)  # [m, R, 3]
-        top = rungs[..., [0, 2]] + torch.stack([torch.zeros_like(sub.rung_minor_m), sub.rung_minor_m], -1)[:, None]
+        axes = sub.rung_centers(self.terrain.ladder.max_rungs)[..., [0, 2]]  # [m, R, 2] rung axes (x, z)
         rows = torch.arange(m, device=dev)
-        hold_front = top[rows, hind + gap]
-        hold_hind = top[rows, hind]
-        lift = self.sole_offset_m + s.foot_clearance_m
+        hold_front, hold_hind = axes[rows, hind + gap], axes[rows, hind]
         holds = torch.where(front_legs[None, :, None], hold_front[:, None], hold_hind[:, None])  # [m, 4, 2]
-        foot_x, foot_z = holds[..., 0], holds[..., 1] + lift
+        lift = sub.rung_minor_m + self.sole_offset_m + s.foot_clearance_m  # sole above the rung's top
+        foot_x, foot_z = holds[..., 0], holds[..., 1] + lift[:, None]
         rise = hold_front - hold_hind
         pitch = (s.rung_pitch_fraction * torch.atan2(rise[:, 1], rise[:, 0])).clamp(
             max=math.radians(s.rung_max_pitch_deg)
