@@ -78,6 +78,21 @@ class LadderStartSection:
     # 30-45 deg ladder in 0.5 s and drops 0.7-0.9 m off a 60-90 deg one (the feet rest on the rungs' tops,
     # the hooks do not hang on them), a fall no policy can catch
     rung_max_theta_deg: float = 50.0
+    # where the feet hold their rungs: "sole" (the sole just above the rung's top, as a ball foot stands) or
+    # "pocket" (hook feet: the pocket centred on the rung axis, the claw around the rung, on rungs that fit the
+    # pocket with pocket_clearance_m to spare; wider rungs by the sole). Held at the start's joint targets for
+    # 0.5 s, pocket-held feet stay within 2 cm of their holds on 30-90 deg ladders (the legs fold, the robot
+    # hangs on its hooks); sole-held ones slide 7-25 cm. Pocket holds are taken at any angle, rung_max_theta_deg
+    # limits the sole-held starts only
+    rung_hold: str = "sole"
+    pocket_clearance_m: float = 0.001
+
+    def __post_init__(self):
+        if self.rung_hold not in RUNG_HOLDS:
+            raise ValueError(f"ladder_starts.rung_hold={self.rung_hold!r}: choose one of {RUNG_HOLDS}")
+
+
+RUNG_HOLDS = ("sole", "pocket")
 
 
 # The teacher's batch layout (ours): the paper's batch of 4096 worlds x 48 steps, laid out as 8192 worlds x 24

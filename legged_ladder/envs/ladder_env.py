@@ -81,6 +81,7 @@ class LadderEnv(LeggedEnv):
         self.soft_pos_upper = torch.tensor(upper, dtype=torch.float32, device=self.sim.device)
         self.leg_ik = SagittalLegIK(self.mjm, self.sim.device)
         self.sole_offset_m = self._sole_offset_m()
+        self.hook_pocket = self._hook_pocket()
 
     def _sole_offset_m(self) -> float:
         """How far the lowest point of the foot geoms lies below the foot centre in the default stance (a
@@ -209,7 +210,8 @@ class LadderEnv(LeggedEnv):
             risers = p.risers[env_ids]
             draw = torch.rand(len(env_ids), device=self.device, generator=self.gen)
             stairs = on_ladder & risers & (draw < s.prob)
-            fits = (p.num_rungs[env_ids] >= 2) & (p.theta_deg[env_ids] <= s.rung_max_theta_deg)
+            steep_ok = (p.theta_deg[env_ids] <= s.rung_max_theta_deg) | self.pocket_holds(env_ids)
+            fits = (p.num_rungs[env_ids] >= 2) & steep_ok
             rungs = on_ladder & ~risers & fits & (draw < s.open_prob)
             for prob, chosen, starts in (
                 (s.prob, stairs, self.staircase_starts),
@@ -260,10 +262,10 @@ class LadderEnv(LeggedEnv):
         base_z = (foot_z - stance[None, :, 1]).mean(-1)
         return self._stance_state(base_x, base_z, pitch, foot_x, foot_z)
 
-    def _stance_state(self, base_x, base_z, pitch, foot_x, foot_z) -> tuple[torch.Tensor, torch.Tensor]:
+    def _stance_state(self, base_x, base_z, pitch, foot_x, foot_z, yaw_deg=None) -> tuple[torch.Tensor, torch.Tensor]:
         """(qpos, qvel) at rest: the base at (base_x, base_z), pitched nose up by ``pitch`` (rad), each [m]; its
-        yaw drawn within ladder_starts.yaw_deg, each leg's foot centre at (foot_x, foot_z) [m, 4] by sagittal
-        leg IK (feet out of reach as close as the leg gets)."""
+        yaw drawn within +-``yaw_deg`` (a number or [m]; default ladder_starts.yaw_deg), each leg's foot centre
+        at (foot_x, foot_z) [m, 4] by sagittal leg IK (feet out of reach as close as the leg gets)."""
         m, dev = len(base_x), self.device
         # foot targets in the base frame (nose up by pitch): rotate the world offsets by -pitch about y
         dx, dz = foot_x - base_x[:, None], foot_z - base_z[:, None]
@@ -271,7 +273,9 @@ class LadderEnv(LeggedEnv):
         hfe, kfe = self.leg_ik.inverse(torch.stack([dx * c + dz * sn, dz * c - dx * sn], -1))
         qpos = torch.zeros(m, self.sim.nq, device=dev)
         qpos[:, 0], qpos[:, 2] = base_x, base_z
-        yaw = (torch.rand(m, device=dev, generator=self.gen) * 2 - 1) * math.radians(self.cfg.ladder_starts.yaw_deg)
+        yaw_deg = self.cfg.ladder_starts.yaw_deg if yaw_deg is None else yaw_deg
+        amp = torch.deg2rad(torch.as_tensor(yaw_deg, dtype=torch.float32, device=dev))  # scalar or [m]
+        yaw = (torch.rand(m, device=dev, generator=self.gen) * 2 - 1) * amp
         qpos[:, 3:7] = quat_from_yaw_pitch(yaw, -pitch)
         joints = torch.zeros(m, 4, 3, device=dev)
         joints[..., 1], joints[..., 2] = hfe, kfe
@@ -300,17 +304,62 @@ class LadderEnv(LeggedEnv):
         rows = torch.arange(m, device=dev)
         hold_front, hold_hind = axes[rows, hind + gap], axes[rows, hind]
         holds = torch.where(front_legs[None, :, None], hold_front[:, None], hold_hind[:, None])  # [m, 4, 2]
-        lift = sub.rung_minor_m + self.sole_offset_m + s.foot_clearance_m  # sole above the rung's top
-        foot_x, foot_z = holds[..., 0], holds[..., 1] + lift[:, None]
         rise = hold_front - hold_hind
         pitch = (s.rung_pitch_fraction * torch.atan2(rise[:, 1], rise[:, 0])).clamp(
             max=math.radians(s.rung_max_pitch_deg)
         )
-        # the base where the default stance's mean foot lands on the footholds' mean
-        (mx, mz), c, sn = stance.mean(0), torch.cos(pitch), torch.sin(pitch)
-        base_x = foot_x.mean(-1) - (mx * c - mz * sn)
-        base_z = foot_z.mean(-1) - (mx * sn + mz * c)
-        return self._stance_state(base_x, base_z, pitch, foot_x, foot_z)
+        (mx, mz), c, sn = stance.mean(0), torch.cos(pitch)[:, None], torch.sin(pitch)[:, None]
+
+        def base_over(foot_x, foot_z):  # the base where the default stance's mean foot lands on the holds' mean
+            return foot_x.mean(-1) - (mx * c[:, 0] - mz * sn[:, 0]), foot_z.mean(-1) - (mx * sn[:, 0] + mz * c[:, 0])
+
+        lift = sub.rung_minor_m + self.sole_offset_m + s.foot_clearance_m  # sole above the rung's top
+        foot_x, foot_z = holds[..., 0], holds[..., 1] + lift[:, None]
+        pocket = self.pocket_holds(env_ids)
+        if pocket.any():  # (a host sync: only with rung_hold="pocket")
+            # the foot centre where the hook's pocket centre (fixed in the foot frame, which turns with the shank:
+            # base pitch and the leg's HFE + KFE) lies on the rung axis; two IK passes settle the shank angle
+            (px, pz), _ = self.hook_pocket
+            hook_x, hook_z = holds[..., 0], holds[..., 1]
+            for _ in range(2):
+                base_x, base_z = base_over(hook_x, hook_z)
+                dx, dz = hook_x - base_x[:, None], hook_z - base_z[:, None]
+                hfe, kfe = self.leg_ik.inverse(torch.stack([dx * c + dz * sn, dz * c - dx * sn], -1))
+                turn = hfe + kfe - pitch[:, None]  # foot frame -> world, about y (SagittalLegIK's convention)
+                hook_x = holds[..., 0] - (px * torch.cos(turn) + pz * torch.sin(turn))
+                hook_z = holds[..., 1] - (pz * torch.cos(turn) - px * torch.sin(turn))
+            foot_x = torch.where(pocket[:, None], hook_x, foot_x)
+            foot_z = torch.where(pocket[:, None], hook_z, foot_z)
+        # no yaw on pocket holds: it would turn the feet's sideways offsets (~0.25 m) into errors along x far
+        # beyond the pocket's few mm of clearance around the rung
+        yaw_deg = torch.where(pocket, 0.0, s.yaw_deg)
+        return self._stance_state(*base_over(foot_x, foot_z), pitch, foot_x, foot_z, yaw_deg=yaw_deg)
+
+    def _hook_pocket(self) -> tuple[tuple[float, float], float] | None:
+        """The hook's pocket: its centre in the foot frame (x, z) and its radius; None for a foot without one
+        (then ladder_starts.rung_hold must be "sole")."""
+        from legged_ladder.robots import hook
+
+        foot = self.cfg.asset.foot
+        if foot not in hook.HOOK_VARIANTS:
+            if self.cfg.ladder_starts.rung_hold == "pocket":
+                raise ValueError(
+                    f"ladder_starts.rung_hold='pocket' needs a hook foot (asset.foot one of "
+                    f"{sorted(hook.HOOK_VARIANTS)}); asset.foot={foot!r} has no pocket: use rung_hold='sole'"
+                )
+            return None
+        p = hook.variant(foot)
+        x, _, z = p.pocket_centre_m
+        return (float(x), float(z)), p.opening_radius_m
+
+    def pocket_holds(self, env_ids: torch.Tensor) -> torch.Tensor:
+        """Which of the worlds ``env_ids`` hold their rung starts by the hook's pocket (rung_hold="pocket" and
+        a rung that fits it with ladder_starts.pocket_clearance_m to spare); the others by the sole."""
+        if self.cfg.ladder_starts.rung_hold != "pocket":
+            return torch.zeros(len(env_ids), dtype=torch.bool, device=self.device)
+        _, radius = self.hook_pocket
+        rung = self.terrain.ladder.params.rung_major_m[env_ids]  # >= the minor semi-axis
+        return rung + self.cfg.ladder_starts.pocket_clearance_m <= radius
 
     def _from_the_start(self, env_ids: torch.Tensor) -> torch.Tensor:
         return ~self.started_on_ladder[env_ids]
