@@ -81,9 +81,9 @@ class LadderStartSection:
     # where the feet hold their rungs: "sole" (the sole just above the rung's top, as a ball foot stands) or
     # "pocket" (hook feet: the pocket centred on the rung axis, the claw around the rung, on rungs that fit the
     # pocket with pocket_clearance_m to spare; wider rungs by the sole). Held at the start's joint targets for
-    # 0.5 s, pocket-held feet stay within 2 cm of their holds on 30-90 deg ladders (the legs fold, the robot
-    # hangs on its hooks); sole-held ones slide 7-25 cm. Pocket holds are taken at any angle, rung_max_theta_deg
-    # limits the sole-held starts only
+    # 0.5 s, pocket-held hind feet stay within 2 cm of their rungs on 30-90 deg ladders (the legs fold and the
+    # robot hangs on its hind hooks; the front feet come off beyond 30 deg), sole-held ones slide 8-36 cm.
+    # Pocket holds are taken at any angle: rung_max_theta_deg limits the sole-held starts only
     rung_hold: str = "sole"
     pocket_clearance_m: float = 0.001
 

@@ -395,6 +395,54 @@ def test_rung_starts_put_the_feet_over_rungs_clear_of_the_ladder(open_ladder_env
         env.rung_starts(ids[:1])
 
 
+def test_pocket_holds_hang_the_hooks_on_their_rungs(open_ladder_env):
+    """rung_hold="pocket": each hook's pocket centre on its rung's axis (within 1 mm), nothing touching at spawn,
+    and held at the start's joint targets for 0.5 s the hind feet stay within 4 cm of where they started on
+    30-90 deg ladders (sole-held ones slide 8-36 cm there); rungs wider than the pocket keep sole holds."""
+    from legged_ladder.robots.hook import variant
+
+    env, ids = open_ladder_env, torch.arange(8)
+    s, lad = env.cfg.ladder_starts, env.terrain.ladder
+    saved = s.rung_hold
+    s.rung_hold = "pocket"
+    try:
+        assert env.pocket_holds(ids).all()  # 2.5 cm rungs in a 2.75 cm pocket
+        qpos, qvel = env.rung_starts(ids, torch.full((8,), 0.5))
+        env.sim.reset(ids, qpos, qvel)
+        env._update_state()
+        r = env.robot
+        assert not (r.leg_contact.any() or r.base_contact.any() or r.foot_contact.any())
+        pocket = torch.tensor(variant(env.cfg.asset.foot).pocket_centre_m, dtype=torch.float32)
+        centre = env.sim.xpos[:, env.foot_ids] + env.sim.xmat[:, env.foot_ids] @ pocket  # [8, 4, 3]
+        axes = lad.params.rung_centers(lad.max_rungs)[:, None]  # [8, 1, R, 3]
+        off = (centre[:, :, None, [0, 2]] - axes[..., [0, 2]]).norm(dim=-1).min(-1).values
+        assert (off < 1e-3).all(), off
+        start = env.sim.xpos[:, env.foot_ids].clone()
+        for _ in range(25):
+            env.sim.q_target[:] = qpos[:, 7:]
+            env.sim.step()
+        moved = (env.sim.xpos[:, env.foot_ids] - start).norm(dim=-1)  # [8, 4]: LF RF LH RH
+        assert (moved[:, 2:] < 0.04).all(), moved
+        wide = lad.params.rung_major_m.clone()
+        lad.params.rung_major_m[:4] = 0.03  # wider than the pocket: sole holds
+        assert env.pocket_holds(ids).tolist() == [False] * 4 + [True] * 4
+        lad.params.rung_major_m[:] = wide
+    finally:
+        s.rung_hold = saved
+
+
+def test_rung_hold_names_its_choices_and_needs_a_hook():
+    from legged_ladder.envs.ladder_config import LadderStartSection
+    from legged_ladder.utils.registry import get_cfgs, make_env
+
+    with pytest.raises(ValueError, match=r"rung_hold='claw': choose one of \('sole', 'pocket'\)"):
+        LadderStartSection(rung_hold="claw")
+    cfg, _ = get_cfgs("ladder_teacher_ball")
+    cfg.ladder_starts.rung_hold = "pocket"
+    with pytest.raises(ValueError, match="needs a hook foot .* asset.foot='ball' has no pocket"):
+        make_env("ladder_teacher_ball", cfg, num_envs=2, device="cpu")
+
+
 def test_rung_starts_are_drawn_on_open_ladder_worlds_and_logged_apart(staircase_env):
     """With ladder_starts.open_prob = 1 (and no staircase starts) every fresh reset of an open ladder world up
     to rung_max_theta_deg starts on its rungs, above the ground, as a ladder start: logged apart, kept out
