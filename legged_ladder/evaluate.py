@@ -54,6 +54,12 @@ def parse_args(argv=None) -> argparse.Namespace:
         "curriculum levels; OPEN in [0, 1) cuts each back from the next rung by that share of the run "
         "(riser_fade=narrow)",
     )
+    p.add_argument(
+        "--rung_starts",
+        choices=["sole", "pocket"],
+        help="diagnostics, not the paper's start: every agent starts mid-climb on its ladder's rungs "
+        "(LadderEnv.rung_starts) with this hold (ladder_starts.rung_hold), to measure rung-to-rung climbing",
+    )
     p.add_argument("--out", help="output folder (default: eval_<protocol|noise_free> next to the checkpoint)")
     p.add_argument(
         "--compare",
@@ -93,6 +99,7 @@ def protocol_from_args(a: argparse.Namespace) -> evaluation.Protocol:
         seed=0 if a.seed is None else a.seed,
         risers=a.risers is not None,
         riser_open=a.risers or 0.0,
+        rung_starts=a.rung_starts,
     )
 
 
@@ -116,7 +123,7 @@ def write_results(results: dict, summary: dict, p: evaluation.Protocol, out: Pat
             row += ["" if results[c][i].isnan() else f"{float(results[c][i]):.4g}" for c in cols[-2:]]
             w.writerow(row)
     (out / "summary.json").write_text(json.dumps({**meta, **summary}, indent=2))
-    mode = "noise-free" if p.noise_free else "protocol"
+    mode = p.mode.replace("_", " ")
     evaluation.heatmap(
         summary,
         p,
@@ -154,7 +161,7 @@ def evaluate_one(task: str, path: Path, protocol: evaluation.Protocol, args, out
     """Builds the task's env for the protocol, rolls the checkpoint's policy out (filming agent 0 into
     ``video``), writes the results."""
     env, policy = protocol_env(task, path, protocol, args)
-    mode = "noise_free" if protocol.noise_free else "protocol"
+    mode = protocol.mode
     print(
         f"evaluating {path} ({task}) on {protocol.num_cells} cells x {protocol.agents_per_cell} agents "
         f"({protocol.ladders_per_cell} ladders per cell, {mode}) on {env.device}"
@@ -196,7 +203,7 @@ def main(argv=None) -> dict:
         cli.task_cfgs(args)  # lists the tasks (and exits without --task)
         return {}
     protocol = protocol_from_args(args)
-    mode = "noise_free" if protocol.noise_free else "protocol"
+    mode = protocol.mode
     if args.compare:
         (task_a, a), (task_b, b) = (checkpoint_task(spec, args.task) for spec in args.compare)
         out = Path(args.out) if args.out else a.parent / f"compare_{mode}"

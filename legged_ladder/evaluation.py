@@ -59,6 +59,9 @@ class Protocol:
     seed: int = 0
     risers: bool = False  # not the paper's: boards under the treads, as on the curriculum's first levels
     riser_open: float = 0.0  # with risers: share of each tread-to-tread run left open (riser_fade=narrow)
+    # not the paper's: every agent starts mid-climb (LadderEnv.rung_starts) with this rung hold ("sole" or
+    # "pocket", ladder_starts.rung_hold) instead of before the ladder; None: the paper's start
+    rung_starts: str | None = None
 
     def __post_init__(self):
         errors = []
@@ -80,6 +83,15 @@ class Protocol:
             errors.append(f"num_envs={self.num_envs} must be at least the number of cells ({self.num_cells})")
         if self.time_limit_s <= 0 or self.push_interval_s <= 0 or self.push_std_m_s < 0:
             errors.append("time_limit_s and push_interval_s must be positive, push_std_m_s >= 0")
+        if self.rung_starts is not None:
+            from legged_ladder.envs.ladder_config import RUNG_HOLDS
+
+            if self.rung_starts not in RUNG_HOLDS:
+                errors.append(f"rung_starts={self.rung_starts!r} must be one of {RUNG_HOLDS} (or None)")
+            if self.risers:
+                errors.append("rung_starts start on open ladders: not with risers")
+            if num_rungs(torch.tensor(self.lengths_m[0]), torch.tensor(self.spacings_m[1])).item() < 2:
+                errors.append(f"rung_starts need 2 rungs or more: ladders of {self.lengths_m[0]} m hold fewer")
         if not 0.0 <= self.riser_open < 1.0 or (self.riser_open and not self.risers):
             errors.append(f"riser_open={self.riser_open} must be in [0, 1), and nonzero only with risers")
         if errors:
@@ -89,6 +101,12 @@ class Protocol:
     def cells(self) -> list[tuple[float, float]]:
         """(theta_deg, radius_cm) of every cell, theta major."""
         return list(itertools.product(self.thetas_deg, self.radii_cm))
+
+    @property
+    def mode(self) -> str:
+        """The protocol's name in output folders and titles: noise_free or protocol, and its start."""
+        base = "noise_free" if self.noise_free else "protocol"
+        return base if self.rung_starts is None else f"{base}_rung_starts_{self.rung_starts}"
 
     @property
     def num_cells(self) -> int:
@@ -138,9 +156,9 @@ def sample_protocol_ladders(p: Protocol, device) -> tuple[LadderBatch, torch.Ten
 
 def prepare_env_cfg(env_cfg, p: Protocol) -> None:
     """The task's env config for the protocol: ladder worlds only, no curriculum, no starts from earlier
-    states or on the ladder, episodes longer than the time limit, the protocol's pushes instead of the
-    task's and no constant random forces, the task's observation noise model (none for the teacher)
-    unless noise-free."""
+    states or on the ladder (unless ``rung_starts``), episodes longer than the time limit, the protocol's
+    pushes instead of the task's and no constant random forces, the task's observation noise model (none for
+    the teacher) unless noise-free."""
     env_cfg.env.num_envs = p.agents_per_cell * p.num_cells
     env_cfg.env.seed = p.seed
     env_cfg.env.episode_length_s = p.time_limit_s + 1.0
@@ -150,7 +168,10 @@ def prepare_env_cfg(env_cfg, p: Protocol) -> None:
     if hasattr(env_cfg.domain_rand, "resume_previous_state_prob"):
         env_cfg.domain_rand.resume_previous_state_prob = 0.0
     if hasattr(env_cfg, "ladder_starts"):
-        env_cfg.ladder_starts.prob = 0.0
+        s = env_cfg.ladder_starts
+        s.prob, s.open_prob = 0.0, 0.0
+        if p.rung_starts is not None:  # every agent on the rungs, whatever the angle
+            s.open_prob, s.rung_hold, s.rung_max_theta_deg = 1.0, p.rung_starts, 90.0
     env_cfg.noise.add_noise = env_cfg.noise.add_noise and not p.noise_free  # the teacher's is off
     if p.noise_free and hasattr(env_cfg, "student_noise"):  # the student's own observation noise
         env_cfg.student_noise.noise_level = 0.0

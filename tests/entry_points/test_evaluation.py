@@ -69,6 +69,27 @@ def test_invalid_protocols_are_named():
         Protocol(num_envs=3)
 
 
+def test_rung_starts_protocol_puts_every_agent_on_its_rungs():
+    """--rung_starts: every agent starts mid-climb on its protocol ladder (70 and 90 deg, pocket holds), the
+    output folders say so; bad choices are named."""
+    from legged_ladder.utils.registry import get_cfgs, make_env
+
+    p = Protocol(thetas_deg=(70.0, 90.0), radii_cm=(2.5,), ladders_per_cell=2, num_envs=4, rung_starts="pocket")
+    assert p.mode == "protocol_rung_starts_pocket"
+    cfg, _ = get_cfgs("ladder_teacher")
+    evaluation.prepare_env_cfg(cfg, p)
+    env = make_env("ladder_teacher", cfg, device="cpu")
+    ladders, _, _ = evaluation.sample_protocol_ladders(p, "cpu")
+    env.terrain.fix_ladders(ladders)
+    env.reset_worlds(torch.arange(4))
+    assert env.started_on_rungs.all() and env.pocket_holds(torch.arange(4)).all()
+    assert (env.robot.base_pos[:, 2] > env.terrain.ladder.params.first_rung_top_z() + 0.3).all()
+    with pytest.raises(ValueError, match="rung_starts='hook' must be one of"):
+        Protocol(rung_starts="hook")
+    with pytest.raises(ValueError, match="rung_starts need 2 rungs or more: ladders of 0.5 m"):
+        Protocol(rung_starts="sole", lengths_m=(0.5, 0.9))
+
+
 @pytest.fixture(scope="module")
 def eval_env():
     """A ladder_teacher env prepared for a 2-cell protocol with 2 agents per cell."""
