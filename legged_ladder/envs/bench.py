@@ -33,7 +33,7 @@ from legged_ladder.sim import bench as sim_bench
 from legged_ladder.utils.cli import split_overrides as cli_split
 from legged_ladder.utils.config import apply_overrides
 from legged_ladder.utils.registry import get_cfgs, make_env
-from legged_ladder.utils.warp_init import quiet_warp_logs
+from legged_ladder.utils.warp_init import entry_point_warp_settings
 
 
 def _sync(device: torch.device) -> None:
@@ -327,7 +327,7 @@ def contact_census(
 
 
 def main(argv=None) -> dict:
-    quiet_warp_logs()
+    entry_point_warp_settings()
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--task", default="anymal_d_rough")
     p.add_argument("--num_envs", type=int, default=64)

@@ -37,7 +37,7 @@ import warp as wp
 import legged_ladder.sim  # noqa: F401  (quiet warp logging)
 from legged_ladder.robots.anymal_d import BALL_FOOT_RADIUS_M, TERRAIN_CONAFFINITY, TERRAIN_CONTYPE
 from legged_ladder.robots.hook import HOOK_VARIANTS, add_hook_foot, cached_hook_mesh
-from legged_ladder.utils.warp_init import quiet_warp_logs
+from legged_ladder.utils.warp_init import entry_point_warp_settings
 
 SEAT_FORCE_N = 20.0
 FAIL_DISPLACEMENT_M = 0.02
@@ -259,7 +259,7 @@ def plot(results: list[ScreenResult], out: str, required_n: float | None = None)
 
 
 def main(argv=None) -> list[ScreenResult]:
-    quiet_warp_logs()
+    entry_point_warp_settings()
     p = argparse.ArgumentParser(description="Screen foot designs on rungs (pull-out and shear holding force)")
     p.add_argument("--feet", nargs="*", default=["ball", *HOOK_VARIANTS])
     p.add_argument("--out", default="hook_screen.png")

@@ -23,7 +23,7 @@ import torch
 from legged_ladder.robots import build_model, default_joint_pos
 from legged_ladder.robots.anymal_d import SPAWN_CLEARANCE_M, standing_base_height_m
 from legged_ladder.sim.simulator import SimConfig, Simulator
-from legged_ladder.utils.warp_init import quiet_warp_logs
+from legged_ladder.utils.warp_init import entry_point_warp_settings
 
 
 def standing_qpos(mjm) -> torch.Tensor:
@@ -141,7 +141,7 @@ def contact_demand(num_envs: int, device: str | None, steps: int, nconmax: int, 
 
 
 def main(argv=None) -> None:
-    quiet_warp_logs()
+    entry_point_warp_settings()
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--num_envs", type=int, default=64)
     p.add_argument("--device", default=None, help="cpu, cuda, cuda:N (default: CUDA when present)")

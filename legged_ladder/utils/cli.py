@@ -8,7 +8,7 @@ import re
 from datetime import datetime
 from pathlib import Path
 
-from legged_ladder.utils.warp_init import quiet_warp_logs
+from legged_ladder.utils.warp_init import entry_point_warp_settings
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 
@@ -137,7 +137,7 @@ def teacher_path(given: str, task: str) -> Path:
 def announce_build(task: str, num_envs, device) -> None:
     """One line before the (silent, possibly minutes long) env build and first kernel compile; warp's own logs
     are quieted to warnings for the entry points that call this."""
-    quiet_warp_logs()
+    entry_point_warp_settings()
     print(
         f"building {task} with {num_envs or 'its default number of'} worlds on {device or 'the default device'} "
         f"(a first run compiles warp kernels into ~/.cache/warp: minutes on a CPU, once)",

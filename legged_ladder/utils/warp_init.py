@@ -1,6 +1,6 @@
 """Initializes warp without its "Could not find or load the NVIDIA CUDA driver" line on machines that have
 no NVIDIA driver (where the CPU device is expected); anything else warp prints is kept. The library changes
-none of warp's global settings: only the command-line entry points quiet warp's logs (``quiet_warp_logs``)."""
+none of warp's global settings: only the command-line entry points set theirs (``entry_point_warp_settings``)."""
 
 from __future__ import annotations
 
@@ -12,14 +12,19 @@ NO_DRIVER_LINE = "Could not find or load the NVIDIA CUDA driver"
 _initialized = False
 
 
-def quiet_warp_logs() -> None:
-    """Warnings only: warp logs its banner and a line per compiled kernel module otherwise. For entry points
-    (train, play, evaluate, benches), called before the first warp call."""
+def entry_point_warp_settings() -> None:
+    """For entry points (train, play, evaluate, benches), called before the first warp call. Warnings only:
+    warp logs its banner and a line per compiled kernel module otherwise. CUDA modules compile to cubins
+    (native code for the GPU's architecture) unless warp.config.cuda_output says otherwise: warp would pick PTX
+    when the driver is newer than its compiler, which the driver compiles again on every fresh machine, and
+    a cache built without a GPU (``legged_ladder.utils.cuda_kernel_cache``) holds cubins."""
     import logging
 
     import warp as wp
 
     wp.config.log_level = logging.WARNING
+    if wp.config.cuda_output is None:
+        wp.config.cuda_output = "cubin"
 
 
 def init_warp() -> None:
