@@ -169,7 +169,7 @@ def prepare_env_cfg(env_cfg, p: Protocol) -> None:
         env_cfg.domain_rand.resume_previous_state_prob = 0.0
     if hasattr(env_cfg, "ladder_starts"):
         s = env_cfg.ladder_starts
-        s.prob, s.open_prob = 0.0, 0.0
+        s.prob, s.open_prob, s.rung_progress = 0.0, 0.0, None  # the protocol's ladders, not training's
         if p.rung_starts is not None:  # every agent on the rungs, whatever the angle
             s.open_prob, s.rung_hold, s.rung_max_theta_deg = 1.0, p.rung_starts, 90.0
     env_cfg.noise.add_noise = env_cfg.noise.add_noise and not p.noise_free  # the teacher's is off

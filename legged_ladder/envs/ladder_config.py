@@ -86,10 +86,24 @@ class LadderStartSection:
     # Pocket holds are taken at any angle: rung_max_theta_deg limits the sole-held starts only
     rung_hold: str = "sole"
     pocket_clearance_m: float = 0.001
+    # the ladders of rung starts: None, the world's own (its curriculum level's); a progress in [0, 1], a ladder
+    # of that progress whatever the world's level (the curriculum's hardest at 1: 47.5-90 deg, 1.7-3 m, 2.5 cm
+    # cylinders, which fit the hook's pocket), so that the rung-to-rung climb of steep ladders is practised
+    # before the levels get there (at iteration 3585 the mean ladder level is 4.5 of 9: up to ~45 deg and
+    # 4.3 cm rungs, no pocket holds). The open_prob share of the fresh resets of every ladder world is then
+    # drawn first; of the others, prob start on staircases. Episodes on such a ladder that cannot take a rung
+    # start (a sole hold beyond rung_max_theta_deg) start before it, unscored as well
+    rung_progress: float | None = None
 
     def __post_init__(self):
         if self.rung_hold not in RUNG_HOLDS:
             raise ValueError(f"ladder_starts.rung_hold={self.rung_hold!r}: choose one of {RUNG_HOLDS}")
+        if self.rung_progress is not None:
+            if isinstance(self.rung_progress, bool) or not isinstance(self.rung_progress, (int, float)):
+                raise ValueError(f"ladder_starts.rung_progress={self.rung_progress!r}: must be None or a number")
+            if not 0.0 <= self.rung_progress <= 1.0:
+                raise ValueError(f"ladder_starts.rung_progress={self.rung_progress}: must be None or in [0, 1]")
+            self.rung_progress = float(self.rung_progress)
 
 
 RUNG_HOLDS = ("sole", "pocket")

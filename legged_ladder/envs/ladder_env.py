@@ -113,6 +113,7 @@ class LadderEnv(LeggedEnv):
         self.terrain_flat = torch.zeros(n, dtype=torch.bool, device=dev)  # set with each height scan
         self.started_on_ladder = torch.zeros(n, dtype=torch.bool, device=dev)  # this episode: a ladder start
         self.started_on_rungs = torch.zeros(n, dtype=torch.bool, device=dev)  # of them, a rung start
+        self.start_draw = torch.ones(n, device=dev)  # with rung_progress: the draw that picks a rung start
         self.violation_steps = torch.zeros(n, len(COST_NAMES), device=dev)  # this episode's steps with cost > 0
 
     # --------------------------------------------------------------------------------- state
@@ -199,6 +200,18 @@ class LadderEnv(LeggedEnv):
         self.foot_air_time[env_ids] = 0.0
         self.imu.clear(env_ids)
 
+    def _terrain_progress(self, env_ids: torch.Tensor) -> torch.Tensor:
+        """The ladder worlds drawn for a rung start get a ladder of ladder_starts.rung_progress (when set)
+        instead of their level's: their episodes are not scored, so their levels stay where they were."""
+        progress = super()._terrain_progress(env_ids)
+        s = self.cfg.ladder_starts
+        if s.rung_progress is not None and s.open_prob > 0 and self.terrain.has_ladders:
+            draw = torch.rand(len(env_ids), device=self.device, generator=self.gen)
+            self.start_draw[env_ids] = draw
+            chosen = self.terrain.is_ladder[env_ids] & (draw < s.open_prob)
+            progress = torch.where(chosen, torch.full_like(progress, s.rung_progress), progress)
+        return progress
+
     def _spawn_states(self, env_ids: torch.Tensor, yaw: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         qpos, qvel = super()._spawn_states(env_ids, yaw)
         pick = rungs = torch.zeros(len(env_ids), dtype=torch.bool, device=self.device)
@@ -208,18 +221,26 @@ class LadderEnv(LeggedEnv):
             on_ladder = self.terrain.is_ladder[env_ids] & lad.present[env_ids]
             p = lad.params
             risers = p.risers[env_ids]
-            draw = torch.rand(len(env_ids), device=self.device, generator=self.gen)
-            stairs = on_ladder & risers & (draw < s.prob)
+            unplaced = torch.zeros_like(pick)
+            if s.rung_progress is None:
+                draw = torch.rand(len(env_ids), device=self.device, generator=self.gen)
+                stairs = on_ladder & risers & (draw < s.prob)
+            else:  # drawn with the terrain (_terrain_progress): below open_prob a rung start, the rest rescaled
+                draw = self.start_draw[env_ids]
+                stair_draw = (draw - s.open_prob) / max(1.0 - s.open_prob, 1e-9)
+                stairs = on_ladder & risers & (draw >= s.open_prob) & (stair_draw < s.prob)
             steep_ok = (p.theta_deg[env_ids] <= s.rung_max_theta_deg) | self.pocket_holds(env_ids)
             fits = (p.num_rungs[env_ids] >= 2) & steep_ok
             rungs = on_ladder & ~risers & fits & (draw < s.open_prob)
+            if s.rung_progress is not None:  # a ladder of rung_progress that takes no rung start: not scored
+                unplaced = on_ladder & (draw < s.open_prob) & ~rungs
             for prob, chosen, starts in (
                 (s.prob, stairs, self.staircase_starts),
                 (s.open_prob, rungs, self.rung_starts),
             ):
                 if prob > 0 and chosen.any():  # (a host sync each: only for a kind of start in use)
                     qpos[chosen], qvel[chosen] = starts(env_ids[chosen])
-            pick = stairs | rungs
+            pick = stairs | rungs | unplaced
         self.started_on_ladder[env_ids], self.started_on_rungs[env_ids] = pick, rungs
         return qpos, qvel
 

@@ -310,10 +310,14 @@ class LeggedEnv(VecEnv):
         # from the terrain's random stream, as the terrain samples: a world's terrain and goal share one seed
         c = self.cfg.commands
         goals = sample_goals(len(env_ids), c.goal_distance_m, self.goal_base_height_m, self.terrain.uniform)
-        self.terrain.reset(env_ids, goals)  # the terrain type of each world may move its goal
+        self.terrain.reset(env_ids, goals, self._terrain_progress(env_ids))  # a world's type may move its goal
         self.goal_pos_w[env_ids], self.goal_yaw[env_ids] = goals.pos_w, goals.yaw
         qpos, qvel = self._spawn_states(env_ids, goals.spawn_yaw)
         self._start_episodes(env_ids, qpos, qvel)
+
+    def _terrain_progress(self, env_ids: torch.Tensor) -> torch.Tensor:
+        """The difficulty in [0, 1] of the terrain that new episodes of ``env_ids`` get: their curriculum levels."""
+        return self.terrain.curriculum.progress(env_ids)
 
     def reset_worlds(self, env_ids: torch.Tensor) -> None:
         """Resets ``env_ids`` outside ``step`` (new episodes, terrain and goals) and brings their state,

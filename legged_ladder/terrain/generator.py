@@ -131,10 +131,12 @@ class TerrainGenerator:
         kind = self.curriculum.type[env_ids]
         return [(terrain, kind == t) for t, terrain in enumerate(self.types.values()) if terrain is not None]
 
-    def reset(self, env_ids: torch.Tensor, goals: EpisodeGoals) -> None:
-        """New terrain for ``env_ids`` at their curriculum levels, each world by its type: the other types
-        park their geoms there, its own samples the world's terrain and may move its ``goals`` (in place)."""
-        progress = self.curriculum.progress(env_ids)
+    def reset(self, env_ids: torch.Tensor, goals: EpisodeGoals, progress: torch.Tensor | None = None) -> None:
+        """New terrain for ``env_ids`` at ``progress`` in [0, 1] (default: their curriculum levels), each world by
+        its type: the other types park their geoms there, its own samples the world's terrain and may move its
+        ``goals`` (in place)."""
+        if progress is None:
+            progress = self.curriculum.progress(env_ids)
         for terrain, mine in self._by_type(env_ids):
             if (~mine).any():
                 terrain.park(env_ids[~mine])

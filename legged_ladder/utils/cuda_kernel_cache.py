@@ -52,6 +52,9 @@ def compile_for_cuda(arch: int = 90, cache_dir: str | os.PathLike | None = None)
     import warp as wp
     from warp._src import context as ctx
 
+    from legged_ladder.utils.warp_init import init_warp
+
+    init_warp()  # warp's kernel cache folder is known after wp.init()
     log = CudaCompileLog(arch=arch)
     root = Path(cache_dir if cache_dir is not None else wp.config.kernel_cache_dir)
     state = {"block_dim": None, "tiled": False}
@@ -128,6 +131,9 @@ def main(argv=None) -> CudaCompileLog:
     p.add_argument("overrides", nargs="*", help="train.py config overrides (key=value) of the GPU run")
     args = p.parse_args(argv)
     from legged_ladder import train
+    from legged_ladder.utils.warp_init import entry_point_warp_settings
+
+    entry_point_warp_settings()
 
     log_root = os.environ.get("LEGGED_LADDER_LOG_ROOT")
     with tempfile.TemporaryDirectory() as runs, compile_for_cuda(args.arch) as log:

@@ -476,6 +476,41 @@ def test_rung_starts_are_drawn_on_open_ladder_worlds_and_logged_apart(staircase_
     assert not env.started_on_ladder.any() and not env.started_on_rungs.any()
 
 
+def test_rung_progress_puts_rung_starts_on_the_hardest_ladders_whatever_the_level(staircase_env):
+    """ladder_starts.rung_progress = 1: the worlds drawn for a rung start (all, with open_prob = 1) get the
+    curriculum's hardest ladders (47.5-90 deg, 1.7-3 m, 2.5 cm cylinders, no risers) at level 3, start on their
+    rungs with pocket holds, and their episodes move no level; without it the ladders are the level's again."""
+    env = staircase_env
+    cur, s, lad = env.terrain.curriculum, env.cfg.ladder_starts, env.terrain.ladder
+    saved, saved_levels = (s.prob, s.open_prob, s.rung_hold, s.rung_progress), cur.level.clone()
+    s.prob, s.open_prob, s.rung_hold, s.rung_progress = 0.0, 1.0, "pocket", 1.0
+    cur.level[:] = 3  # ladders up to 33 deg at this level
+    ids = torch.arange(8)
+    try:
+        env.reset_idx(ids)
+        p = lad.params
+        assert (p.theta_deg >= 47.5 - 1e-3).all() and (p.theta_deg > 60).any(), p.theta_deg
+        assert (p.length_m >= 1.7 - 1e-3).all() and not p.risers.any()
+        assert torch.allclose(p.rung_major_m, torch.full((8,), 0.025))
+        assert env.started_on_rungs.all() and env.started_on_ladder.all()
+        assert (env.sim.qpos[:, 2] > 0.5).all()  # up on the rungs
+        env.episode_steps[:] = env.episode_length_buf[:] = 100
+        env.goal_reached_ever[:] = False
+        env.extras = {"log": {}}
+        env._end_episodes(ids)  # nothing climbed: scored episodes of level 3 would be demoted
+        assert (cur.level == 3).all()
+        s.rung_progress = None
+        env.reset_idx(ids)
+        assert (lad.params.theta_deg <= 5 + 85 * 3 / (cur.num_levels - 1) + 1e-3).all()
+    finally:
+        s.prob, s.open_prob, s.rung_hold, s.rung_progress = saved
+        cur.level[:] = saved_levels
+        env.reset_idx(ids)
+    assert not env.started_on_ladder.any()
+    with pytest.raises(ValueError, match=r"rung_progress=1.5: must be None or in \[0, 1\]"):
+        type(s)(rung_progress=1.5)
+
+
 def test_risers_only_where_a_board_fits_under_every_rung():
     r = LadderRanges(risers_until_progress=1.0, riser_rungs=3, length_draw_span=1.0)  # short ladders too
     b = _sample(0.9, ranges=r)
