@@ -72,8 +72,15 @@ def split_overrides(overrides: list[str]) -> tuple[list[str], list[str]]:
 
 
 def new_run_dir(experiment: str, run_name: str | None) -> Path:
+    """A run folder that does not exist yet: the start time (and run_name), with _2, _3, ... for runs started
+    in the same second, which would otherwise write into one folder (the newest still sorts last)."""
     stamp = datetime.now().strftime("%Y-%m-%d_%H-%M-%S")
-    return log_root() / experiment / (f"{stamp}_{run_name}" if run_name else stamp)
+    base = log_root() / experiment / (f"{stamp}_{run_name}" if run_name else stamp)
+    path, n = base, 1
+    while path.exists():
+        n += 1
+        path = base.with_name(f"{base.name}_{n}")
+    return path
 
 
 def checkpoint_iterations(run: Path) -> list[int]:

@@ -61,6 +61,28 @@ def test_play_loads_the_latest_checkpoint_and_exports(train_rough):
     assert policy(torch.zeros(1, 52)).shape == (1, 12)
 
 
+def test_runs_started_in_the_same_second_get_their_own_folders(monkeypatch, log_root):
+    """Two runs of one experiment started within a second (a sweep, a resume right after a run) wrote into one
+    folder; each now gets its own, the later sorting last."""
+    from datetime import datetime
+
+    from legged_ladder.utils import cli
+
+    class FrozenClock:
+        @staticmethod
+        def now():
+            return datetime(2026, 12, 18, 9, 7, 46)
+
+    monkeypatch.setattr(cli, "datetime", FrozenClock)
+    made = []
+    for _ in range(3):
+        made.append(cli.new_run_dir("exp", None))
+        made[-1].mkdir(parents=True)
+    assert [p.name for p in made] == ["2026-12-18_09-07-46", "2026-12-18_09-07-46_2", "2026-12-18_09-07-46_3"]
+    assert sorted(made) == made
+    assert cli.new_run_dir("exp", "hook").name == "2026-12-18_09-07-46_hook"
+
+
 def test_missing_checkpoint_is_a_clear_error(log_root):
     with pytest.raises(FileNotFoundError, match="no run with checkpoints"):
         play.main(["--task=anymal_d_rough", "--device", "cpu"])
