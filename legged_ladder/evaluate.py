@@ -26,6 +26,7 @@ if __package__ in (None, ""):  # run as a file path: make the repository importa
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from legged_ladder import evaluation
+from legged_ladder.envs.ladder_config import RUNG_HOLDS
 from legged_ladder.utils import cli
 from legged_ladder.utils.registry import make_env, make_runner
 from rsl_rl_ext.runners import read_checkpoint
@@ -56,7 +57,7 @@ def parse_args(argv=None) -> argparse.Namespace:
     )
     p.add_argument(
         "--rung_starts",
-        choices=["sole", "pocket"],
+        choices=RUNG_HOLDS,
         help="diagnostics, not the paper's start: every agent starts mid-climb on its ladder's rungs "
         "(LadderEnv.rung_starts) with this hold (ladder_starts.rung_hold), to measure rung-to-rung climbing",
     )

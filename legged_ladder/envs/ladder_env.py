@@ -221,19 +221,19 @@ class LadderEnv(LeggedEnv):
             on_ladder = self.terrain.is_ladder[env_ids] & lad.present[env_ids]
             p = lad.params
             risers = p.risers[env_ids]
-            unplaced = torch.zeros_like(pick)
-            if s.rung_progress is None:
-                draw = torch.rand(len(env_ids), device=self.device, generator=self.gen)
-                stairs = on_ladder & risers & (draw < s.prob)
-            else:  # drawn with the terrain (_terrain_progress): below open_prob a rung start, the rest rescaled
+            off_level = s.rung_progress is not None
+            if off_level:  # drawn with the terrain (_terrain_progress): below open_prob a rung start, the rest rescaled
                 draw = self.start_draw[env_ids]
                 stair_draw = (draw - s.open_prob) / max(1.0 - s.open_prob, 1e-9)
                 stairs = on_ladder & risers & (draw >= s.open_prob) & (stair_draw < s.prob)
+            else:
+                draw = torch.rand(len(env_ids), device=self.device, generator=self.gen)
+                stairs = on_ladder & risers & (draw < s.prob)
             steep_ok = (p.theta_deg[env_ids] <= s.rung_max_theta_deg) | self.pocket_holds(env_ids)
             fits = (p.num_rungs[env_ids] >= 2) & steep_ok
             rungs = on_ladder & ~risers & fits & (draw < s.open_prob)
-            if s.rung_progress is not None:  # a ladder of rung_progress that takes no rung start: not scored
-                unplaced = on_ladder & (draw < s.open_prob) & ~rungs
+            # a ladder of rung_progress that takes no rung start: its episode starts before it, unscored too
+            unplaced = on_ladder & (draw < s.open_prob) & ~rungs & off_level
             for prob, chosen, starts in (
                 (s.prob, stairs, self.staircase_starts),
                 (s.open_prob, rungs, self.rung_starts),

@@ -142,8 +142,8 @@ def teacher_path(given: str, task: str) -> Path:
 
 
 def announce_build(task: str, num_envs, device) -> None:
-    """One line before the (silent, possibly minutes long) env build and first kernel compile; warp's own logs
-    are quieted to warnings for the entry points that call this."""
+    """One line before the (silent, possibly minutes long) env build and first kernel compile; the entry points
+    that call this take their warp settings here (``entry_point_warp_settings``: quiet logs, cubins)."""
     entry_point_warp_settings()
     print(
         f"building {task} with {num_envs or 'its default number of'} worlds on {device or 'the default device'} "

@@ -27,6 +27,7 @@ import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from unittest import mock
 
 if __package__ in (None, ""):  # run as a file path: make the repository importable
     sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
@@ -135,17 +136,10 @@ def main(argv=None) -> CudaCompileLog:
 
     entry_point_warp_settings()
 
-    log_root = os.environ.get("LEGGED_LADDER_LOG_ROOT")
     with tempfile.TemporaryDirectory() as runs, compile_for_cuda(args.arch) as log:
-        os.environ["LEGGED_LADDER_LOG_ROOT"] = runs
-        try:
+        with mock.patch.dict(os.environ, {"LEGGED_LADDER_LOG_ROOT": runs}):  # the run's logs go with the folder
             train_args = ["--task", args.task, "--device", "cpu", "--num_envs", str(args.num_envs)]
             train.main(train_args + ["--max_iterations", "1", *args.overrides])
-        finally:
-            if log_root is None:
-                os.environ.pop("LEGGED_LADDER_LOG_ROOT")
-            else:
-                os.environ["LEGGED_LADDER_LOG_ROOT"] = log_root
     files = write_archive(log, args.out)
     size_mb = Path(args.out).stat().st_size / 1e6
     print(
