@@ -162,16 +162,22 @@ class LadderEnv(LeggedEnv):
         log = self.extras["log"]
         for name, r in zip(COST_NAMES, share.mean(0)):
             log[f"Metrics/violation_{name}"] = r
-        on_ladder = self.terrain.is_ladder[env_ids] if self.terrain.has_ladders else None
-        if on_ladder is not None and on_ladder.any():  # do the soft joint ranges bind the climbing stances?
-            for name, r in zip(COST_NAMES, share[on_ladder].mean(0)):
+        if not self.terrain.has_ladders:
+            return
+        # the ladder worlds, the ladder starts and the rung starts among the ended: masked sums, their counts
+        # read once (one host wait instead of two per group)
+        groups = torch.stack(
+            [self.terrain.is_ladder[env_ids], self.started_on_ladder[env_ids], self.started_on_rungs[env_ids]]
+        ).float()  # [3, m]
+        on_ladder, started, rungs = groups.sum(-1).tolist()
+        reached = groups[1:] @ self.goal_reached_ever[env_ids].float()
+        if on_ladder:  # do the soft joint ranges bind the climbing stances?
+            for name, r in zip(COST_NAMES, groups[0] @ share / on_ladder):
                 log[f"Metrics/violation_{name}_ladder"] = r
-        started = self.started_on_ladder[env_ids]
-        if started.any():  # the reverse-curriculum starts, apart from the full climbs
-            log["Metrics/goal_reached_ladder_start"] = self.goal_reached_ever[env_ids][started].float().mean()
-        rungs = self.started_on_rungs[env_ids]
-        if self.cfg.ladder_starts.open_prob > 0 and rungs.any():  # the rung starts alone
-            log["Metrics/goal_reached_ladder_rung_start"] = self.goal_reached_ever[env_ids][rungs].float().mean()
+        if started:  # the reverse-curriculum starts, apart from the full climbs
+            log["Metrics/goal_reached_ladder_start"] = reached[0] / started
+        if self.cfg.ladder_starts.open_prob > 0 and rungs:  # the rung starts alone
+            log["Metrics/goal_reached_ladder_rung_start"] = reached[1] / rungs
 
     def _start_episodes(self, env_ids, qpos, qvel) -> None:
         super()._start_episodes(env_ids, qpos, qvel)

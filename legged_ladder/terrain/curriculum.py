@@ -38,6 +38,7 @@ class TerrainCurriculum:
             count = int(round(share * num_envs))
             self.type[start : start + count] = self.names.index(name)
             start += count
+        self.type_counts = torch.bincount(self.type, minlength=len(self.names)).tolist()  # worlds per type (fixed)
         top = min(max(initial_max_level, 0), num_levels - 1)
         self.level = torch.randint(0, top + 1, (num_envs,), device=device, generator=gen)
 
@@ -62,10 +63,11 @@ class TerrainCurriculum:
 
     def stats(self) -> dict[str, torch.Tensor]:
         out = {f"Terrain/{name}_share": self.of_type(name).float().mean() for name in self.names[1:]}
-        for t, name in enumerate(self.names):
-            mask = self.type == t
-            if mask.any():
-                out[f"Terrain/mean_level_{name}"] = self.level[mask].float().mean()
+        # each type's mean level from one scatter-add, no host wait (the types' sizes are known on the host)
+        sums = torch.zeros(len(self.names), device=self.level.device).index_add_(0, self.type, self.level.float())
+        for t, (name, count) in enumerate(zip(self.names, self.type_counts)):
+            if count:
+                out[f"Terrain/mean_level_{name}"] = sums[t] / count
         return out
 
     def state_dict(self) -> dict:

@@ -127,9 +127,17 @@ class TerrainGenerator:
         return torch.rand(*shape, device=self.sim.device, generator=self.gen)
 
     def _by_type(self, env_ids: torch.Tensor):
-        """(type, mask over env_ids) for each type with worlds in this env."""
+        """(type, rows, others) for each type with worlds in this env: ``rows`` the positions in ``env_ids`` of its
+        worlds (in env_ids' order), ``others`` those of the rest. The group sizes are read once, for all the
+        types; a boolean mask per type cost a host wait at every ``any()`` and every masked index (GPU idle)."""
         kind = self.curriculum.type[env_ids]
-        return [(terrain, kind == t) for t, terrain in enumerate(self.types.values()) if terrain is not None]
+        order = torch.argsort(kind, stable=True)  # stable: each type's worlds keep their order (and RNG draws)
+        groups = order.split(torch.bincount(kind, minlength=len(self.types)).tolist())  # the one host wait
+        return [
+            (terrain, rows, torch.cat(groups[:t] + groups[t + 1 :]))
+            for t, (terrain, rows) in enumerate(zip(self.types.values(), groups))
+            if terrain is not None
+        ]
 
     def reset(self, env_ids: torch.Tensor, goals: EpisodeGoals, progress: torch.Tensor | None = None) -> None:
         """New terrain for ``env_ids`` at ``progress`` in [0, 1] (default: their curriculum levels), each world by
@@ -137,11 +145,11 @@ class TerrainGenerator:
         ``goals`` (in place)."""
         if progress is None:
             progress = self.curriculum.progress(env_ids)
-        for terrain, mine in self._by_type(env_ids):
-            if (~mine).any():
-                terrain.park(env_ids[~mine])
-            if mine.any():
-                terrain.sample_worlds(env_ids[mine], progress[mine], goals, mine)
+        for terrain, rows, others in self._by_type(env_ids):
+            if len(others):
+                terrain.park(env_ids[others])
+            if len(rows):
+                terrain.sample_worlds(env_ids[rows], progress[rows], goals, rows)
         if any(t is not None and t.changes_sizes for t in self.types.values()):
             self.sim.set_const(int(mjw.SetConstGroup.FIXED))  # sizes changed: bounding boxes only
         self.sim.sync_static_geoms(env_ids, self.geom_ids)
@@ -165,21 +173,21 @@ class TerrainGenerator:
         """Curriculum update for finished episodes, by each world's type (``curriculum_outcome``); those
         with ``scored`` False keep their level."""
         promoted, failed = torch.zeros_like(reached), torch.zeros_like(reached)
-        for terrain, mine in self._by_type(env_ids):
-            if mine.any():
+        for terrain, rows, _ in self._by_type(env_ids):
+            if len(rows):
                 outcome = terrain.curriculum_outcome(
-                    env_ids[mine], reached[mine], final_dist[mine], start_dist[mine], height_gained[mine]
+                    env_ids[rows], reached[rows], final_dist[rows], start_dist[rows], height_gained[rows]
                 )
-                promoted[mine], failed[mine] = outcome
+                promoted[rows], failed[rows] = outcome
         self.curriculum.update(env_ids, promoted & scored, failed & scored)
 
     def episode_metrics(self, env_ids: torch.Tensor, reached: torch.Tensor, height_gained: torch.Tensor) -> dict:
         """For the finished episodes ``env_ids``: the goal and tip-over rates are the env's; here each type's
         own metrics (``episode_metrics``) over its worlds among them."""
         out = {}
-        for terrain, mine in self._by_type(env_ids):
-            if mine.any():
-                out.update(terrain.episode_metrics(env_ids[mine], reached[mine], height_gained[mine]))
+        for terrain, rows, _ in self._by_type(env_ids):
+            if len(rows):
+                out.update(terrain.episode_metrics(env_ids[rows], reached[rows], height_gained[rows]))
         return out
 
     # ---------------------------------------------------------------------------- observations

@@ -5,8 +5,9 @@ comes from reading a device value on the host: ``.item()``, ``bool(t)`` / ``if t
 ``.tolist()``, and from ops whose output size depends on the data: ``nonzero``, boolean-mask
 indexing ``x[mask]`` and ``x[mask] = v``, ``masked_select``, ``unique``, ``repeat_interleave`` with tensor
 repeats. On the CPU device these cost nothing, so they go unseen in CPU tests; this dispatch mode names them
-by call site, so that a test on CPU can bound the syncs of an env step that runs on a GPU. Not seen:
-copies to the host (``.cpu()``, ``.numpy()``), which are no ops on the CPU device.
+by call site, so that a test on CPU can bound the syncs of an env step that runs on a GPU (``.tolist()``,
+which dispatches no op, is counted by wrapping it while the mode is on). Not seen: copies to the host
+(``.cpu()``, ``.numpy()``), which are no ops on the CPU device.
 
     with HostSyncCounter() as syncs:
         env.step(actions)
@@ -55,9 +56,23 @@ class HostSyncCounter(TorchDispatchMode):
 
     def _record(self, op: str) -> None:
         self.by_op[op] += 1
-        frames = [f for f in traceback.extract_stack()[:-3] if not any(s in f.filename for s in _NOT_SITES)]
+        frames = [f for f in traceback.extract_stack() if not any(s in f.filename for s in _NOT_SITES)]
         f = frames[-1] if frames else None
         self.by_site[f"{f.filename}:{f.lineno}" if f else "?"] += 1
+
+    def __enter__(self):
+        tolist = self._tolist = torch.Tensor.tolist
+
+        def counted_tolist(tensor):
+            self._record("Tensor.tolist")
+            return tolist(tensor)
+
+        torch.Tensor.tolist = counted_tolist
+        return super().__enter__()
+
+    def __exit__(self, *exc):
+        torch.Tensor.tolist = self._tolist
+        return super().__exit__(*exc)
 
     def __torch_dispatch__(self, func, types, args=(), kwargs=None):
         kwargs = kwargs or {}

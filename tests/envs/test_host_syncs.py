@@ -4,6 +4,10 @@ import torch
 
 from legged_ladder.utils.host_syncs import HostSyncCounter
 
+# host waits of a step in which worlds of both types reset (staircase starts off): 17, against 64 before the
+# per-type splits read their group sizes once (measured on CPU with HostSyncCounter)
+MAX_SYNCS_STEP_WITH_RESETS = 17
+
 
 def test_the_counter_names_each_kind_of_host_wait_and_passes_masked_where():
     x, mask = torch.arange(6.0), torch.tensor([True, False] * 3)
@@ -14,13 +18,15 @@ def test_the_counter_names_each_kind_of_host_wait_and_passes_masked_where():
         x[mask]
         x[mask] = 0.0
         mask.nonzero()
-    assert syncs.total == 5
-    assert {"aten::index (bool mask)", "aten::nonzero"} <= set(syncs.by_op)
+        mask.sum().tolist()
+    assert syncs.total == 6
+    assert {"aten::index (bool mask)", "aten::nonzero", "Tensor.tolist"} <= set(syncs.by_op)
     assert all(site.endswith(".py:" + site.rsplit(":", 1)[1]) for site in syncs.by_site)
     with HostSyncCounter() as none:
         torch.where(mask, x, -x)
         x[torch.tensor([0, 2])] = 1.0  # index tensors, not masks
     assert none.total == 0
+    assert torch.Tensor.tolist(mask.sum()) == 3  # tolist is itself again outside the counter
 
 
 def test_a_step_without_resets_waits_for_the_device_once(teacher_env):
@@ -51,3 +57,18 @@ def test_fresh_and_resumed_worlds_of_one_step_share_one_sim_reset(teacher_env, m
     assert launches.count("_reset_graph") == 1
     assert torch.allclose(env.sim.qpos[0], q_snapshot, atol=1e-5)  # restarted from its snapshot
     assert env.episode_length_buf[[0, 1]].tolist() == [0, 0]
+
+
+def test_a_step_with_resets_of_both_world_types_waits_a_bounded_number_of_times(teacher_env):
+    """Resets split the worlds by terrain type and log per type: the group sizes are read once per split
+    (terrain reset, curriculum update, per-type metrics), not at every mask test and masked index."""
+    env = teacher_env
+    env.episode_length_buf[:] = 1
+    env.step(torch.zeros(env.num_envs, env.num_actions))
+    env.episode_length_buf[[0, 2]] = env.max_episode_length  # a ladder world and a rough one time out
+    with HostSyncCounter() as syncs:
+        _, _, dones, _ = env.step(torch.zeros(env.num_envs, env.num_actions))
+    assert dones[[0, 2]].all() and not dones[[1, 3]].any()
+    assert syncs.total <= MAX_SYNCS_STEP_WITH_RESETS, syncs.by_site
+    generator = [n for site, n in syncs.by_site.items() if "terrain/generator.py" in site]
+    assert sum(generator) <= 3, syncs.by_site  # one per split by type: reset, curriculum, metrics
