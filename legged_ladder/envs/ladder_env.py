@@ -240,12 +240,11 @@ class LadderEnv(LeggedEnv):
             rungs = on_ladder & ~risers & fits & (draw < s.open_prob)
             # a ladder of rung_progress that takes no rung start: its episode starts before it, unscored too
             unplaced = on_ladder & (draw < s.open_prob) & ~rungs & off_level
-            for prob, chosen, starts in (
-                (s.prob, stairs, self.staircase_starts),
-                (s.open_prob, rungs, self.rung_starts),
-            ):
-                if prob > 0 and chosen.any():  # (a host sync each: only for a kind of start in use)
-                    qpos[chosen], qvel[chosen] = starts(env_ids[chosen])
+            counts = torch.stack([stairs.sum(), rungs.sum()]).tolist()  # one host wait for both kinds of start
+            for count, chosen, starts in zip(counts, (stairs, rungs), (self.staircase_starts, self.rung_starts)):
+                if count:
+                    rows = torch.argsort((~chosen).byte(), stable=True)[:count]  # chosen's positions, in order
+                    qpos[rows], qvel[rows] = starts(env_ids[rows])
             pick = stairs | rungs | unplaced
         self.started_on_ladder[env_ids], self.started_on_rungs[env_ids] = pick, rungs
         return qpos, qvel

@@ -375,6 +375,9 @@ class LadderTerrain:
         ids = lambda role: torch.tensor([sim.geom_id(n) for n in names[role]], device=dev, dtype=torch.long)
         self.cyl_a, self.cyl_b, self.box = ids("rung_cyl_a"), ids("rung_cyl_b"), ids("rung_box")
         self.rails, self.platform = ids("rail"), ids("platform")
+        # the same as host ints for indexing single geoms (a 0-d tensor index is read on the host: a wait)
+        self._rail_cols = [sim.geom_id(n) for n in names["rail"]]
+        self._platform_col = sim.geom_id(names["platform"][0])
         self.risers = ids("riser") if names.get("riser") else torch.zeros(0, dtype=torch.long, device=dev)
         self.geom_ids = torch.cat([self.cyl_a, self.cyl_b, self.box, self.rails, self.platform, self.risers])
         self.geom_pos, self.geom_quat = sim.model_field("geom_pos"), sim.model_field("geom_quat")
@@ -469,11 +472,11 @@ class LadderTerrain:
         for k, side in enumerate((1.0, -1.0)):
             pos = rail_center.clone()
             pos[:, 1] = side * (half_w[:, 0] + RAIL_HALF_WIDTH_M)
-            self.geom_pos[env_ids, self.rails[k]] = pos
-            self.geom_quat[env_ids, self.rails[k]] = quat
+            self.geom_pos[env_ids, self._rail_cols[k]] = pos
+            self.geom_quat[env_ids, self._rail_cols[k]] = quat
         plat = lad.platform_top_center()
         plat[:, 2] -= PLATFORM_HALF_SIZE_M[2]
-        self.geom_pos[env_ids, self.platform[0]] = plat
+        self.geom_pos[env_ids, self._platform_col] = plat
         if len(self.risers):
             self._place_risers(env_ids, lad, centers)
 
