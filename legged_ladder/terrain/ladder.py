@@ -376,8 +376,7 @@ class LadderTerrain:
         self.cyl_a, self.cyl_b, self.box = ids("rung_cyl_a"), ids("rung_cyl_b"), ids("rung_box")
         self.rails, self.platform = ids("rail"), ids("platform")
         # the same as host ints for indexing single geoms (a 0-d tensor index is read on the host: a wait)
-        self._rail_cols = [sim.geom_id(n) for n in names["rail"]]
-        self._platform_col = sim.geom_id(names["platform"][0])
+        self._rail_cols, (self._platform_col,) = self.rails.tolist(), self.platform.tolist()
         self.risers = ids("riser") if names.get("riser") else torch.zeros(0, dtype=torch.long, device=dev)
         self.geom_ids = torch.cat([self.cyl_a, self.cyl_b, self.box, self.rails, self.platform, self.risers])
         self.geom_pos, self.geom_quat = sim.model_field("geom_pos"), sim.model_field("geom_quat")
