@@ -532,3 +532,33 @@ def test_env_benchmark_profile_fails_loudly_on_a_renamed_phase(teacher_env, monk
     with pytest.raises(RuntimeError, match="profiled phase 'rewards': LadderEnv has no method '_compute_rewardz'"):
         bench._profile(teacher_env, 1, act)
     assert "_compute_rewards" not in teacher_env.__dict__  # the phases wrapped before the bad one are undone
+
+
+def test_ab_bench_script_runs_each_tree_its_own_code(tmp_path):
+    """scripts/ab_bench.sh: new, base, new, base, each bench from its own tree (a marker in the base copy's
+    bench shows which ran); a BASE without the package is refused by name."""
+    import os
+    import shutil
+    import subprocess
+    from pathlib import Path
+
+    repo = Path(legged_ladder.__file__).resolve().parents[1]
+    base = tmp_path / "base"
+    shutil.copytree(repo / "legged_ladder", base / "legged_ladder", ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(repo / "resources" / "robots", base / "resources" / "robots")
+    with open(base / "legged_ladder" / "envs" / "bench.py", "a") as f:
+        f.write('\nprint("bench of the base tree")\n')
+    cmd = ["bash", str(repo / "scripts" / "ab_bench.sh"), "--task", "anymal_d_rough", "--num_envs", "2"]
+    cmd += ["--device", "cpu", "--steps", "2", "--warmup", "1", "--no_raw"]
+    env = dict(os.environ, BASE=str(base), OMP_NUM_THREADS="1")
+    done = subprocess.run(cmd, cwd=repo, env=env, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
+    blocks = done.stdout.split("=== ")[1:]
+    assert [b.split(",")[0] for b in blocks] == ["new", "base", "new", "base"]
+    for block in blocks:
+        assert ("bench of the base tree" in block) == block.startswith("base")
+        (figures,) = [line for line in block.splitlines() if line.startswith("{")]
+        assert json.loads(figures)["env_steps_per_s"] > 0
+    env["BASE"] = str(tmp_path)  # no legged_ladder there
+    done = subprocess.run(cmd, cwd=repo, env=env, capture_output=True, text=True, timeout=60)
+    assert done.returncode == 2 and str(tmp_path) in done.stderr
