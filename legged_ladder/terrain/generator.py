@@ -132,7 +132,9 @@ class TerrainGenerator:
         types; a boolean mask per type cost a host wait at every ``any()`` and every masked index (GPU idle)."""
         kind = self.curriculum.type[env_ids]
         order = torch.argsort(kind, stable=True)  # stable: each type's worlds keep their order (and RNG draws)
-        groups = order.split(torch.bincount(kind, minlength=len(self.types)).tolist())  # the one host wait
+        # the one host wait (torch.bincount would add two on CUDA: it reads the input's min and max first)
+        sizes = (kind[:, None] == torch.arange(len(self.types), device=kind.device)).sum(0)
+        groups = order.split(sizes.tolist())
         return [
             (terrain, rows, torch.cat(groups[:t] + groups[t + 1 :]))
             for t, (terrain, rows) in enumerate(zip(self.types.values(), groups))

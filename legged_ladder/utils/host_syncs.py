@@ -32,10 +32,11 @@ _DATA_DEPENDENT = {
     "aten::_unique2",
     "aten::_unique",
     "aten::repeat_interleave",
+    "aten::bincount",  # on CUDA it reads the input's min and max on the host before counting
 }
 
 
-_NOT_SITES = ("torch/", "host_syncs.py")  # frames of torch and of this counter are not call sites
+_THIS_FILE = __file__
 
 
 def _is_bool_index(indices) -> bool:
@@ -56,22 +57,25 @@ class HostSyncCounter(TorchDispatchMode):
 
     def _record(self, op: str) -> None:
         self.by_op[op] += 1
-        frames = [f for f in traceback.extract_stack() if not any(s in f.filename for s in _NOT_SITES)]
+        # frames of torch and of this counter are not call sites
+        frames = [f for f in traceback.extract_stack() if "torch/" not in f.filename and f.filename != _THIS_FILE]
         f = frames[-1] if frames else None
         self.by_site[f"{f.filename}:{f.lineno}" if f else "?"] += 1
 
     def __enter__(self):
-        tolist = self._tolist = torch.Tensor.tolist
+        out = super().__enter__()
+        tolist = torch.Tensor.tolist
+        self._saved_tolist = [*getattr(self, "_saved_tolist", []), tolist]  # a stack: nested use restores in order
 
         def counted_tolist(tensor):
             self._record("Tensor.tolist")
             return tolist(tensor)
 
-        torch.Tensor.tolist = counted_tolist
-        return super().__enter__()
+        torch.Tensor.tolist = counted_tolist  # process-wide while on: count from one thread at a time
+        return out
 
     def __exit__(self, *exc):
-        torch.Tensor.tolist = self._tolist
+        torch.Tensor.tolist = self._saved_tolist.pop()
         return super().__exit__(*exc)
 
     def __torch_dispatch__(self, func, types, args=(), kwargs=None):

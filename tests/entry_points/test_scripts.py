@@ -536,7 +536,7 @@ def test_env_benchmark_profile_fails_loudly_on_a_renamed_phase(teacher_env, monk
 
 def test_ab_bench_script_runs_each_tree_its_own_code(tmp_path):
     """scripts/ab_bench.sh: new, base, new, base, each bench from its own tree (a marker in the base copy's
-    bench shows which ran); a BASE without the package is refused by name."""
+    bench shows which ran); a BASE without the package, or this tree itself, is refused by name."""
     import os
     import shutil
     import subprocess
@@ -559,6 +559,7 @@ def test_ab_bench_script_runs_each_tree_its_own_code(tmp_path):
         assert ("bench of the base tree" in block) == block.startswith("base")
         (figures,) = [line for line in block.splitlines() if line.startswith("{")]
         assert json.loads(figures)["env_steps_per_s"] > 0
-    env["BASE"] = str(tmp_path)  # no legged_ladder there
-    done = subprocess.run(cmd, cwd=repo, env=env, capture_output=True, text=True, timeout=60)
-    assert done.returncode == 2 and str(tmp_path) in done.stderr
+    for bad in (tmp_path, repo):  # no legged_ladder there; this tree itself
+        env["BASE"] = str(bad)
+        done = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=60)
+        assert done.returncode == 2 and f"BASE={bad}" in done.stderr

@@ -19,8 +19,9 @@ def test_the_counter_names_each_kind_of_host_wait_and_passes_masked_where():
         x[mask] = 0.0
         mask.nonzero()
         mask.sum().tolist()
-    assert syncs.total == 6
-    assert {"aten::index (bool mask)", "aten::nonzero", "Tensor.tolist"} <= set(syncs.by_op)
+        torch.bincount(mask.long())  # reads min and max on the host on CUDA
+    assert syncs.total == 7
+    assert {"aten::index (bool mask)", "aten::nonzero", "Tensor.tolist", "aten::bincount"} <= set(syncs.by_op)
     assert all(site.endswith(".py:" + site.rsplit(":", 1)[1]) for site in syncs.by_site)
     with HostSyncCounter() as none:
         torch.where(mask, x, -x)
