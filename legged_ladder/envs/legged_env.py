@@ -382,18 +382,8 @@ class LeggedEnv(VecEnv):
         if len(self.terrain.built) > 1:  # the same split by world type (a key is absent when none ended)
             full = self._from_the_start(env_ids)
             ended, reached = env_ids[full], reached[full]
-            kind, names = self.terrain.curriculum.type[ended], self.terrain.curriculum.names
-            # per type: counts, goals and tip-overs by scatter-add, the counts read once (one host wait, not
-            # three per type)
-            sums = torch.zeros(len(names), 3, device=self.device)
-            per_episode = torch.stack([torch.ones_like(reached), reached, self.tipped_buf[ended].float()], -1)
-            sums.index_add_(0, kind, per_episode)
-            counts = sums[:, 0].tolist()
-            for t, name in enumerate(names):  # as the curriculum's mean_level_<type>
-                if counts[t]:
-                    log[f"Metrics/goal_reached_{name}"] = sums[t, 1] / counts[t]
-                    log[f"Metrics/tipped_{name}"] = sums[t, 2] / counts[t]
-            for key, value in self.terrain.episode_metrics(ended, reached, self.height_gained(ended)).items():
+            rates = {"goal_reached": reached, "tipped": self.tipped_buf[ended].float()}  # per type, in the same split
+            for key, value in self.terrain.episode_metrics(ended, reached, self.height_gained(ended), rates).items():
                 log[f"Metrics/{key}"] = value
         log["Metrics/final_goal_distance_m"] = self.goal_dist[env_ids].mean()
         log.update(self.terrain.stats())

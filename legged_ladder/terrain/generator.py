@@ -183,12 +183,20 @@ class TerrainGenerator:
                 promoted[rows], failed[rows] = outcome
         self.curriculum.update(env_ids, promoted & scored, failed & scored)
 
-    def episode_metrics(self, env_ids: torch.Tensor, reached: torch.Tensor, height_gained: torch.Tensor) -> dict:
-        """For the finished episodes ``env_ids``: the goal and tip-over rates are the env's; here each type's
-        own metrics (``episode_metrics``) over its worlds among them."""
+    def episode_metrics(
+        self,
+        env_ids: torch.Tensor,
+        reached: torch.Tensor,
+        height_gained: torch.Tensor,
+        rates: dict[str, torch.Tensor] | None = None,
+    ) -> dict:
+        """For the finished episodes ``env_ids``: each type's own metrics (``episode_metrics``) over its worlds
+        among them, and the mean of each of ``rates`` (per-episode values, e.g. the env's goal and tip-over
+        flags) over them as ``<key>_<type>``; a type's keys are absent when none of its worlds ended."""
         out = {}
         for terrain, rows, _ in self._by_type(env_ids):
             if len(rows):
+                out.update({f"{key}_{terrain.name}": value[rows].mean() for key, value in (rates or {}).items()})
                 out.update(terrain.episode_metrics(env_ids[rows], reached[rows], height_gained[rows]))
         return out
 

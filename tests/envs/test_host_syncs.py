@@ -4,9 +4,9 @@ import torch
 
 from legged_ladder.utils.host_syncs import HostSyncCounter
 
-# host waits of a step in which worlds of both types reset (staircase starts off): 12, against 64 before the
+# host waits of a step in which worlds of both types reset (staircase starts off): 11, against 64 before the
 # per-type splits read their group sizes once (measured on CPU with HostSyncCounter)
-MAX_SYNCS_STEP_WITH_RESETS = 12
+MAX_SYNCS_STEP_WITH_RESETS = 11
 
 
 def test_the_counter_names_each_kind_of_host_wait_and_passes_masked_where():
