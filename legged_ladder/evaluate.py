@@ -61,6 +61,12 @@ def parse_args(argv=None) -> argparse.Namespace:
         help="diagnostics, not the paper's start: every agent starts mid-climb on its ladder's rungs "
         "(LadderEnv.rung_starts) with this hold (ladder_starts.rung_hold), to measure rung-to-rung climbing",
     )
+    p.add_argument(
+        "--hold_start",
+        action="store_true",
+        help="diagnostics, no policy: every agent holds the joint targets of its start state "
+        "(evaluation.HoldStartTargets), to see whether the start states stand, e.g. with --rung_starts",
+    )
     p.add_argument("--out", help="output folder (default: eval_<protocol|noise_free> next to the checkpoint)")
     p.add_argument(
         "--compare",
@@ -147,24 +153,28 @@ def checkpoint_task(spec: str, default: str) -> tuple[str, Path]:
     return task, path
 
 
-def protocol_env(task: str, path: Path, protocol: evaluation.Protocol, args):
-    """(env, policy): the task's env prepared for ``protocol`` and the checkpoint's inference policy."""
+def protocol_env(task: str, path: Path | None, protocol: evaluation.Protocol, args):
+    """(env, policy): the task's env prepared for ``protocol`` and the checkpoint's inference policy (path None:
+    the start-holding script of --hold_start)."""
     env_cfg, train_cfg = cli.task_cfgs(argparse.Namespace(**{**vars(args), "task": task, "list_tasks": False}))
     if not hasattr(env_cfg, "ladder_starts"):
         raise SystemExit(f"--task {task}: evaluation needs a ladder task (one with LadderEnv), e.g. ladder_teacher")
     evaluation.prepare_env_cfg(env_cfg, protocol)
     cli.announce_build(task, env_cfg.env.num_envs, args.device)
     env = make_env(task, env_cfg, device=args.device)
-    return env, load_policy(env, train_cfg, path)
+    return env, evaluation.HoldStartTargets(env) if path is None else load_policy(env, train_cfg, path)
 
 
-def evaluate_one(task: str, path: Path, protocol: evaluation.Protocol, args, out: Path, video: str | None) -> dict:
+def evaluate_one(
+    task: str, path: Path | None, protocol: evaluation.Protocol, args, out: Path, video: str | None
+) -> dict:
     """Builds the task's env for the protocol, rolls the checkpoint's policy out (filming agent 0 into
     ``video``), writes the results."""
     env, policy = protocol_env(task, path, protocol, args)
     mode = protocol.mode
     print(
-        f"evaluating {path} ({task}) on {protocol.num_cells} cells x {protocol.agents_per_cell} agents "
+        f"evaluating {path or 'held start targets'} ({task}) on {protocol.num_cells} cells x "
+        f"{protocol.agents_per_cell} agents "
         f"({protocol.ladders_per_cell} ladders per cell, {mode}) on {env.device}"
     )
     recorder = None
@@ -182,7 +192,7 @@ def evaluate_one(task: str, path: Path, protocol: evaluation.Protocol, args, out
     summary = evaluation.summarize(results, protocol)
     meta = {
         "task": task,
-        "checkpoint": str(path),
+        "checkpoint": str(path) if path else "hold_start",
         "mode": mode,
         "wall_time_s": round(wall, 1),
         "device": str(env.device),
@@ -203,6 +213,8 @@ def main(argv=None) -> dict:
     if args.list_tasks or not args.task:
         cli.task_cfgs(args)  # lists the tasks (and exits without --task)
         return {}
+    if args.hold_start and (args.policy or args.compare or args.perturb):
+        raise SystemExit("--hold_start holds the start states' joint targets: no --policy, --compare or --perturb")
     protocol = protocol_from_args(args)
     mode = protocol.mode
     if args.compare:
@@ -224,6 +236,9 @@ def main(argv=None) -> dict:
         print(f"{labels[0]} minus {labels[1]}: {100 * result['mean_difference']:+.1f} points; {out / 'compare.png'}")
         return result
     _, train_cfg = cli.task_cfgs(args)  # an unknown task is a clear error before anything is built
+    if args.hold_start:
+        out = Path(args.out) if args.out else cli.log_root() / args.task / f"eval_{mode}_hold_start"
+        return evaluate_one(args.task, None, protocol, args, out, args.video)
     path = cli.policy_path(args, train_cfg)
     if args.perturb:
         return perturbation(args, path, Path(args.out) if args.out else path.parent / "perturbation")

@@ -203,6 +203,23 @@ def front_feet_under_rung(
     return ((foot_x[:, :2] > near_x[:, None]) & (sole_z[:, :2] < bottom_z[:, None])).any(-1)
 
 
+class HoldStartTargets:
+    """A scripted policy for diagnosing start states (``evaluate.py --hold_start``): each agent holds the joint
+    targets of the state its episode started in, so that the rollout shows what the PD alone makes of a start
+    (does a rung start hang on its hooks or fall?). An agent's targets are taken at its episode's first step."""
+
+    def __init__(self, env):
+        self.env = env
+        self.actions = torch.zeros(env.num_envs, 12, device=env.device)
+
+    def __call__(self, obs) -> torch.Tensor:
+        env = self.env
+        fresh = env.episode_steps == 0
+        start = (env.sim.qpos[:, 7:] - env.default_joint_pos) / env.cfg.control.action_scale
+        self.actions = torch.where(fresh[:, None], start, self.actions)
+        return self.actions
+
+
 def reset_ended(policy, dones: torch.Tensor) -> None:
     """A recurrent student forgets the episodes that ended; MLPs and plain callables have nothing to reset."""
     reset = getattr(policy, "reset", None)

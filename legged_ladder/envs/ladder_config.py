@@ -94,10 +94,20 @@ class LadderStartSection:
     # drawn first; of the others, prob start on staircases. Episodes on such a ladder that cannot take a rung
     # start (a sole hold beyond rung_max_theta_deg) start before it, unscored as well
     rung_progress: float | None = None
+    # which way the knees of a rung start bend: "stance" (each as in the standing pose, front KFE < 0, hind > 0:
+    # every run up to iteration 3585), "front_flipped" (front knees bent forward, KFE > 0, the climbing posture
+    # that held under the standing PD in LADDER_LEARNING.md section 4) or "flipped" (all four the other way).
+    # Measured with pocket holds, held at the start's joint targets for 2 s, 8 ladders per angle (CPU, 1-3 m,
+    # 2.5 cm rungs): tipped at 45 / 60 / 75 / 90 deg: stance 4, 7, 7, 8 of 8 (the front hooks' mouths face down
+    # toward the ladder, so the rungs slide out as the body turns back); front_flipped 1, 0, 4, 3; flipped 0, 1,
+    # 2, 3 (README Status)
+    rung_knees: str = "stance"
 
     def __post_init__(self):
         if self.rung_hold not in RUNG_HOLDS:
             raise ValueError(f"ladder_starts.rung_hold={self.rung_hold!r}: choose one of {RUNG_HOLDS}")
+        if self.rung_knees not in RUNG_KNEES:
+            raise ValueError(f"ladder_starts.rung_knees={self.rung_knees!r}: choose one of {RUNG_KNEES}")
         if self.rung_progress is not None:
             if isinstance(self.rung_progress, bool) or not isinstance(self.rung_progress, (int, float)):
                 raise ValueError(f"ladder_starts.rung_progress={self.rung_progress!r}: must be None or a number")
@@ -107,6 +117,7 @@ class LadderStartSection:
 
 
 RUNG_HOLDS = ("sole", "pocket")
+RUNG_KNEES = ("stance", "front_flipped", "flipped")
 
 
 # The teacher's batch layout (ours): the paper's batch of 4096 worlds x 48 steps, laid out as 8192 worlds x 24

@@ -288,15 +288,18 @@ class LadderEnv(LeggedEnv):
         base_z = (foot_z - stance[None, :, 1]).mean(-1)
         return self._stance_state(base_x, base_z, pitch, foot_x, foot_z)
 
-    def _stance_state(self, base_x, base_z, pitch, foot_x, foot_z, yaw_deg=None) -> tuple[torch.Tensor, torch.Tensor]:
+    def _stance_state(
+        self, base_x, base_z, pitch, foot_x, foot_z, yaw_deg=None, knee_sign=None
+    ) -> tuple[torch.Tensor, torch.Tensor]:
         """(qpos, qvel) at rest: the base at (base_x, base_z), pitched nose up by ``pitch`` (rad), each [m]; its
         yaw drawn within +-``yaw_deg`` (a number or [m]; default ladder_starts.yaw_deg), each leg's foot centre
-        at (foot_x, foot_z) [m, 4] by sagittal leg IK (feet out of reach as close as the leg gets)."""
+        at (foot_x, foot_z) [m, 4] by sagittal leg IK (feet out of reach as close as the leg gets), the knees
+        bent as ``knee_sign`` [4] says (default: as standing)."""
         m, dev = len(base_x), self.device
         # foot targets in the base frame (nose up by pitch): rotate the world offsets by -pitch about y
         dx, dz = foot_x - base_x[:, None], foot_z - base_z[:, None]
         c, sn = torch.cos(pitch)[:, None], torch.sin(pitch)[:, None]
-        hfe, kfe = self.leg_ik.inverse(torch.stack([dx * c + dz * sn, dz * c - dx * sn], -1))
+        hfe, kfe = self.leg_ik.inverse(torch.stack([dx * c + dz * sn, dz * c - dx * sn], -1), knee_sign=knee_sign)
         qpos = torch.zeros(m, self.sim.nq, device=dev)
         qpos[:, 0], qpos[:, 2] = base_x, base_z
         yaw_deg = self.cfg.ladder_starts.yaw_deg if yaw_deg is None else yaw_deg
@@ -314,7 +317,8 @@ class LadderEnv(LeggedEnv):
         front-hind foot distance, at most the rungs above); ``where`` in [0, 1] (default uniform) picks the
         hind rung from the first to the highest that leaves the front feet a rung. Each sole sits
         ``foot_clearance_m`` above its rung's top (a hook drops onto it), the base pitched
-        ``rung_pitch_fraction`` of the slope between the footholds (sagittal leg IK)."""
+        ``rung_pitch_fraction`` of the slope between the footholds (sagittal leg IK), the knees bent as
+        ``rung_knees`` says."""
         s, m, dev = self.cfg.ladder_starts, len(env_ids), self.device
         sub = self.terrain.ladder.params.take(env_ids)
         n = sub.num_rungs
@@ -339,6 +343,7 @@ class LadderEnv(LeggedEnv):
         def base_over(foot_x, foot_z):  # the base where the default stance's mean foot lands on the holds' mean
             return foot_x.mean(-1) - (mx * c[:, 0] - mz * sn[:, 0]), foot_z.mean(-1) - (mx * sn[:, 0] + mz * c[:, 0])
 
+        knees = self.rung_knee_signs()
         lift = sub.rung_minor_m + self.sole_offset_m + s.foot_clearance_m  # sole above the rung's top
         foot_x, foot_z = holds[..., 0], holds[..., 1] + lift[:, None]
         pocket = self.pocket_holds(env_ids)
@@ -350,7 +355,7 @@ class LadderEnv(LeggedEnv):
             for _ in range(2):
                 base_x, base_z = base_over(hook_x, hook_z)
                 dx, dz = hook_x - base_x[:, None], hook_z - base_z[:, None]
-                hfe, kfe = self.leg_ik.inverse(torch.stack([dx * c + dz * sn, dz * c - dx * sn], -1))
+                hfe, kfe = self.leg_ik.inverse(torch.stack([dx * c + dz * sn, dz * c - dx * sn], -1), knee_sign=knees)
                 turn = hfe + kfe - pitch[:, None]  # foot frame -> world, about y (SagittalLegIK's convention)
                 hook_x = holds[..., 0] - (px * torch.cos(turn) + pz * torch.sin(turn))
                 hook_z = holds[..., 1] - (pz * torch.cos(turn) - px * torch.sin(turn))
@@ -359,7 +364,15 @@ class LadderEnv(LeggedEnv):
         # no yaw on pocket holds: it would turn the feet's sideways offsets (~0.25 m) into errors along x far
         # beyond the pocket's few mm of clearance around the rung
         yaw_deg = torch.where(pocket, 0.0, s.yaw_deg)
-        return self._stance_state(*base_over(foot_x, foot_z), pitch, foot_x, foot_z, yaw_deg=yaw_deg)
+        return self._stance_state(*base_over(foot_x, foot_z), pitch, foot_x, foot_z, yaw_deg=yaw_deg, knee_sign=knees)
+
+    def rung_knee_signs(self) -> torch.Tensor:
+        """[4] +-1: which way each knee of a rung start bends (ladder_starts.rung_knees; LEGS order)."""
+        flip = {"stance": (), "front_flipped": ("LF", "RF"), "flipped": anymal_d.LEGS}[
+            self.cfg.ladder_starts.rung_knees
+        ]
+        sign = torch.tensor([-1.0 if leg in flip else 1.0 for leg in anymal_d.LEGS], device=self.device)
+        return self.leg_ik.knee_sign * sign
 
     def _hook_pocket(self) -> tuple[tuple[float, float], float] | None:
         """The hook's pocket: its centre in the foot frame (x, z) and its radius; None for a foot without one

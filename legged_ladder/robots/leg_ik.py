@@ -3,7 +3,8 @@ of a start state on chosen footholds. Link offsets are read from the compiled mo
 
 A leg is a two-link chain in the base's x-z plane: HFE at ``hfe_b``, the thigh vector HFE -> KFE and the
 shank vector KFE -> foot centre at zero joint angles; a joint angle q about +y turns a vector (x, z) into
-(x cos q + z sin q, z cos q - x sin q). The knee bends the way the default stance bends it.
+(x cos q + z sin q, z cos q - x sin q). The knee bends the way the default stance bends it, unless the
+caller flips it (``knee_sign``: the other of the two solutions, e.g. the front knees bent forward).
 """
 
 from __future__ import annotations
@@ -46,9 +47,12 @@ class SagittalLegIK:
         knee = self.hfe_b + self._rot(self.thigh.expand(*hfe.shape, 2), hfe)
         return knee + self._rot(self.shank.expand(*hfe.shape, 2), hfe + kfe)
 
-    def inverse(self, foot_b: torch.Tensor, margin_m: float = 0.01) -> tuple[torch.Tensor, torch.Tensor]:
+    def inverse(
+        self, foot_b: torch.Tensor, margin_m: float = 0.01, knee_sign: torch.Tensor | None = None
+    ) -> tuple[torch.Tensor, torch.Tensor]:
         """HFE, KFE [..., 4] that put the foot centres at ``foot_b`` [..., 4, 2] (base-frame x, z); targets
-        out of reach are pulled in along the hip-foot line to ``margin_m`` short of the stretched leg."""
+        out of reach are pulled in along the hip-foot line to ``margin_m`` short of the stretched leg.
+        ``knee_sign`` [4] (+-1 per leg; default the standing pose's) picks which way each knee bends."""
         rel = foot_b - self.hfe_b
         d = rel.norm(dim=-1)
         d_max = self.l1 + self.l2 - margin_m
@@ -56,7 +60,8 @@ class SagittalLegIK:
         d_c = torch.minimum(torch.maximum(d, d_min), d_max)
         # |foot - hfe|^2 = l1^2 + l2^2 + 2 l1 l2 cos(kfe - (alpha - beta))
         c = ((d_c**2 - self.l1**2 - self.l2**2) / (2 * self.l1 * self.l2)).clamp(-1.0, 1.0)
-        kfe = (self.alpha - self.beta) + self.knee_sign * torch.acos(c)
+        sign = self.knee_sign if knee_sign is None else knee_sign
+        kfe = (self.alpha - self.beta) + sign * torch.acos(c)
         foot_t = self.thigh + self._rot(self.shank.expand_as(rel), kfe)  # foot in the thigh frame (hfe = 0)
         angle = lambda v: torch.atan2(v[..., 0], v[..., 1])
         hfe = angle(rel) - angle(foot_t)

@@ -203,6 +203,30 @@ def test_tiny_evaluation_writes_csv_json_png(tmp_path, tiny_training):
     assert 0.0 <= saved["mean_success_rate"] <= 1.0 and math.isfinite(saved["wall_time_s"])
 
 
+def test_hold_start_holds_each_agents_start_targets(tmp_path, eval_env):
+    """HoldStartTargets: each agent's joint targets are those of the state its episode started in, taken again
+    when it resets; evaluate.py --hold_start runs the protocol with it (no checkpoint) and refuses a --policy."""
+    env, p = eval_env
+    hold = evaluation.HoldStartTargets(env)
+    env.reset_worlds(torch.arange(env.num_envs))
+    start = env.sim.qpos[:, 7:].clone()
+    for _ in range(3):
+        env.step(hold(None))
+        assert torch.allclose(env.q_target, start, atol=1e-5)
+    env.reset_worlds(torch.tensor([1]))
+    start[1] = env.sim.qpos[1, 7:]
+    env.step(hold(None))
+    assert torch.allclose(env.q_target, start, atol=1e-5)
+    out = tmp_path / "hold"
+    args = ["--task=ladder_teacher", "--hold_start", "--rung_starts", "pocket", "--thetas", "90", "--radii", "2.5"]
+    args += ["--ladders", "1", "--num_envs", "1", "--time_limit", "0.1", "--device", "cpu", "--out", str(out)]
+    summary = evaluate.main(args)
+    assert summary["checkpoint"] == "hold_start" and summary["mode"] == "protocol_rung_starts_pocket"
+    assert (out / "summary.json").is_file()
+    with pytest.raises(SystemExit, match="--hold_start .* no --policy"):
+        evaluate.main(args + ["--policy", "x.pt"])
+
+
 def test_bad_inputs_get_clear_errors(tmp_path, tiny_training):
     with pytest.raises(KeyError, match="unknown task 'ladder_nope'"):
         evaluate.main(["--task=ladder_nope", "--policy", "x.pt", "--device", "cpu"])

@@ -8,6 +8,7 @@ import pytest
 import torch
 
 from legged_ladder.envs.goals import sample_goals
+from legged_ladder.robots import anymal_d
 from legged_ladder.terrain.curriculum import TerrainCurriculum
 from legged_ladder.terrain.height_scan import HeightScanner
 from legged_ladder.terrain.ladder import LadderParams, LadderRanges, sample_ladders, stack_params
@@ -429,6 +430,51 @@ def test_pocket_holds_hang_the_hooks_on_their_rungs(open_ladder_env):
         lad.params.rung_major_m[:] = wide
     finally:
         s.rung_hold = saved
+
+
+def test_flipped_knees_hang_rung_starts_that_the_standing_knees_drop(open_ladder_env):
+    """ladder_starts.rung_knees: "front_flipped" / "flipped" bend those knees the other way (KFE sign), the
+    pockets still on their rungs' axes, nothing touching at spawn; held at the start's joint targets for 1 s on
+    the 30-90 deg ladders, fewer robots tip (beyond 100 deg) with all knees flipped than with the standing ones
+    (the front hooks' mouths then face away from the ladder); a bad choice is named."""
+    from legged_ladder.envs.ladder_config import LadderStartSection
+    from legged_ladder.robots.hook import variant
+
+    env, ids = open_ladder_env, torch.arange(8)
+    s, lad = env.cfg.ladder_starts, env.terrain.ladder
+    saved = s.rung_hold, s.rung_knees
+    pocket = torch.tensor(variant(env.cfg.asset.foot).pocket_centre_m, dtype=torch.float32)
+    axes = lad.params.rung_centers(lad.max_rungs)[:, None]  # [8, 1, R, 3]
+    stance_sign = torch.sign(torch.tensor(anymal_d.default_joint_pos()).reshape(4, 3)[:, 2]).float()
+    tipped = {}
+    try:
+        s.rung_hold = "pocket"
+        for knees, flip in (("stance", (1, 1, 1, 1)), ("front_flipped", (-1, -1, 1, 1)), ("flipped", (-1,) * 4)):
+            s.rung_knees = knees
+            qpos, qvel = env.rung_starts(ids, torch.full((8,), 0.5))
+            kfe = qpos[:, 7:].reshape(8, 4, 3)[..., 2]
+            assert (torch.sign(kfe) == stance_sign * torch.tensor(flip)).all(), knees
+            env.sim.reset(ids, qpos, qvel)
+            env._update_state()
+            r = env.robot
+            assert not (r.leg_contact.any() or r.base_contact.any() or r.foot_contact.any()), knees
+            centre = env.sim.xpos[:, env.foot_ids] + env.sim.xmat[:, env.foot_ids] @ pocket
+            off = (centre[:, :, None, [0, 2]] - axes[..., [0, 2]]).norm(dim=-1).min(-1).values
+            assert (off < 1e-3).all(), (knees, off)
+            if knees == "front_flipped":
+                continue
+            worst = torch.zeros(8)
+            for _ in range(50):
+                env.sim.q_target[:] = qpos[:, 7:]
+                env.sim.step()
+                env._update_state()
+                worst = torch.maximum(worst, env.robot.inclination)
+            tipped[knees] = int((worst > math.radians(100.0)).sum())
+        assert tipped["flipped"] < tipped["stance"], tipped
+    finally:
+        s.rung_hold, s.rung_knees = saved
+    with pytest.raises(ValueError, match=r"rung_knees='bent': choose one of \('stance', 'front_flipped', 'flipped'\)"):
+        LadderStartSection(rung_knees="bent")
 
 
 def test_rung_hold_names_its_choices_and_needs_a_hook():
