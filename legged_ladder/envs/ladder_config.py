@@ -100,7 +100,8 @@ class LadderStartSection:
     # Measured with pocket holds, held at the start's joint targets for 2 s, 8 ladders per angle (CPU, 1-3 m,
     # 2.5 cm rungs): tipped at 45 / 60 / 75 / 90 deg: stance 4, 7, 7, 8 of 8 (the front hooks' mouths face down
     # toward the ladder, so the rungs slide out as the body turns back); front_flipped 1, 0, 4, 3; flipped 0, 1,
-    # 2, 3 (README Status)
+    # 2, 3. The iteration-3585 teacher acting tips less from stance (0, 3, 4, 5) than from flipped (5, 6, 6, 8)
+    # knees (README Status)
     rung_knees: str = "stance"
 
     def __post_init__(self):
