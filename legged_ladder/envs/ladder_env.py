@@ -23,6 +23,7 @@ import torch
 
 from legged_ladder.envs import domain_rand
 from legged_ladder.envs.components import EpisodeSnapshot, ImuHistory
+from legged_ladder.envs.ladder_config import RUNG_KNEES
 from legged_ladder.envs.legged_env import LeggedEnv
 from legged_ladder.envs.mdp.costs import COST_NAMES, constraint_costs
 from legged_ladder.robots import anymal_d
@@ -105,6 +106,12 @@ class LadderEnv(LeggedEnv):
         default = self.default_joint_pos.reshape(4, 3)  # the default stance's foot centres (base x, z) [4, 2]
         self.default_stance_xz = self.leg_ik.forward(default[:, 1], default[:, 2])
         n, dev = self.num_envs, self.device
+        flipped = {"stance": (), "front_flipped": ("LF", "RF"), "flipped": anymal_d.LEGS}  # by RUNG_KNEES name
+        self._rung_knee_signs = {  # made once: a host list copied to the GPU at each reset would wait for it
+            name: self.leg_ik.knee_sign
+            * torch.tensor([-1.0 if leg in flipped[name] else 1.0 for leg in anymal_d.LEGS], device=dev)
+            for name in RUNG_KNEES
+        }
         self.joint_vel_hist = torch.zeros(n, 3, 12, device=dev)  # [:, 0] now, [:, 1] -0.02 s, [:, 2] -0.04 s
         self.tracking_err_hist = torch.zeros(n, 3, 12, device=dev)
         self.foot_air_time = torch.zeros(n, 4, device=dev)
@@ -368,11 +375,7 @@ class LadderEnv(LeggedEnv):
 
     def rung_knee_signs(self) -> torch.Tensor:
         """[4] +-1: which way each knee of a rung start bends (ladder_starts.rung_knees; LEGS order)."""
-        flip = {"stance": (), "front_flipped": ("LF", "RF"), "flipped": anymal_d.LEGS}[
-            self.cfg.ladder_starts.rung_knees
-        ]
-        sign = torch.tensor([-1.0 if leg in flip else 1.0 for leg in anymal_d.LEGS], device=self.device)
-        return self.leg_ik.knee_sign * sign
+        return self._rung_knee_signs[self.cfg.ladder_starts.rung_knees]
 
     def _hook_pocket(self) -> tuple[tuple[float, float], float] | None:
         """The hook's pocket: its centre in the foot frame (x, z) and its radius; None for a foot without one
