@@ -118,7 +118,9 @@ class LadderStartSection:
 
 
 RUNG_HOLDS = ("sole", "pocket")
-RUNG_KNEES = ("stance", "front_flipped", "flipped")
+# the legs whose knees a rung start bends the other way, by ladder_starts.rung_knees (anymal_d.LEGS names)
+RUNG_KNEE_FLIPS = {"stance": (), "front_flipped": ("LF", "RF"), "flipped": anymal_d.LEGS}
+RUNG_KNEES = tuple(RUNG_KNEE_FLIPS)
 
 
 # The teacher's batch layout (ours): the paper's batch of 4096 worlds x 48 steps, laid out as 8192 worlds x 24

@@ -23,7 +23,7 @@ import torch
 
 from legged_ladder.envs import domain_rand
 from legged_ladder.envs.components import EpisodeSnapshot, ImuHistory
-from legged_ladder.envs.ladder_config import RUNG_KNEES
+from legged_ladder.envs.ladder_config import RUNG_KNEE_FLIPS
 from legged_ladder.envs.legged_env import LeggedEnv
 from legged_ladder.envs.mdp.costs import COST_NAMES, constraint_costs
 from legged_ladder.robots import anymal_d
@@ -106,11 +106,15 @@ class LadderEnv(LeggedEnv):
         default = self.default_joint_pos.reshape(4, 3)  # the default stance's foot centres (base x, z) [4, 2]
         self.default_stance_xz = self.leg_ik.forward(default[:, 1], default[:, 2])
         n, dev = self.num_envs, self.device
-        flipped = {"stance": (), "front_flipped": ("LF", "RF"), "flipped": anymal_d.LEGS}  # by RUNG_KNEES name
-        self._rung_knee_signs = {  # made once: a host list copied to the GPU at each reset would wait for it
+        # made once, not at each rung start: a host list copied to the GPU, or a boolean mask used as an index,
+        # waits for the queued kernels
+        self.front_legs = torch.tensor([leg[1] == "F" for leg in anymal_d.LEGS], device=dev)  # [4], LEGS order
+        stance_x = self.default_stance_xz[:, 0]
+        self.stance_span_m = stance_x[self.front_legs].mean() - stance_x[~self.front_legs].mean()  # front - hind feet
+        self._rung_knee_signs = {
             name: self.leg_ik.knee_sign
-            * torch.tensor([-1.0 if leg in flipped[name] else 1.0 for leg in anymal_d.LEGS], device=dev)
-            for name in RUNG_KNEES
+            * torch.tensor([-1.0 if leg in legs else 1.0 for leg in anymal_d.LEGS], device=dev)
+            for name, legs in RUNG_KNEE_FLIPS.items()
         }
         self.joint_vel_hist = torch.zeros(n, 3, 12, device=dev)  # [:, 0] now, [:, 1] -0.02 s, [:, 2] -0.04 s
         self.tracking_err_hist = torch.zeros(n, 3, 12, device=dev)
@@ -332,9 +336,9 @@ class LadderEnv(LeggedEnv):
         if (n < 2).any():
             raise ValueError(f"rung starts need ladders of 2 rungs or more; worlds {env_ids[n < 2].tolist()} have 1")
         stance = self.default_stance_xz
-        front_legs = torch.tensor([leg[1] == "F" for leg in anymal_d.LEGS], device=dev)
-        span = stance[front_legs, 0].mean() - stance[~front_legs, 0].mean()
-        gap = torch.minimum((span / sub.spacing_m).round().clamp(min=1).long(), n - 1)  # hind to front rung
+        front_legs = self.front_legs
+        # hind to front rung
+        gap = torch.minimum((self.stance_span_m / sub.spacing_m).round().clamp(min=1).long(), n - 1)
         u = torch.rand(m, device=dev, generator=self.gen) if where is None else where.to(dev).expand(m)
         hind = (u * (n - gap)).floor().long().clamp(max=n - 1 - gap)  # 0-based rungs; front = hind + gap < n
         axes = sub.rung_centers(self.terrain.ladder.max_rungs)[..., [0, 2]]  # [m, R, 2] rung axes (x, z)
