@@ -189,6 +189,11 @@ class LadderEnv(LeggedEnv):
             log["Metrics/goal_reached_ladder_start"] = reached[0] / started
         if self.cfg.ladder_starts.open_prob > 0 and rungs:  # the rung starts alone
             log["Metrics/goal_reached_ladder_rung_start"] = reached[1] / rungs
+            # and how they climb before any goal comes: the most the base rose (m), the tip-over share
+            outcome = torch.stack([self.height_gained(env_ids), self.tipped_buf[env_ids].float()], 1)  # [m, 2]
+            climb, tipped = groups[2] @ outcome / rungs
+            log["Metrics/climb_height_m_ladder_rung_start"] = climb
+            log["Metrics/tipped_ladder_rung_start"] = tipped
 
     def _start_episodes(self, env_ids, qpos, qvel) -> None:
         super()._start_episodes(env_ids, qpos, qvel)

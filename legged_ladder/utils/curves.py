@@ -28,6 +28,8 @@ COLUMNS = (
     ("violation_joint_position_ladder", "Metrics/violation_joint_position_ladder"),
     ("goal_reached_ladder_start", "Metrics/goal_reached_ladder_start"),
     ("goal_reached_ladder_rung_start", "Metrics/goal_reached_ladder_rung_start"),
+    ("climb_height_ladder_rung_start_m", "Metrics/climb_height_m_ladder_rung_start"),
+    ("tipped_ladder_rung_start", "Metrics/tipped_ladder_rung_start"),
     ("goal_reached_ladder_open", "Metrics/goal_reached_ladder_open"),
     ("goal_reached_ladder_long", "Metrics/goal_reached_ladder_long"),
     ("loss_behavior", "Loss/behavior"),  # the student's distillation losses

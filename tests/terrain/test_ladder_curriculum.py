@@ -495,7 +495,7 @@ def test_rung_starts_are_drawn_on_open_ladder_worlds_and_logged_apart(staircase_
     of the curriculum; steeper ladders start before the ladder."""
     env = staircase_env
     cur, s = env.terrain.curriculum, env.cfg.ladder_starts
-    saved, saved_levels = (s.prob, s.open_prob), cur.level.clone()
+    saved, saved_levels, saved_tipped = (s.prob, s.open_prob), cur.level.clone(), env.tipped_buf.clone()
     s.prob, s.open_prob = 0.0, 1.0
     cur.level[:] = 6  # open ladders of 33-62 deg: some up to rung_max_theta_deg (50), some steeper
     try:
@@ -507,17 +507,25 @@ def test_rung_starts_are_drawn_on_open_ladder_worlds_and_logged_apart(staircase_
         assert (env.sim.qpos[fits, 2] > 0.6).all()  # up on the rungs
         env.episode_steps[:] = env.episode_length_buf[:] = 100
         env.goal_reached_ever[:] = False
-        env.goal_reached_ever[torch.nonzero(fits)[0]] = True  # one of the rung starts
+        first = torch.nonzero(fits)[0]
+        env.goal_reached_ever[first] = True  # one of the rung starts
+        env.max_base_z[:] = env.start_base_z + 0.1  # every base rose 0.1 m, the first rung start 0.7 m
+        env.max_base_z[first] += 0.6
+        env.tipped_buf[:] = ~fits  # the others tipped (a rung start's rate must not count them)
+        env.tipped_buf[first] = True
         env.extras = {"log": {}}
         env._end_episodes(torch.arange(8))
         log = env.extras["log"]
         share = 1.0 / fits.sum().item()
         assert log["Metrics/goal_reached_ladder_rung_start"].item() == pytest.approx(share)
+        assert log["Metrics/tipped_ladder_rung_start"].item() == pytest.approx(share)
+        assert log["Metrics/climb_height_m_ladder_rung_start"].item() == pytest.approx(0.1 + 0.6 * share)
         assert log["Metrics/goal_reached_ladder_start"].item() == pytest.approx(share)
         assert (cur.level[fits] == 6).all()  # the rung starts failed, but are not demoted
     finally:
         s.prob, s.open_prob = saved
         cur.level[:] = saved_levels
+        env.tipped_buf[:] = saved_tipped
         env.reset_idx(torch.arange(8))
     assert not env.started_on_ladder.any() and not env.started_on_rungs.any()
 
