@@ -341,15 +341,13 @@ class LadderEnv(LeggedEnv):
         if (n < 2).any():
             raise ValueError(f"rung starts need ladders of 2 rungs or more; worlds {env_ids[n < 2].tolist()} have 1")
         stance = self.default_stance_xz
-        front_legs = self.front_legs
-        # hind to front rung
-        gap = torch.minimum((self.stance_span_m / sub.spacing_m).round().clamp(min=1).long(), n - 1)
+        gap = torch.minimum((self.stance_span_m / sub.spacing_m).round().clamp(min=1).long(), n - 1)  # hind to front
         u = torch.rand(m, device=dev, generator=self.gen) if where is None else where.to(dev).expand(m)
         hind = (u * (n - gap)).floor().long().clamp(max=n - 1 - gap)  # 0-based rungs; front = hind + gap < n
         axes = sub.rung_centers(self.terrain.ladder.max_rungs)[..., [0, 2]]  # [m, R, 2] rung axes (x, z)
         rows = torch.arange(m, device=dev)
         hold_front, hold_hind = axes[rows, hind + gap], axes[rows, hind]
-        holds = torch.where(front_legs[None, :, None], hold_front[:, None], hold_hind[:, None])  # [m, 4, 2]
+        holds = torch.where(self.front_legs[None, :, None], hold_front[:, None], hold_hind[:, None])  # [m, 4, 2]
         rise = hold_front - hold_hind
         pitch = (s.rung_pitch_fraction * torch.atan2(rise[:, 1], rise[:, 0])).clamp(
             max=math.radians(s.rung_max_pitch_deg)
