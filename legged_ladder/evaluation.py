@@ -14,7 +14,7 @@ Climbing speed of a success: ladder length over the time from the first foot con
 the last foot's first landing on the platform. Two shares of each agent's time before it was resolved say
 how a failure looked: ``front_feet_under_rung1_share`` (the trap at the foot) and ``stalled_share``, the base
 within STALL_DISTANCE_M of where it was STALL_WINDOW_S before (standing still before or on the ladder: how
-the iteration-2922 teacher fails on long ladders, README Status).
+the iteration-2922 teacher fails on long ladders, docs/TRAINING_LOG.md).
 """
 
 from __future__ import annotations

@@ -45,7 +45,7 @@ class LadderDomainRand(DomainRandSection):
 class LadderRewardScales(RewardScales):
     joint_limits: float = 0.0  # PPO baseline only: penalty on the summed constraint costs (IPO: 0)
     # Not in Table I: -5 per tip-over (x 0.02 s). Without it, lunging toward the goal and falling earns ~2.8x
-    # the discounted return of standing still, and the teacher settles there (README, Status);
+    # the discounted return of standing still, and the teacher settles there (docs/TRAINING_LOG.md);
     # termination=0 gives the paper's reward set
     termination: float = -250.0
 
@@ -57,7 +57,7 @@ class LadderStartSection:
     uniform point between "front feet on the first tread" and "hind feet on the platform", base pitched
     along the steps and each foot on its tread (sagittal leg IK). Their episodes move no curriculum level
     and log their goal rate apart (Metrics/goal_reached_ladder_start). Every run since iteration 509 of the
-    committed teacher used prob 0.3, and its first ladder goals came with it (README, Status; not ablated).
+    committed teacher used prob 0.3, and its first ladder goals came with it (docs/TRAINING_LOG.md; not ablated).
     ``open_prob`` does the same on open ladders with rung starts (``Metrics/goal_reached_ladder_rung_start``
     apart as well). prob = open_prob = 0: every episode starts before the ladder, as in the paper."""
 
@@ -70,7 +70,7 @@ class LadderStartSection:
     foot_clearance_m: float = 0.005  # sole above its tread at spawn
     # rung starts on open ladders (LadderEnv.rung_starts: hind feet on a rung, front feet a body length of
     # rungs higher): this share of the fresh resets of open ladder worlds of 2 rungs or more. 0 (every run up
-    # to iteration 3585): none; the iteration-3585 teacher falls off or stalls from them (README Status)
+    # to iteration 3585): none; the iteration-3585 teacher falls off or stalls from them (docs/TRAINING_LOG.md)
     open_prob: float = 0.0
     rung_pitch_fraction: float = 1.0  # base pitch: this share of the slope between hind and front footholds
     rung_max_pitch_deg: float = 80.0  # (feet within 3 cm of their holds up to 90 deg; termination at 100)
@@ -101,7 +101,7 @@ class LadderStartSection:
     # 2.5 cm rungs): tipped at 45 / 60 / 75 / 90 deg: stance 4, 7, 7, 8 of 8 (the front hooks' mouths face down
     # toward the ladder, so the rungs slide out as the body turns back); front_flipped 1, 0, 4, 3; flipped 0, 1,
     # 2, 3. The iteration-3585 teacher acting tips less from stance (0, 3, 4, 5) than from flipped (5, 6, 6, 8)
-    # knees (README Status)
+    # knees (docs/TRAINING_LOG.md)
     rung_knees: str = "stance"
 
     def __post_init__(self):

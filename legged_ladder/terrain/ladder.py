@@ -123,7 +123,7 @@ class LadderRanges:
     The easy end is ours (the paper trains on 1-3 m, 60-90 deg ladders but gives no curriculum): at p = 0 a
     5 deg, 0.4 m ladder has one rung (its top 5 cm up, legged_gym's first stair) and a 3.5 cm platform;
     with the earlier 30 deg end (a 0.15 m first step) the ladder level stayed 0 for 550 iterations, from 5 deg
-    it rose (README Status). The 60-90 deg / 1-3 m ladders of the paper come from p = 0.65 on. Risers
+    it rose (docs/TRAINING_LOG.md). The 60-90 deg / 1-3 m ladders of the paper come from p = 0.65 on. Risers
     (boards that close the space under each tread, so that the rungs become a staircase and the front
     shanks cannot catch under rung 1: LADDER_LEARNING.md, "the trap at the foot") fade out by
     risers_until_progress (0 disables them), as ``riser_fade`` says: "drop", each ladder has them with
@@ -135,11 +135,11 @@ class LadderRanges:
     p * U(1 - span, 1), so 1 draws from the easy end (the committed teacher up to iteration 2012), and 0 gives
     every world its level's steepest angle (legged_gym's one difficulty per level). 0.5 (ours, since iteration
     2013) doubled the share of worlds on 40 deg and steeper at the same levels; 423 iterations with it took
-    the teacher from 38% to 75% at 40 deg and from 0% to 12.5% at 60 deg (README Status).
+    the teacher from 38% to 75% at 40 deg and from 0% to 12.5% at 60 deg (docs/TRAINING_LOG.md).
     ``length_draw_span`` does the same for the length: 1 draws it from [easy, lerp(easy, hard, p)] (the
     committed teacher up to iteration 2922, which climbed short ladders and stalled on long ones of the same
     angles), 0.5 (ours, since iteration 2923) from the upper half of that range: in 663 iterations with it
-    the teacher went from 2/32 to 6/32 on 1-3 m ladders at 30-40 deg (README Status)."""
+    the teacher went from 2/32 to 6/32 on 1-3 m ladders at 30-40 deg (docs/TRAINING_LOG.md)."""
 
     theta_deg: tuple[float, float] = (5.0, 90.0)
     length_m: tuple[float, float] = (0.4, 3.0)
@@ -154,7 +154,7 @@ class LadderRanges:
     risers_until_progress: float = 0.4  # risers fade out by this progress (level 4 of 10); 0: never
     riser_rungs: int = 6  # riser slots in the model: the lowest rungs get one (longer ladders have none)
     # "narrow" (ours: the committed teacher trains with it since iteration 1373, so that resuming it keeps its
-    # curriculum; README Status) or "drop" (see above)
+    # curriculum; docs/TRAINING_LOG.md) or "drop" (see above)
     riser_fade: str = "narrow"
     theta_draw_span: float = 0.5
     length_draw_span: float = 0.5

@@ -107,7 +107,7 @@ def base_collision(env) -> torch.Tensor:
 def termination(env) -> torch.Tensor:
     # not in Table I: 1 on the step an episode ends by tipping beyond 100 deg (time-outs excluded).
     # Without a cost on falling, lunging toward the goal (position_tracking paid at once) and falling
-    # out-earns standing still, and the ladder teacher settles there (README, Status).
+    # out-earns standing still, and the ladder teacher settles there (docs/TRAINING_LOG.md).
     return env.tipped_buf.float()
 
 
