@@ -101,7 +101,9 @@ class LadderStartSection:
     # 2.5 cm rungs): tipped at 45 / 60 / 75 / 90 deg: stance 4, 7, 7, 8 of 8 (the front hooks' mouths face down
     # toward the ladder, so the rungs slide out as the body turns back); front_flipped 1, 0, 4, 3; flipped 0, 1,
     # 2, 3. The iteration-3585 teacher acting tips less from stance (0, 3, 4, 5) than from flipped (5, 6, 6, 8)
-    # knees (docs/TRAINING_LOG.md)
+    # knees (docs/TRAINING_LOG.md). "mixed": each rung start draws "stance" or "flipped" with equal odds, and
+    # their outcomes are logged apart as well (Metrics/*_ladder_rung_start_stance_knees and _flipped_knees), so
+    # that one run compares the two instead of one run each
     rung_knees: str = "stance"
 
     def __post_init__(self):
@@ -120,7 +122,7 @@ class LadderStartSection:
 RUNG_HOLDS = ("sole", "pocket")
 # the legs whose knees a rung start bends the other way, by ladder_starts.rung_knees (anymal_d.LEGS names)
 RUNG_KNEE_FLIPS = {"stance": (), "front_flipped": ("LF", "RF"), "flipped": anymal_d.LEGS}
-RUNG_KNEES = tuple(RUNG_KNEE_FLIPS)
+RUNG_KNEES = (*RUNG_KNEE_FLIPS, "mixed")  # "mixed": "stance" or "flipped", drawn per rung start
 
 
 # The teacher's batch layout (ours): the paper's batch of 4096 worlds x 48 steps, laid out as 8192 worlds x 24

@@ -124,6 +124,7 @@ class LadderEnv(LeggedEnv):
         self.terrain_flat = torch.zeros(n, dtype=torch.bool, device=dev)  # set with each height scan
         self.started_on_ladder = torch.zeros(n, dtype=torch.bool, device=dev)  # this episode: a ladder start
         self.started_on_rungs = torch.zeros(n, dtype=torch.bool, device=dev)  # of them, a rung start
+        self.rung_knees_flipped = torch.zeros(n, dtype=torch.bool, device=dev)  # of them, with all knees flipped
         self.start_draw = torch.ones(n, device=dev)  # with rung_progress: the draw that picks a rung start
         self.violation_steps = torch.zeros(n, len(COST_NAMES), device=dev)  # this episode's steps with cost > 0
 
@@ -177,23 +178,30 @@ class LadderEnv(LeggedEnv):
             return
         # the ladder worlds, the ladder starts and the rung starts among the ended: masked sums, their counts
         # read once (one host wait instead of two per group)
-        groups = torch.stack(
-            [self.terrain.is_ladder[env_ids], self.started_on_ladder[env_ids], self.started_on_rungs[env_ids]]
-        ).float()  # [3, m]
-        on_ladder, started, rungs = groups.sum(-1).tolist()
+        rung_started = self.started_on_rungs[env_ids]
+        masks = [self.terrain.is_ladder[env_ids], self.started_on_ladder[env_ids], rung_started]
+        mixed = self.cfg.ladder_starts.rung_knees == "mixed"
+        if mixed:  # the rung starts by their knees as well
+            flipped = self.rung_knees_flipped[env_ids]
+            masks += [rung_started & ~flipped, rung_started & flipped]
+        groups = torch.stack(masks).float()  # [3 or 5, m]
+        on_ladder, started, *counts = groups.sum(-1).tolist()
         reached = groups[1:] @ self.goal_reached_ever[env_ids].float()
         if on_ladder:  # do the soft joint ranges bind the climbing stances?
             for name, r in zip(COST_NAMES, groups[0] @ share / on_ladder):
                 log[f"Metrics/violation_{name}_ladder"] = r
         if started:  # the reverse-curriculum starts, apart from the full climbs
             log["Metrics/goal_reached_ladder_start"] = reached[0] / started
-        if self.cfg.ladder_starts.open_prob > 0 and rungs:  # the rung starts alone
-            log["Metrics/goal_reached_ladder_rung_start"] = reached[1] / rungs
-            # and how they climb before any goal comes: the most the base rose (m), the tip-over share
+        if self.cfg.ladder_starts.open_prob > 0 and counts[0]:  # the rung starts alone (and by knees, if mixed)
+            # goals, and how they climb before any goal comes: the most the base rose (m), the tip-over share
             outcome = torch.stack([self.height_gained(env_ids), self.tipped_buf[env_ids].float()], 1)  # [m, 2]
-            climb, tipped = groups[2] @ outcome / rungs
-            log["Metrics/climb_height_m_ladder_rung_start"] = climb
-            log["Metrics/tipped_ladder_rung_start"] = tipped
+            suffixes = ("", "_stance_knees", "_flipped_knees") if mixed else ("",)
+            for row, (suffix, count) in enumerate(zip(suffixes, counts), start=2):
+                if count:
+                    climb, tipped = groups[row] @ outcome / count
+                    log[f"Metrics/goal_reached_ladder_rung_start{suffix}"] = reached[row - 1] / count
+                    log[f"Metrics/climb_height_m_ladder_rung_start{suffix}"] = climb
+                    log[f"Metrics/tipped_ladder_rung_start{suffix}"] = tipped
 
     def _start_episodes(self, env_ids, qpos, qvel) -> None:
         super()._start_episodes(env_ids, qpos, qvel)
@@ -256,6 +264,7 @@ class LadderEnv(LeggedEnv):
             rungs = on_ladder & ~risers & fits & (draw < s.open_prob)
             # a ladder of rung_progress that takes no rung start: its episode starts before it, unscored too
             unplaced = on_ladder & (draw < s.open_prob) & ~rungs & off_level
+            self.rung_knees_flipped[env_ids] = False  # (rung_starts sets its own)
             counts = torch.stack([stairs.sum(), rungs.sum()]).tolist()  # one host wait for both kinds of start
             for count, chosen, starts in zip(counts, (stairs, rungs), (self.staircase_starts, self.rung_starts)):
                 if count:
@@ -357,7 +366,7 @@ class LadderEnv(LeggedEnv):
         def base_over(foot_x, foot_z):  # the base where the default stance's mean foot lands on the holds' mean
             return foot_x.mean(-1) - (mx * c[:, 0] - mz * sn[:, 0]), foot_z.mean(-1) - (mx * sn[:, 0] + mz * c[:, 0])
 
-        knees = self.rung_knee_signs()
+        knees = self.rung_knee_signs(env_ids)
         lift = sub.rung_minor_m + self.sole_offset_m + s.foot_clearance_m  # sole above the rung's top
         foot_x, foot_z = holds[..., 0], holds[..., 1] + lift[:, None]
         pocket = self.pocket_holds(env_ids)
@@ -380,9 +389,16 @@ class LadderEnv(LeggedEnv):
         yaw_deg = torch.where(pocket, 0.0, s.yaw_deg)
         return self._stance_state(*base_over(foot_x, foot_z), pitch, foot_x, foot_z, yaw_deg=yaw_deg, knee_sign=knees)
 
-    def rung_knee_signs(self) -> torch.Tensor:
-        """[4] +-1: which way each knee of a rung start bends (ladder_starts.rung_knees; LEGS order)."""
-        return self._rung_knee_signs[self.cfg.ladder_starts.rung_knees]
+    def rung_knee_signs(self, env_ids: torch.Tensor) -> torch.Tensor:
+        """[m, 4] +-1: which way each knee of the rung starts of worlds ``env_ids`` bends (ladder_starts.rung_knees;
+        LEGS order); "mixed" draws "stance" or "flipped" per world and records it (``rung_knees_flipped``)."""
+        knees, m = self.cfg.ladder_starts.rung_knees, len(env_ids)
+        if knees != "mixed":
+            self.rung_knees_flipped[env_ids] = knees == "flipped"
+            return self._rung_knee_signs[knees].expand(m, 4)
+        flipped = torch.rand(m, device=self.device, generator=self.gen) < 0.5
+        self.rung_knees_flipped[env_ids] = flipped
+        return torch.where(flipped[:, None], self._rung_knee_signs["flipped"], self._rung_knee_signs["stance"])
 
     def _hook_pocket(self) -> tuple[tuple[float, float], float] | None:
         """The hook's pocket: its centre in the foot frame (x, z) and its radius; None for a foot without one

@@ -30,6 +30,13 @@ COLUMNS = (
     ("goal_reached_ladder_rung_start", "Metrics/goal_reached_ladder_rung_start"),
     ("climb_height_ladder_rung_start_m", "Metrics/climb_height_m_ladder_rung_start"),
     ("tipped_ladder_rung_start", "Metrics/tipped_ladder_rung_start"),
+    # ladder_starts.rung_knees=mixed: the rung starts by their knees
+    ("goal_reached_ladder_rung_start_stance_knees", "Metrics/goal_reached_ladder_rung_start_stance_knees"),
+    ("climb_height_ladder_rung_start_stance_knees_m", "Metrics/climb_height_m_ladder_rung_start_stance_knees"),
+    ("tipped_ladder_rung_start_stance_knees", "Metrics/tipped_ladder_rung_start_stance_knees"),
+    ("goal_reached_ladder_rung_start_flipped_knees", "Metrics/goal_reached_ladder_rung_start_flipped_knees"),
+    ("climb_height_ladder_rung_start_flipped_knees_m", "Metrics/climb_height_m_ladder_rung_start_flipped_knees"),
+    ("tipped_ladder_rung_start_flipped_knees", "Metrics/tipped_ladder_rung_start_flipped_knees"),
     ("goal_reached_ladder_open", "Metrics/goal_reached_ladder_open"),
     ("goal_reached_ladder_long", "Metrics/goal_reached_ladder_long"),
     ("loss_behavior", "Loss/behavior"),  # the student's distillation losses

@@ -436,7 +436,8 @@ def test_flipped_knees_hang_rung_starts_that_the_standing_knees_drop(open_ladder
     """ladder_starts.rung_knees: "front_flipped" / "flipped" bend those knees the other way (KFE sign), the
     pockets still on their rungs' axes, nothing touching at spawn; held at the start's joint targets for 1 s on
     the 30-90 deg ladders, fewer robots tip (beyond 100 deg) with all knees flipped than with the standing ones
-    (the front hooks' mouths then face away from the ladder); a bad choice is named."""
+    (the front hooks' mouths then face away from the ladder); "mixed" bends each world's knees as "stance" or
+    "flipped" and records which; a bad choice is named."""
     from legged_ladder.envs.ladder_config import LadderStartSection
     from legged_ladder.robots.hook import variant
 
@@ -471,9 +472,17 @@ def test_flipped_knees_hang_rung_starts_that_the_standing_knees_drop(open_ladder
                 worst = torch.maximum(worst, env.robot.inclination)
             tipped[knees] = int((worst > math.radians(100.0)).sum())
         assert tipped["flipped"] < tipped["stance"], tipped
+        # "mixed": each world's start bends all four knees one way or the other, as it records
+        s.rung_knees = "mixed"
+        qpos, _ = env.rung_starts(ids, torch.full((8,), 0.5))
+        signs = torch.sign(qpos[:, 7:].reshape(8, 4, 3)[..., 2]) * stance_sign
+        flipped = env.rung_knees_flipped[ids]
+        assert torch.equal(signs, torch.where(flipped[:, None], -1.0, 1.0).expand(8, 4)), (signs, flipped)
+        assert 0 < int(flipped.sum()) < 8  # both kinds among 8 (seeded)
     finally:
         s.rung_hold, s.rung_knees = saved
-    with pytest.raises(ValueError, match=r"rung_knees='bent': choose one of \('stance', 'front_flipped', 'flipped'\)"):
+    match = r"rung_knees='bent': choose one of \('stance', 'front_flipped', 'flipped', 'mixed'\)"
+    with pytest.raises(ValueError, match=match):
         LadderStartSection(rung_knees="bent")
 
 
@@ -492,10 +501,11 @@ def test_rung_hold_names_its_choices_and_needs_a_hook():
 def test_rung_starts_are_drawn_on_open_ladder_worlds_and_logged_apart(staircase_env):
     """With ladder_starts.open_prob = 1 (and no staircase starts) every fresh reset of an open ladder world up
     to rung_max_theta_deg starts on its rungs, above the ground, as a ladder start: logged apart, kept out
-    of the curriculum; steeper ladders start before the ladder."""
+    of the curriculum; steeper ladders start before the ladder. With rung_knees="mixed" the rung starts are
+    logged by their knees as well."""
     env = staircase_env
     cur, s = env.terrain.curriculum, env.cfg.ladder_starts
-    saved, saved_levels, saved_tipped = (s.prob, s.open_prob), cur.level.clone(), env.tipped_buf.clone()
+    saved, saved_levels, saved_tipped = (s.prob, s.open_prob, s.rung_knees), cur.level.clone(), env.tipped_buf.clone()
     s.prob, s.open_prob = 0.0, 1.0
     cur.level[:] = 6  # open ladders of 33-62 deg: some up to rung_max_theta_deg (50), some steeper
     try:
@@ -522,8 +532,25 @@ def test_rung_starts_are_drawn_on_open_ladder_worlds_and_logged_apart(staircase_
         assert log["Metrics/climb_height_m_ladder_rung_start"].item() == pytest.approx(0.1 + 0.6 * share)
         assert log["Metrics/goal_reached_ladder_start"].item() == pytest.approx(share)
         assert (cur.level[fits] == 6).all()  # the rung starts failed, but are not demoted
+        assert not any(key.endswith("_knees") for key in log)  # apart by knees only when mixed
+        # rung_knees="mixed": the same episodes, the rung starts also by their knees (flags set by hand here)
+        s.rung_knees = "mixed"
+        flipped = fits.clone()
+        flipped[first] = False  # the successful start with the standing knees, the other rung starts flipped
+        env.rung_knees_flipped[:] = flipped
+        env.extras = {"log": {}}
+        env._end_episodes(torch.arange(8))
+        log = env.extras["log"]
+        assert flipped.any()  # (seeded: several rung starts)
+        assert log["Metrics/goal_reached_ladder_rung_start"].item() == pytest.approx(share)
+        assert log["Metrics/goal_reached_ladder_rung_start_stance_knees"].item() == pytest.approx(1.0)
+        assert log["Metrics/climb_height_m_ladder_rung_start_stance_knees"].item() == pytest.approx(0.7)
+        assert log["Metrics/tipped_ladder_rung_start_stance_knees"].item() == pytest.approx(1.0)
+        assert log["Metrics/goal_reached_ladder_rung_start_flipped_knees"].item() == 0.0
+        assert log["Metrics/climb_height_m_ladder_rung_start_flipped_knees"].item() == pytest.approx(0.1)
+        assert log["Metrics/tipped_ladder_rung_start_flipped_knees"].item() == 0.0
     finally:
-        s.prob, s.open_prob = saved
+        s.prob, s.open_prob, s.rung_knees = saved
         cur.level[:] = saved_levels
         env.tipped_buf[:] = saved_tipped
         env.reset_idx(torch.arange(8))
