@@ -2,6 +2,9 @@
 
 import json
 import math
+import re
+import sys
+import time
 
 import numpy as np
 import pytest
@@ -522,6 +525,21 @@ def test_train_chunk_script_resumes_its_newest_checkpoint_and_hands_over(log_roo
     assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
     assert torch.load(out / "slim.pt", weights_only=False)["iter"] == 5
     assert json.loads((out / "config.json").read_text())["resumed_from"] == str(out / "slim.pt")
+    # scripts/condense_train_log.py on that output: one line per iteration (--every 1), the rest passed on
+    condensed = subprocess.run(
+        [sys.executable, str(repo / "scripts" / "condense_train_log.py"), "--every", "1"],
+        input=done.stdout,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    ).stdout.splitlines()
+    summaries = [line for line in condensed if line.startswith("it ")]
+    assert [line.split()[1] for line in summaries] == ["4", "5"], condensed  # resumed at 3: logs 4, 5
+    # (no episode ends in these 4-step iterations: no rewards or goal rates to print)
+    assert all(re.fullmatch(r"it \d+ std [0-9.]+ t [0-9.]+ sps \d+", line) for line in summaries), summaries
+    assert any(line.startswith("first iteration ") for line in condensed)
+    assert any(line.startswith("chunk start") for line in condensed)  # the script's own lines pass
+    assert not any("Mean reward" in line or "Learning iteration" in line for line in condensed)
 
 
 def test_env_benchmark_profile_fails_loudly_on_a_renamed_phase(teacher_env, monkeypatch):
@@ -563,3 +581,36 @@ def test_ab_bench_script_runs_each_tree_its_own_code(tmp_path):
         env["BASE"] = str(bad)
         done = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=60)
         assert done.returncode == 2 and f"BASE={bad}" in done.stderr
+
+
+def test_condensed_train_log_keeps_the_ladder_figures_and_the_errors():
+    """scripts/condense_train_log.py: a block's numbers on one line (ANSI codes and text lines of the block
+    dropped), only every --every-th iteration, and lines outside the blocks (an error) kept."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(legged_ladder.__file__).resolve().parents[1] / "scripts" / "condense_train_log.py"
+    spec = importlib.util.spec_from_file_location("condense_train_log", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    block = lambda it, reward: [
+        f"\x1b[1m Learning iteration {it}/100000 \x1b[0m",
+        "",
+        "                       Run name: 2026-12-19_20-00-00",
+        f"                    Mean reward: {reward}",
+        "    Metrics/goal_reached_ladder: 0.4000",
+        "Metrics/climb_height_m_ladder_rung_start_flipped_knees: 0.1250",
+        "                 Iteration time: 2.10s",
+        "                   Time elapsed: 00:01:02",
+        "-" * 40,
+    ]
+    error = "RuntimeError: CUDA out of memory"
+    lines = ["chunk start", *block(3590, 12.5), *block(3591, 13.0), error, *block(3600, 1e-3)]
+    out = list(module.condense(lines, every=10, clock=lambda: time.gmtime(0)))
+    assert out == [
+        "chunk start",
+        "first iteration 00:00:00",
+        "it 3590 rew 12.5 grL 0.4000 chRSf 0.1250 t 2.10",
+        error,
+        "it 3600 rew 0.001 grL 0.4000 chRSf 0.1250 t 2.10",
+    ], out
