@@ -1,9 +1,10 @@
 """Condenses train.py's console output (rsl-rl's block of "key: value" lines per iteration) to one line every
-``--every`` iterations with the ladder teacher's figures; other lines (start-up, warnings, errors) pass as they
-are, and the wall-clock time of the first iteration is printed (the start-up time of a chunk on a fresh
-machine). For the output of a remote job that comes back as a tail of a few thousand characters:
+``--every`` iterations, and for the last iteration read, with the ladder teacher's figures; lines outside the
+blocks (start-up, warnings, errors) pass as they are. Piped live, it also prints the wall-clock time (UTC) at
+which the first iteration's block arrived: the start-up time of a chunk on a fresh machine. For the output of a
+remote job that comes back as a tail of a few thousand characters (pipefail keeps the chunk's exit status):
 
-    bash scripts/train_chunk.sh 480 ladder_starts.open_prob=0.3 2>&1 | python scripts/condense_train_log.py
+    set -o pipefail; bash scripts/train_chunk.sh 480 2>&1 | python scripts/condense_train_log.py
 """
 
 from __future__ import annotations
@@ -15,8 +16,9 @@ import time
 
 ANSI = re.compile(r"\x1b\[[0-9;]*m")
 HEAD = re.compile(r"Learning iteration (\d+)/(\d+)")
-NUMBER = re.compile(r"^\s*([^:]+):\s+(-?[0-9.]+(?:[eE][+-]?[0-9]+)?)s?\s*$")  # "  Mean reward: 12.3"
-BLOCK_TEXT = re.compile(r"^\s{2,}[^:]+:\s")  # an indented non-numeric line of a block: run name, elapsed time, ETA
+NUMBER = re.compile(r"^\s*([^:]+):\s+(-?(?:[0-9.]+(?:[eE][+-]?[0-9]+)?|nan|inf))s?\s*$")  # "  Mean reward: 12.3"
+KEY_VALUE = re.compile(r"^\s*[^:]+:\s")  # a block's other lines: run name, elapsed time, ETA
+LAST = re.compile(r"^\s*ETA:\s")  # rsl-rl's last line of a block
 # (short name, rsl-rl's label or the env's tag) in the order printed
 COLUMNS = (
     ("rew", "Mean reward"),
@@ -28,6 +30,8 @@ COLUMNS = (
     ("grRS", "Metrics/goal_reached_ladder_rung_start"),
     ("chRS", "Metrics/climb_height_m_ladder_rung_start"),
     ("tipRS", "Metrics/tipped_ladder_rung_start"),
+    ("grRSs", "Metrics/goal_reached_ladder_rung_start_stance_knees"),
+    ("grRSf", "Metrics/goal_reached_ladder_rung_start_flipped_knees"),
     ("chRSs", "Metrics/climb_height_m_ladder_rung_start_stance_knees"),
     ("chRSf", "Metrics/climb_height_m_ladder_rung_start_flipped_knees"),
     ("tipRSs", "Metrics/tipped_ladder_rung_start_stance_knees"),
@@ -43,32 +47,37 @@ COLUMNS = (
 
 def condense(lines, every: int = 10, clock=time.gmtime):
     """Yields the condensed lines of ``lines`` (train.py's output, one string per line)."""
-    it, values, seen_first = None, {}, False
+    it, values, in_block, printed, seen_first = None, {}, False, True, False
 
     def summary():
-        if it is not None and it % every == 0:
-            return " ".join([f"it {it}"] + [f"{short} {values[label]}" for short, label in COLUMNS if label in values])
+        return " ".join([f"it {it}"] + [f"{short} {values[label]}" for short, label in COLUMNS if label in values])
 
     for raw in lines:
         line = ANSI.sub("", raw.rstrip("\n"))
         head = HEAD.search(line)
         if head:
-            if (done := summary()) is not None:
-                yield done
-            it, values = int(head.group(1)), {}
+            if in_block and not printed and it % every == 0:  # the previous block, cut short (no ETA line)
+                yield summary()
+            it, values, in_block, printed = int(head.group(1)), {}, True, False
             if not seen_first:
                 seen_first = True
                 yield "first iteration " + time.strftime("%H:%M:%S", clock())
             continue
-        number = NUMBER.match(line)
-        if number and it is not None:
-            values[number.group(1).strip()] = number.group(2)
-        elif it is not None and BLOCK_TEXT.match(line):
-            continue
-        elif line.strip() and not set(line.strip()) <= set("-#="):
+        if in_block:
+            number = NUMBER.match(line)
+            if number:
+                values[number.group(1).strip()] = number.group(2)
+            if LAST.match(line):
+                in_block = False
+                if it % every == 0:
+                    printed = True
+                    yield summary()
+            if number or KEY_VALUE.match(line) or not line.strip() or set(line.strip()) <= set("-"):
+                continue
+        if line.strip() and not set(line.strip()) <= set("-#="):
             yield line
-    if (done := summary()) is not None:
-        yield done
+    if not printed:  # the last iteration read, whatever its number
+        yield summary()
 
 
 def main(argv=None) -> None:

@@ -319,7 +319,7 @@ class LadderEnv(LeggedEnv):
         """(qpos, qvel) at rest: the base at (base_x, base_z), pitched nose up by ``pitch`` (rad), each [m]; its
         yaw drawn within +-``yaw_deg`` (a number or [m]; default ladder_starts.yaw_deg), each leg's foot centre
         at (foot_x, foot_z) [m, 4] by sagittal leg IK (feet out of reach as close as the leg gets), the knees
-        bent as ``knee_sign`` [4] says (default: as standing)."""
+        bent as ``knee_sign`` [4] or [m, 4] says (default: as standing)."""
         m, dev = len(base_x), self.device
         # foot targets in the base frame (nose up by pitch): rotate the world offsets by -pitch about y
         dx, dz = foot_x - base_x[:, None], foot_z - base_z[:, None]

@@ -52,7 +52,7 @@ class SagittalLegIK:
     ) -> tuple[torch.Tensor, torch.Tensor]:
         """HFE, KFE [..., 4] that put the foot centres at ``foot_b`` [..., 4, 2] (base-frame x, z); targets
         out of reach are pulled in along the hip-foot line to ``margin_m`` short of the stretched leg.
-        ``knee_sign`` [4] (+-1 per leg; default the standing pose's) picks which way each knee bends."""
+        ``knee_sign`` [4] or [..., 4] (+-1 per leg; default the standing pose's) picks which way each knee bends."""
         rel = foot_b - self.hfe_b
         d = rel.norm(dim=-1)
         d_max = self.l1 + self.l2 - margin_m

@@ -584,8 +584,9 @@ def test_ab_bench_script_runs_each_tree_its_own_code(tmp_path):
 
 
 def test_condensed_train_log_keeps_the_ladder_figures_and_the_errors():
-    """scripts/condense_train_log.py: a block's numbers on one line (ANSI codes and text lines of the block
-    dropped), only every --every-th iteration, and lines outside the blocks (an error) kept."""
+    """scripts/condense_train_log.py on blocks as rsl-rl 5.5 prints them: a block's numbers on one line (ANSI
+    codes and the block's text lines dropped, nan kept), only every --every-th iteration and the last one read,
+    and every line between blocks kept, indented or "key: value" ones too (a traceback, an exit code)."""
     import importlib.util
     from pathlib import Path
 
@@ -593,24 +594,32 @@ def test_condensed_train_log_keeps_the_ladder_figures_and_the_errors():
     spec = importlib.util.spec_from_file_location("condense_train_log", path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
+    pad = lambda key: f"{key:>40}"
     block = lambda it, reward: [
-        f"\x1b[1m Learning iteration {it}/100000 \x1b[0m",
+        "#" * 80,
+        f"\x1b[1m{f' Learning iteration {it}/100000 '.center(80)}\x1b[0m ",
         "",
-        "                       Run name: 2026-12-19_20-00-00",
-        f"                    Mean reward: {reward}",
-        "    Metrics/goal_reached_ladder: 0.4000",
-        "Metrics/climb_height_m_ladder_rung_start_flipped_knees: 0.1250",
-        "                 Iteration time: 2.10s",
-        "                   Time elapsed: 00:01:02",
-        "-" * 40,
+        f"{pad('Run name:')} 2026-12-19_20-00-00",
+        f"{pad('Total steps:')} 196608 ",
+        f"{pad('Steps per second:')} 106269 ",
+        f"{pad('Collection time:')} 1.234s ",
+        f"{pad('Mean reward:')} {reward:.2f}",
+        f"{pad('Metrics/goal_reached_ladder:')} 0.4000",
+        "Metrics/climb_height_m_ladder_rung_start_flipped_knees: nan",  # keys past the pad are not indented
+        "-" * 80,
+        f"{pad('Iteration time:')} 2.10s",
+        f"{pad('Time elapsed:')} 0:01:02",
+        f"{pad('ETA:')} 2 days, 3:04:05",
     ]
-    error = "RuntimeError: CUDA out of memory"
-    lines = ["chunk start", *block(3590, 12.5), *block(3591, 13.0), error, *block(3600, 1e-3)]
+    between = ["Traceback (most recent call last):", '    raise ValueError(f"rung: {n}")', "Exit code: 137"]
+    lines = ["chunk start", *block(3590, 12.5), *between, *block(3591, 13.0), *block(3600, -1.0), *block(3601, 2.0)]
     out = list(module.condense(lines, every=10, clock=lambda: time.gmtime(0)))
+    figures = "grL 0.4000 chRSf nan t 2.10 sps 106269"
     assert out == [
         "chunk start",
         "first iteration 00:00:00",
-        "it 3590 rew 12.5 grL 0.4000 chRSf 0.1250 t 2.10",
-        error,
-        "it 3600 rew 0.001 grL 0.4000 chRSf 0.1250 t 2.10",
+        f"it 3590 rew 12.50 {figures}",
+        *between,
+        f"it 3600 rew -1.00 {figures}",
+        f"it 3601 rew 2.00 {figures}",  # the last one read
     ], out

@@ -537,7 +537,7 @@ def test_rung_starts_are_drawn_on_open_ladder_worlds_and_logged_apart(staircase_
         s.rung_knees = "mixed"
         flipped = fits.clone()
         flipped[first] = False  # the successful start with the standing knees, the other rung starts flipped
-        env.rung_knees_flipped[:] = flipped
+        env.rung_knees_flipped[:] = flipped | ~fits  # (a flag on a world that is no rung start must not count)
         env.extras = {"log": {}}
         env._end_episodes(torch.arange(8))
         log = env.extras["log"]
@@ -549,6 +549,18 @@ def test_rung_starts_are_drawn_on_open_ladder_worlds_and_logged_apart(staircase_
         assert log["Metrics/goal_reached_ladder_rung_start_flipped_knees"].item() == 0.0
         assert log["Metrics/climb_height_m_ladder_rung_start_flipped_knees"].item() == pytest.approx(0.1)
         assert log["Metrics/tipped_ladder_rung_start_flipped_knees"].item() == 0.0
+        # and drawn at the resets: each rung start's flag says which way its knees bend, no other world's is set
+        stance_sign = torch.sign(torch.tensor(anymal_d.default_joint_pos()).reshape(4, 3)[:, 2]).float()
+        kinds = []
+        for _ in range(4):
+            env.rung_knees_flipped[:] = True
+            env.reset_idx(torch.arange(8))
+            rungs, flags = env.started_on_rungs, env.rung_knees_flipped
+            signs = torch.sign(env.sim.qpos[:, 7:].reshape(8, 4, 3)[..., 2]) * stance_sign
+            assert not flags[~rungs].any()
+            assert torch.equal(signs[rungs], torch.where(flags[rungs, None], -1.0, 1.0).expand(-1, 4)), (signs, flags)
+            kinds += flags[rungs].tolist()
+        assert 0 < sum(kinds) < len(kinds), kinds  # both kinds drawn (seeded)
     finally:
         s.prob, s.open_prob, s.rung_knees = saved
         cur.level[:] = saved_levels
