@@ -17,7 +17,7 @@ import time
 ANSI = re.compile(r"\x1b\[[0-9;]*m")
 HEAD = re.compile(r"Learning iteration (\d+)/(\d+)")
 NUMBER = re.compile(r"^\s*([^:]+):\s+(-?(?:[0-9.]+(?:[eE][+-]?[0-9]+)?|nan|inf))s?\s*$")  # "  Mean reward: 12.3"
-KEY_VALUE = re.compile(r"^\s*[^:]+:\s")  # a block's other lines: run name, elapsed time, ETA
+KEY_VALUE = re.compile(r"^\s*[^:]+:\s")  # any line of a block: its numbers, run name, elapsed time, ETA
 LAST = re.compile(r"^\s*ETA:\s")  # rsl-rl's last line of a block
 # (short name, rsl-rl's label or the env's tag) in the order printed
 COLUMNS = (
@@ -72,7 +72,7 @@ def condense(lines, every: int = 10, clock=time.gmtime):
                 if it % every == 0:
                     printed = True
                     yield summary()
-            if number or KEY_VALUE.match(line) or not line.strip() or set(line.strip()) <= set("-"):
+            if KEY_VALUE.match(line):  # (numbers too); blank and separator lines go below
                 continue
         if line.strip() and not set(line.strip()) <= set("-#="):
             yield line

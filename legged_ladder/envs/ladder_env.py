@@ -196,12 +196,12 @@ class LadderEnv(LeggedEnv):
             # goals, and how they climb before any goal comes: the most the base rose (m), the tip-over share
             outcome = torch.stack([self.height_gained(env_ids), self.tipped_buf[env_ids].float()], 1)  # [m, 2]
             suffixes = ("", "_stance_knees", "_flipped_knees") if mixed else ("",)
-            for row, (suffix, count) in enumerate(zip(suffixes, counts), start=2):
+            sums = groups[2:] @ outcome  # [1 or 3, 2]: the rung-start groups' summed climb and tip-overs
+            for suffix, count, goals, (climb, tipped) in zip(suffixes, counts, reached[1:], sums):
                 if count:
-                    climb, tipped = groups[row] @ outcome / count
-                    log[f"Metrics/goal_reached_ladder_rung_start{suffix}"] = reached[row - 1] / count
-                    log[f"Metrics/climb_height_m_ladder_rung_start{suffix}"] = climb
-                    log[f"Metrics/tipped_ladder_rung_start{suffix}"] = tipped
+                    log[f"Metrics/goal_reached_ladder_rung_start{suffix}"] = goals / count
+                    log[f"Metrics/climb_height_m_ladder_rung_start{suffix}"] = climb / count
+                    log[f"Metrics/tipped_ladder_rung_start{suffix}"] = tipped / count
 
     def _start_episodes(self, env_ids, qpos, qvel) -> None:
         super()._start_episodes(env_ids, qpos, qvel)
