@@ -123,6 +123,7 @@ class LadderEnv(LeggedEnv):
         self.costs = torch.zeros(n, len(COST_NAMES), device=dev)
         self.terrain_flat = torch.zeros(n, dtype=torch.bool, device=dev)  # set with each height scan
         self.started_on_ladder = torch.zeros(n, dtype=torch.bool, device=dev)  # this episode: a ladder start
+        self.started_on_stairs = torch.zeros(n, dtype=torch.bool, device=dev)  # of them, a staircase start
         self.started_on_rungs = torch.zeros(n, dtype=torch.bool, device=dev)  # of them, a rung start
         self.rung_knees_flipped = torch.zeros(n, dtype=torch.bool, device=dev)  # of them, with all knees flipped
         self.start_draw = torch.ones(n, device=dev)  # with rung_progress: the draw that picks a rung start
@@ -176,10 +177,10 @@ class LadderEnv(LeggedEnv):
             log[f"Metrics/violation_{name}"] = r
         if not self.terrain.has_ladders:
             return
-        # the ladder worlds, the ladder starts and the rung starts among the ended: masked sums, their counts
-        # read once (one host wait instead of two per group)
+        # the ladder worlds, the staircase starts and the rung starts among the ended: masked sums, their
+        # counts read once (one host wait instead of two per group)
         rung_started = self.started_on_rungs[env_ids]
-        masks = [self.terrain.is_ladder[env_ids], self.started_on_ladder[env_ids], rung_started]
+        masks = [self.terrain.is_ladder[env_ids], self.started_on_stairs[env_ids], rung_started]
         mixed = self.cfg.ladder_starts.rung_knees == "mixed"
         if mixed:  # the rung starts by their knees as well
             flipped = self.rung_knees_flipped[env_ids]
@@ -190,7 +191,7 @@ class LadderEnv(LeggedEnv):
         if on_ladder:  # do the soft joint ranges bind the climbing stances?
             for name, r in zip(COST_NAMES, groups[0] @ share / on_ladder):
                 log[f"Metrics/violation_{name}_ladder"] = r
-        if started:  # the reverse-curriculum starts, apart from the full climbs
+        if started:  # the staircase starts, apart from the full climbs (and from the rung starts)
             log["Metrics/goal_reached_ladder_start"] = reached[0] / started
         if self.cfg.ladder_starts.open_prob > 0 and counts[0]:  # the rung starts alone (and by knees, if mixed)
             # goals, and how they climb before any goal comes: the most the base rose (m), the tip-over share
@@ -244,7 +245,7 @@ class LadderEnv(LeggedEnv):
 
     def _spawn_states(self, env_ids: torch.Tensor, yaw: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         qpos, qvel = super()._spawn_states(env_ids, yaw)
-        pick = rungs = torch.zeros(len(env_ids), dtype=torch.bool, device=self.device)
+        pick = stairs = rungs = torch.zeros(len(env_ids), dtype=torch.bool, device=self.device)
         s = self.cfg.ladder_starts
         if (s.prob > 0 or s.open_prob > 0) and self.terrain.has_ladders:
             lad = self.terrain.ladder
@@ -271,7 +272,8 @@ class LadderEnv(LeggedEnv):
                     rows = torch.argsort((~chosen).byte(), stable=True)[:count]  # chosen's positions, in order
                     qpos[rows], qvel[rows] = starts(env_ids[rows])
             pick = stairs | rungs | unplaced
-        self.started_on_ladder[env_ids], self.started_on_rungs[env_ids] = pick, rungs
+        self.started_on_ladder[env_ids] = pick
+        self.started_on_stairs[env_ids], self.started_on_rungs[env_ids] = stairs, rungs
         return qpos, qvel
 
     def staircase_starts(self, env_ids: torch.Tensor, where: torch.Tensor | None = None):

@@ -317,7 +317,7 @@ def test_ladder_starts_are_drawn_on_riser_worlds_and_logged_apart(staircase_env)
     cur.level[:] = 0  # level 0: every ladder has risers
     try:
         env.reset_idx(torch.arange(8))
-        assert env.started_on_ladder.all()
+        assert env.started_on_ladder.all() and env.started_on_stairs.all() and not env.started_on_rungs.any()
         lad = env.terrain.ladder
         front, _, _, _ = lad.tread_edges(torch.arange(8))
         assert (env.sim.qpos[:, 0] > front[:, 0] - 0.6).all()  # on the ladder, not before it
@@ -530,7 +530,7 @@ def test_rung_starts_are_drawn_on_open_ladder_worlds_and_logged_apart(staircase_
         assert log["Metrics/goal_reached_ladder_rung_start"].item() == pytest.approx(share)
         assert log["Metrics/tipped_ladder_rung_start"].item() == pytest.approx(share)
         assert log["Metrics/climb_height_m_ladder_rung_start"].item() == pytest.approx(0.1 + 0.6 * share)
-        assert log["Metrics/goal_reached_ladder_start"].item() == pytest.approx(share)
+        assert "Metrics/goal_reached_ladder_start" not in log  # the staircase starts' rate (none here)
         assert (cur.level[fits] == 6).all()  # the rung starts failed, but are not demoted
         assert not any(key.endswith("_knees") for key in log)  # apart by knees only when mixed
         # rung_knees="mixed": the same episodes, the rung starts also by their knees (flags set by hand here)
