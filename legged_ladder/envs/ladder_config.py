@@ -105,6 +105,15 @@ class LadderStartSection:
     # their outcomes are logged apart as well (Metrics/*_ladder_rung_start_stance_knees and _flipped_knees), so
     # that one run compares the two instead of one run each
     rung_knees: str = "stance"
+    # the rung starts' own angle curriculum (ours; Florensa et al. 2017: start where success is neither 0 nor 1):
+    # each ladder world keeps a rung-start level (0-9, Terrain/mean_level_ladder_rung_start), its rung starts
+    # draw the ladder's angle at that level's progress (the rest of the ladder at rung_progress, so that 2.5 cm
+    # cylinders keep the pocket holds), a rung start that reaches the goal promotes it and one whose base
+    # rose less than terrain.ladder_demote_below_m demotes it. With rung_progress=1 alone the rung starts were
+    # all 47.5-90 deg and none of 651 iterations of them reached the goal (docs/TRAINING_LOG.md, iterations
+    # 3832-4482), while the same teacher took 37% of rung starts at 30 deg to the platform. The levels start
+    # at each world's ladder level (also when resuming a checkpoint saved without them)
+    rung_angle_curriculum: bool = False
 
     def __post_init__(self):
         if self.rung_hold not in RUNG_HOLDS:
@@ -117,6 +126,12 @@ class LadderStartSection:
             if not 0.0 <= self.rung_progress <= 1.0:
                 raise ValueError(f"ladder_starts.rung_progress={self.rung_progress}: must be None or in [0, 1]")
             self.rung_progress = float(self.rung_progress)
+        if self.rung_angle_curriculum and (self.rung_progress is None or self.open_prob <= 0):
+            raise ValueError(
+                "ladder_starts.rung_angle_curriculum=True needs rung starts on ladders of their own progress: "
+                f"ladder_starts.open_prob > 0 (got {self.open_prob}) and ladder_starts.rung_progress set "
+                f"(got {self.rung_progress}; e.g. 1: 2.5 cm cylinders that take pocket holds)"
+            )
 
 
 RUNG_HOLDS = ("sole", "pocket")

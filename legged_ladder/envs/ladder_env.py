@@ -28,6 +28,7 @@ from legged_ladder.envs.legged_env import LeggedEnv
 from legged_ladder.envs.mdp.costs import COST_NAMES, constraint_costs
 from legged_ladder.robots import anymal_d
 from legged_ladder.robots.leg_ik import SagittalLegIK
+from legged_ladder.terrain.curriculum import TerrainCurriculum
 from legged_ladder.terrain.height_scan import HeightScanner
 from legged_ladder.utils.math import quat_from_yaw_pitch, quat_rotate_inverse
 
@@ -127,7 +128,26 @@ class LadderEnv(LeggedEnv):
         self.started_on_rungs = torch.zeros(n, dtype=torch.bool, device=dev)  # of them, a rung start
         self.rung_knees_flipped = torch.zeros(n, dtype=torch.bool, device=dev)  # of them, with all knees flipped
         self.start_draw = torch.ones(n, device=dev)  # with rung_progress: the draw that picks a rung start
+        self.rung_curriculum = self._make_rung_curriculum()
         self.violation_steps = torch.zeros(n, len(COST_NAMES), device=dev)  # this episode's steps with cost > 0
+
+    def _make_rung_curriculum(self) -> TerrainCurriculum | None:
+        """The rung starts' angle levels (ladder_starts.rung_angle_curriculum), one per world, the terrain
+        curriculum's split and bounds, starting at each world's ladder level; None when off."""
+        if not (self.cfg.ladder_starts.rung_angle_curriculum and self.terrain.has_ladders):
+            return None
+        c = self.terrain.curriculum
+        fractions = {name: None for name in c.names}
+        counts = c.type_counts
+        for name, count in zip(c.names[1:], counts[1:]):
+            fractions[name] = count / self.num_envs
+        # its own generator for the initial draw (overwritten at once): the env's streams stay as they were
+        quiet = torch.Generator(device=self.device).manual_seed(0)
+        rungs = TerrainCurriculum(self.num_envs, c.num_levels, fractions, 0, c.enabled, self.device, quiet)
+        if not torch.equal(rungs.type, c.type):
+            raise RuntimeError("the rung-start curriculum's world split differs from the terrain curriculum's")
+        rungs.level[:] = c.level
+        return rungs
 
     # --------------------------------------------------------------------------------- state
     def _update_state(self) -> None:
@@ -203,6 +223,8 @@ class LadderEnv(LeggedEnv):
                     log[f"Metrics/goal_reached_ladder_rung_start{suffix}"] = goals / count
                     log[f"Metrics/climb_height_m_ladder_rung_start{suffix}"] = climb / count
                     log[f"Metrics/tipped_ladder_rung_start{suffix}"] = tipped / count
+        if self.rung_curriculum is not None:
+            log["Terrain/mean_level_ladder_rung_start"] = self.rung_curriculum.stats()["Terrain/mean_level_ladder"]
 
     def _start_episodes(self, env_ids, qpos, qvel) -> None:
         super()._start_episodes(env_ids, qpos, qvel)
@@ -241,6 +263,9 @@ class LadderEnv(LeggedEnv):
             self.start_draw[env_ids] = draw
             chosen = self.terrain.is_ladder[env_ids] & (draw < s.open_prob)
             progress = torch.where(chosen, torch.full_like(progress, s.rung_progress), progress)
+            if self.rung_curriculum is not None:  # their angle from their rung-start level
+                angle = self.rung_curriculum.progress(env_ids)
+                self.terrain.ladder.angle_progress[env_ids] = torch.where(chosen, angle, math.nan)
         return progress
 
     def _spawn_states(self, env_ids: torch.Tensor, yaw: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -430,6 +455,34 @@ class LadderEnv(LeggedEnv):
 
     def _from_the_start(self, env_ids: torch.Tensor) -> torch.Tensor:
         return ~self.started_on_ladder[env_ids]
+
+    def state_dict(self) -> dict:
+        """Also the rung starts' angle levels, when on."""
+        state = super().state_dict()
+        if self.rung_curriculum is not None:
+            state["rung_curriculum"] = self.rung_curriculum.state_dict()
+        return state
+
+    def load_state_dict(self, state: dict) -> None:
+        """A checkpoint saved without rung-start levels starts them at its ladder levels."""
+        super().load_state_dict(state)
+        if self.rung_curriculum is None:
+            return
+        if "rung_curriculum" in state:
+            self.rung_curriculum.load_state_dict(state["rung_curriculum"], self.terrain.gen)
+        else:
+            self.rung_curriculum.level[:] = self.terrain.curriculum.level
+
+    def _end_episodes(self, env_ids: torch.Tensor) -> None:
+        """Also scores the rung starts for their angle curriculum: a goal promotes the world's rung-start level,
+        a base that rose less than terrain.ladder_demote_below_m (and no goal) demotes it."""
+        super()._end_episodes(env_ids)
+        if self.rung_curriculum is None:
+            return
+        rung = self.started_on_rungs[env_ids] & LeggedEnv._scored(self, env_ids)  # simulated from their start
+        reached = rung & self.goal_reached_ever[env_ids]
+        stalled = rung & (self.height_gained(env_ids) < self.cfg.terrain.ladder_demote_below_m)
+        self.rung_curriculum.update(env_ids, reached, stalled)
 
     def _scored(self, env_ids: torch.Tensor) -> torch.Tensor:
         """Episodes that started on the ladder say nothing about the full climb: not scored."""

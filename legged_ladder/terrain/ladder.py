@@ -308,14 +308,19 @@ class LadderBatch:
         return self.spacing_m * torch.sin(torch.deg2rad(self.theta_deg)) + self.rung_minor_m
 
 
-def sample_ladders(ranges: LadderRanges, progress: torch.Tensor, gen: torch.Generator) -> LadderBatch:
-    """Training ladders for curriculum progress ``progress`` [m] in [0, 1]."""
+def sample_ladders(
+    ranges: LadderRanges, progress: torch.Tensor, gen: torch.Generator, angle_progress: torch.Tensor | None = None
+) -> LadderBatch:
+    """Training ladders for curriculum progress ``progress`` [m] in [0, 1]; ``angle_progress`` [m] (NaN: the
+    world's ``progress``) draws the angle at another progress than the rest of the ladder (the rung-start
+    angle curriculum, LadderStartSection.rung_angle_curriculum)."""
     dev, m = progress.device, progress.shape[0]
     u = lambda: torch.rand(m, device=dev, generator=gen)
     lerp = lambda lo_hi, p: lo_hi[0] + (lo_hi[1] - lo_hi[0]) * p
     p = progress.clamp(0, 1)
-    upper = lambda span: p * (span * u() + (1.0 - span))  # progress drawn from the top span of [0, p]
-    theta = lerp(ranges.theta_deg, upper(ranges.theta_draw_span))  # span 1: p * u exactly
+    upper = lambda span, p=p: p * (span * u() + (1.0 - span))  # progress drawn from the top span of [0, p]
+    p_angle = p if angle_progress is None else torch.where(angle_progress.isnan(), p, angle_progress.clamp(0, 1))
+    theta = lerp(ranges.theta_deg, upper(ranges.theta_draw_span, p_angle))  # span 1: p * u exactly
     length = lerp(ranges.length_m, upper(ranges.length_draw_span))
     spacing_hi = lerp((ranges.spacing_easy_max_m, ranges.spacing_m[1]), p)
     spacing = ranges.spacing_m[0] + (spacing_hi - ranges.spacing_m[0]) * u()
@@ -384,6 +389,9 @@ class LadderTerrain:
         n = sim.num_envs
         z = lambda: torch.zeros(n, device=dev)
         self.present = torch.zeros(n, dtype=torch.bool, device=dev)
+        # the progress at which each world's next ladder draws its angle (NaN: its progress); set by the env
+        # for the rung starts of the angle curriculum (LadderStartSection.rung_angle_curriculum)
+        self.angle_progress = torch.full((n,), math.nan, device=dev)
         self.params = LadderBatch(
             z(), z(), z(), z(), z(), z(), z(), z(), torch.zeros(n, dtype=torch.bool, device=dev), z()
         )
@@ -392,7 +400,10 @@ class LadderTerrain:
         """A ladder from the curriculum (or the world's fixed one), the goal on its platform facing on, the
         spawn facing the ladder within ladder_spawn_yaw_deg."""
         cfg = self.cfg
-        batch = sample_ladders(cfg.ladder, progress, self.gen) if self.fixed is None else self.fixed.take(env_ids)
+        if self.fixed is None:
+            batch = sample_ladders(cfg.ladder, progress, self.gen, self.angle_progress[env_ids])
+        else:
+            batch = self.fixed.take(env_ids)
         self.place(env_ids, batch)
         plat = batch.platform_top_point(cfg.ladder_goal_past_edge_m)
         plat[:, 2] += goals.pos_w[rows, 2]  # the goal's base height above the platform top

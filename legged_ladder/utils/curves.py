@@ -30,6 +30,7 @@ COLUMNS = (
     ("goal_reached_ladder_rung_start", "Metrics/goal_reached_ladder_rung_start"),
     ("climb_height_ladder_rung_start_m", "Metrics/climb_height_m_ladder_rung_start"),
     ("tipped_ladder_rung_start", "Metrics/tipped_ladder_rung_start"),
+    ("mean_level_ladder_rung_start", "Terrain/mean_level_ladder_rung_start"),  # ladder_starts.rung_angle_curriculum
     # ladder_starts.rung_knees=mixed: the rung starts by their knees
     ("goal_reached_ladder_rung_start_stance_knees", "Metrics/goal_reached_ladder_rung_start_stance_knees"),
     ("climb_height_ladder_rung_start_stance_knees_m", "Metrics/climb_height_m_ladder_rung_start_stance_knees"),

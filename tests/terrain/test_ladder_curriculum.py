@@ -604,6 +604,76 @@ def test_rung_progress_puts_rung_starts_on_the_hardest_ladders_whatever_the_leve
         type(s)(rung_progress=1.5)
 
 
+def test_an_angle_progress_draws_the_angle_alone_at_another_level():
+    """sample_ladders(..., angle_progress): the angle from that progress' range, the rest of the ladder (length,
+    rung size) from the world's progress; NaN keeps the world's progress and the same draws."""
+    r, n = LadderRanges(), 2000
+    hard = torch.ones(n)
+    plain = sample_ladders(r, hard, torch.Generator().manual_seed(3))
+    same = sample_ladders(r, hard, torch.Generator().manual_seed(3), torch.full((n,), math.nan))
+    for name in plain.__dataclass_fields__:
+        assert torch.equal(getattr(plain, name), getattr(same, name)), name
+    angle = torch.where(torch.arange(n) < n // 2, 0.3, math.nan)
+    mixed = sample_ladders(r, hard, torch.Generator().manual_seed(3), angle)
+    low, top = mixed.theta_deg[: n // 2], mixed.theta_deg[n // 2 :]
+    assert low.min() >= 5 + 85 * 0.15 - 1e-3 and low.max() <= 5 + 85 * 0.3 + 1e-3  # the upper half of [0, 0.3]
+    assert torch.equal(top, plain.theta_deg[n // 2 :])
+    assert torch.equal(mixed.length_m, plain.length_m) and torch.equal(mixed.rung_major_m, plain.rung_major_m)
+
+
+def test_the_rung_start_angle_curriculum_moves_on_rung_starts_alone(staircase_env):
+    """ladder_starts.rung_angle_curriculum: rung starts take rung_progress ladders (2.5 cm cylinders, 1.7-3 m) at
+    their world's rung-start level's angles; a goal promotes that level, a base that rose less than
+    terrain.ladder_demote_below_m demotes it, a climb without a goal or a cut episode keeps it, and the terrain
+    levels stay. The levels start at the ladder levels, are logged, saved and restored."""
+    env = staircase_env
+    assert env.rung_curriculum is None and "rung_curriculum" not in env.state_dict()  # off by default
+    cur, s, lad = env.terrain.curriculum, env.cfg.ladder_starts, env.terrain.ladder
+    saved = (s.prob, s.open_prob, s.rung_hold, s.rung_progress, s.rung_angle_curriculum)
+    saved_levels = cur.level.clone()
+    s.prob, s.open_prob, s.rung_hold, s.rung_progress, s.rung_angle_curriculum = 0.0, 1.0, "pocket", 1.0, True
+    cur.level[:] = 3
+    ids = torch.arange(8)
+    try:
+        env.rung_curriculum = env._make_rung_curriculum()
+        rungs = env.rung_curriculum
+        assert (rungs.level == 3).all()  # from the ladder levels
+        rungs.level[:] = torch.tensor([2, 2, 2, 2, 7, 7, 7, 7])
+        env.reset_idx(ids)
+        p, top = lad.params, 5 + 85 * rungs.level.float() / (cur.num_levels - 1)
+        assert (p.theta_deg <= top + 1e-3).all() and (p.theta_deg >= 5 + (top - 5) / 2 - 1e-3).all(), p.theta_deg
+        assert (p.length_m >= 1.7 - 1e-3).all() and torch.allclose(p.rung_major_m, torch.full((8,), 0.025))
+        assert env.started_on_rungs.all()
+        env.episode_steps[:] = env.episode_length_buf[:] = 100
+        env.episode_steps[3] = 40  # a cut episode (started at a random length): not scored
+        env.goal_reached_ever[:] = False
+        env.goal_reached_ever[[0, 4]] = True
+        gained = torch.tensor([0.5, 0.05, 0.3, 0.0, 0.6, 0.02, 0.2, 0.0])
+        env.max_base_z[:] = env.start_base_z + gained
+        env.extras = {"log": {}}
+        env._end_episodes(ids)
+        assert rungs.level.tolist() == [3, 1, 2, 2, 8, 6, 7, 6]
+        assert (cur.level == 3).all()
+        # logged with the episodes, before they move the levels (as Terrain/mean_level_ladder)
+        assert env.extras["log"]["Terrain/mean_level_ladder_rung_start"].item() == pytest.approx(4.5)
+        state = env.state_dict()
+        assert state["rung_curriculum"]["level"].tolist() == [3, 1, 2, 2, 8, 6, 7, 6]
+        rungs.level[:] = 0
+        env.load_state_dict(state)
+        assert rungs.level.tolist() == [3, 1, 2, 2, 8, 6, 7, 6]
+        del state["rung_curriculum"]  # a checkpoint from before: its ladder levels
+        env.load_state_dict(state)
+        assert (rungs.level == 3).all()
+    finally:
+        s.prob, s.open_prob, s.rung_hold, s.rung_progress, s.rung_angle_curriculum = saved
+        env.rung_curriculum = None
+        lad.angle_progress[:] = math.nan
+        cur.level[:] = saved_levels
+        env.reset_idx(ids)
+    with pytest.raises(ValueError, match=r"rung_angle_curriculum=True needs .*rung_progress set \(got None"):
+        type(s)(open_prob=0.3, rung_angle_curriculum=True)
+
+
 def test_risers_only_where_a_board_fits_under_every_rung():
     r = LadderRanges(risers_until_progress=1.0, riser_rungs=3, length_draw_span=1.0)  # short ladders too
     b = _sample(0.9, ranges=r)
@@ -645,3 +715,18 @@ def test_blown_up_worlds_are_not_scored(staircase_env):
     assert env._scored(torch.arange(8)).tolist() == [True] * 3 + [False] + [True] * 4
     env.bad_buf[:] = False
     env.reset_worlds(torch.arange(8))
+
+
+def test_training_with_the_rung_start_angle_curriculum_saves_its_levels(tiny_training):
+    """The train.py overrides of the rung-start angle curriculum run one iteration and its levels reach the
+    slim checkpoint (a resumed run continues them)."""
+    run = tiny_training(
+        "ladder_teacher",
+        "ladder_starts.open_prob=0.5",
+        "ladder_starts.rung_hold=pocket",
+        "ladder_starts.rung_progress=1",
+        "ladder_starts.rung_angle_curriculum=True",
+    )
+    env_state = torch.load(run / "slim.pt", weights_only=False)["infos"]["env_state"]
+    levels = env_state["rung_curriculum"]["level"]
+    assert levels.shape == (8,) and 0 <= int(levels.min()) and int(levels.max()) <= 9
