@@ -39,6 +39,7 @@ COLUMNS = (
     ("grLong", "Metrics/goal_reached_ladder_long"),
     ("grOpen", "Metrics/goal_reached_ladder_open"),
     ("lvlL", "Terrain/mean_level_ladder"),
+    ("lvlRS", "Terrain/mean_level_ladder_rung_start"),  # ladder_starts.rung_angle_curriculum
     ("lvlR", "Terrain/mean_level_rough"),
     ("t", "Iteration time"),
     ("sps", "Steps per second"),
