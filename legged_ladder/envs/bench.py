@@ -8,6 +8,8 @@ next to the raw simulation figure of the same robot, measured in the same proces
     python -m legged_ladder.envs.bench --task ladder_teacher --num_envs 4096 --no_raw --profile \
         --policy resources/policies/ladder_teacher/latest.pt sim.broadphase=sap_tile   # a trained policy's
     python -m legged_ladder.envs.bench --task ladder_teacher --num_envs 16 --contacts --policy <checkpoint>
+    python -m legged_ladder.envs.bench --task ladder_teacher --num_envs 8192 --no_raw --physics_trace \
+        --policy resources/policies/ladder_teacher/latest.pt        # ms per mujoco_warp function (CUDA)
     python -m legged_ladder.envs.bench --task ladder_teacher --num_envs 4096 --train 5 \
         --policy resources/policies/ladder_teacher/latest.pt        # rsl-rl's loop: collection, learning
     python -m legged_ladder.envs.bench --task ladder_teacher --num_envs 4096 --train 3 --trace /tmp/trace \
@@ -150,6 +152,54 @@ def _profile(env, steps: int, act) -> dict:
     return out
 
 
+def flatten_physics_trace(trace: dict, calls: int = 1) -> dict[str, float]:
+    """mujoco_warp's event trace ({function: (elapsed ms of each call, sub-trace)}) as {"a.b.c": ms}: the sum of
+    each function's calls, over ``calls`` steps. Its calls' second half alone are counted: the first half are the
+    eager run that precedes the graph capture (``Simulator._run``), the second the replayed graph's."""
+    out: dict[str, float] = {}
+
+    def walk(prefix: str, node: dict) -> None:
+        for name, (times, sub) in node.items():
+            key = prefix + name
+            out[key] = out.get(key, 0.0) + sum(times[len(times) // 2 :]) / calls
+            walk(key + ".", sub)
+
+    walk("", trace)
+    return out
+
+
+def physics_trace(env, act, steps: int, warmup: int) -> dict[str, float]:
+    """Milliseconds per env step of each mujoco_warp function in the physics substep loop (collision, its
+    broadphase and narrowphase kinds, constraint, solver, ...), from CUDA events that mujoco_warp's own
+    EventTracer records into a freshly captured step graph, over ``steps`` env steps under ``act``."""
+    if env.device.type != "cuda":
+        raise ValueError(f"--physics_trace times kernels with CUDA events: it needs a CUDA device, got {env.device}")
+    try:
+        from mujoco_warp._src.warp_util import EventTracer
+    except ImportError as e:  # a private module of mujoco_warp: its testspeed's tracer
+        raise RuntimeError(f"--physics_trace needs mujoco_warp's EventTracer (mujoco_warp._src.warp_util): {e}") from e
+    for _ in range(warmup):
+        env.step(act())
+    _sync(env.device)
+    total: dict[str, float] = {}
+    with EventTracer() as tracer:
+        env.sim._step_graph = None  # re-recorded with the tracer's events inside (the reset graph stays as it is)
+        env.step(act())  # the eager run and the capture
+        for _ in range(steps):
+            env.step(act())
+            _sync(env.device)
+            trace = tracer.trace()
+            if "step" not in trace:
+                raise RuntimeError(
+                    f"mujoco_warp's event trace has no 'step' (the substep loop's mjw.step): {list(trace)}"
+                )
+            # the step graph's alone: eager calls outside it (the height scan's rays) add events at every step
+            for key, ms in flatten_physics_trace({"step": trace["step"]}, steps).items():
+                total[key] = total.get(key, 0.0) + ms
+    env.sim._step_graph = None  # the next step records a graph without events
+    return {key: round(ms, 3) for key, ms in sorted(total.items(), key=lambda kv: -kv[1])}
+
+
 def run(
     task: str,
     num_envs: int,
@@ -160,6 +210,7 @@ def run(
     raw: bool = True,
     profile: bool = False,
     policy: str | None = None,
+    trace_physics: bool = False,
 ) -> dict:
     env, env_cfg, train_cfg = build(task, num_envs, device, overrides)
     act = policy_actions(env, train_cfg, policy) if policy else random_actions(env)
@@ -179,6 +230,8 @@ def run(
         out["gpu"] = torch.cuda.get_device_name(env.device)
     if profile:
         out["ms_per_step"] = _profile(env, steps, act)
+    if trace_physics:
+        out["physics_ms_per_step"] = physics_trace(env, act, min(steps, 50), 0)
     if raw:
         ref = sim_bench.run(num_envs, str(env.device), steps, warmup, env_cfg.asset.foot, 0.1)
         out["raw_policy_steps_per_s"] = ref["policy_steps_per_s"]
@@ -348,6 +401,11 @@ def main(argv=None) -> dict:
     p.add_argument("--policy", metavar="FILE", help="act with this checkpoint's policy (default: random actions)")
     p.add_argument("--trace", metavar="DIR", help="with --train: profile one more iteration, write ops.txt, trace")
     p.add_argument(
+        "--physics_trace",
+        action="store_true",
+        help="also ms per env step of each mujoco_warp function in the physics (CUDA events; CUDA only)",
+    )
+    p.add_argument(
         "overrides",
         nargs="*",
         metavar="section.key=value",
@@ -365,7 +423,18 @@ def main(argv=None) -> dict:
     elif a.contacts:
         result = contact_census(a.task, a.num_envs, a.device, a.steps, a.overrides, a.policy)
     else:
-        result = run(a.task, a.num_envs, a.device, a.steps, a.warmup, a.overrides, not a.no_raw, a.profile, a.policy)
+        result = run(
+            a.task,
+            a.num_envs,
+            a.device,
+            a.steps,
+            a.warmup,
+            a.overrides,
+            not a.no_raw,
+            a.profile,
+            a.policy,
+            a.physics_trace,
+        )
     print(json.dumps(result))
     return result
 

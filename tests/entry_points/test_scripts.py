@@ -187,6 +187,24 @@ def test_env_benchmark_profile_splits_the_step_into_phases(teacher_env):
     assert "scan" not in env.height_scanner.__dict__
 
 
+def test_physics_trace_counts_the_replayed_graphs_calls_per_step(teacher_env):
+    """The trace's first half of each function's calls is the eager run before the capture, the second the
+    graph's: only the second counts, summed over the calls of a step and averaged over steps. CUDA only."""
+    from legged_ladder.envs import bench
+
+    trace = {
+        "step": (
+            (9.0, 9.0, 2.0, 4.0),
+            {"collision": ((5.0, 0.5, 0.7, 0.3, 0.2, 0.4), {"nxn_broadphase": ((1.0, 0.2), {})})},
+        )
+    }
+    flat = bench.flatten_physics_trace(trace, calls=2)
+    assert flat == pytest.approx({"step": 3.0, "step.collision": 0.45, "step.collision.nxn_broadphase": 0.1})
+    act = lambda: torch.zeros(teacher_env.num_envs, teacher_env.num_actions)
+    with pytest.raises(ValueError, match="needs a CUDA device, got cpu"):
+        bench.physics_trace(teacher_env, act, 1, 0)
+
+
 @pytest.fixture
 def train_teacher(tiny_training):
     """One iteration of ladder_teacher (more flags: its arguments)."""
