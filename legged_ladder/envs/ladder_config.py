@@ -109,10 +109,11 @@ class LadderStartSection:
     # each ladder world keeps a rung-start level (0-9, Terrain/mean_level_ladder_rung_start), its rung starts
     # draw the ladder's angle at that level's progress (the rest of the ladder at rung_progress, so that 2.5 cm
     # cylinders keep the pocket holds), a rung start that reaches the goal promotes it and one whose base
-    # rose less than terrain.ladder_demote_below_m demotes it. With rung_progress=1 alone the rung starts were
-    # all 47.5-90 deg and none of them reached the goal in 897 iterations (docs/TRAINING_LOG.md, iterations
-    # 3586-4482), while the same teacher took 37% of rung starts at 30 deg to the platform. The levels start
-    # at each world's ladder level (also when resuming a checkpoint saved without them)
+    # rose less than terrain.ladder_demote_below_m (or a ladder that took no rung start) demotes it. With
+    # rung_progress=1 alone the rung starts were all 47.5-90 deg and none of them reached the goal in 897
+    # iterations (docs/TRAINING_LOG.md, iterations 3586-4482), while the same teacher took 37% of rung starts
+    # at 30 deg to the platform. The levels start at each world's ladder level (also when resuming a
+    # checkpoint saved without them)
     rung_angle_curriculum: bool = False
 
     def __post_init__(self):

@@ -475,14 +475,17 @@ class LadderEnv(LeggedEnv):
 
     def _end_episodes(self, env_ids: torch.Tensor) -> None:
         """Also scores the rung starts for their angle curriculum: a goal promotes the world's rung-start level,
-        a base that rose less than terrain.ladder_demote_below_m (and no goal) demotes it."""
+        a base that rose less than terrain.ladder_demote_below_m (and no goal) demotes it, and so does a ladder
+        that took no rung start (sole holds beyond rung_max_theta_deg), lest a level stay where none is placed."""
         super()._end_episodes(env_ids)
         if self.rung_curriculum is None:
             return
-        rung = self.started_on_rungs[env_ids] & LeggedEnv._scored(self, env_ids)  # simulated from their start
+        full = LeggedEnv._scored(self, env_ids)  # simulated from their start
+        rung = self.started_on_rungs[env_ids] & full
         reached = rung & self.goal_reached_ever[env_ids]
         stalled = rung & (self.height_gained(env_ids) < self.cfg.terrain.ladder_demote_below_m)
-        self.rung_curriculum.update(env_ids, reached, stalled)
+        unplaced = self.started_on_ladder[env_ids] & ~self.started_on_stairs[env_ids] & ~self.started_on_rungs[env_ids]
+        self.rung_curriculum.update(env_ids, reached, stalled | (unplaced & full))
 
     def _scored(self, env_ids: torch.Tensor) -> torch.Tensor:
         """Episodes that started on the ladder say nothing about the full climb: not scored."""

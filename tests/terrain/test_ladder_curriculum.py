@@ -664,6 +664,20 @@ def test_the_rung_start_angle_curriculum_moves_on_rung_starts_alone(staircase_en
         del state["rung_curriculum"]  # a checkpoint from before: its ladder levels
         env.load_state_dict(state)
         assert (rungs.level == 3).all()
+        # sole holds take no rung start beyond rung_max_theta_deg: those worlds start before the ladder, and
+        # their levels move down (else a level whose ladders take none would never move)
+        s.rung_hold = "sole"
+        rungs.level[:] = 6  # 33-62 deg
+        env.episode_steps[:] = 0  # (the episodes that this reset ends are not scored)
+        env.reset_idx(ids)
+        placed = lad.params.theta_deg <= s.rung_max_theta_deg
+        assert torch.equal(env.started_on_rungs, placed) and env.started_on_ladder.all()
+        assert placed.any() and (~placed).any(), lad.params.theta_deg  # (seeded)
+        env.episode_steps[:] = env.episode_length_buf[:] = 100
+        env.goal_reached_ever[:] = False
+        env.max_base_z[:] = env.start_base_z + 0.3  # a climb without a goal: the placed ones stay
+        env._end_episodes(ids)
+        assert torch.equal(rungs.level, torch.where(placed, 6, 5)), (rungs.level, placed)
     finally:
         s.prob, s.open_prob, s.rung_hold, s.rung_progress, s.rung_angle_curriculum = saved
         env.rung_curriculum = None
