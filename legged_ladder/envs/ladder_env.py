@@ -147,6 +147,7 @@ class LadderEnv(LeggedEnv):
         if not torch.equal(rungs.type, c.type):
             raise RuntimeError("the rung-start curriculum's world split differs from the terrain curriculum's")
         rungs.level[:] = c.level
+        self.terrain.ladder.angle_progress = torch.full((self.num_envs,), math.nan, device=self.device)
         return rungs
 
     # --------------------------------------------------------------------------------- state

@@ -389,9 +389,9 @@ class LadderTerrain:
         n = sim.num_envs
         z = lambda: torch.zeros(n, device=dev)
         self.present = torch.zeros(n, dtype=torch.bool, device=dev)
-        # the progress at which each world's next ladder draws its angle (NaN: its progress); set by the env
-        # for the rung starts of the angle curriculum (LadderStartSection.rung_angle_curriculum)
-        self.angle_progress = torch.full((n,), math.nan, device=dev)
+        # the progress at which each world's next ladder draws its angle ([n], NaN: its progress; None: every
+        # world's); made and set by the env for the rung starts' angle curriculum (rung_angle_curriculum)
+        self.angle_progress: torch.Tensor | None = None
         self.params = LadderBatch(
             z(), z(), z(), z(), z(), z(), z(), z(), torch.zeros(n, dtype=torch.bool, device=dev), z()
         )
@@ -401,7 +401,8 @@ class LadderTerrain:
         spawn facing the ladder within ladder_spawn_yaw_deg."""
         cfg = self.cfg
         if self.fixed is None:
-            batch = sample_ladders(cfg.ladder, progress, self.gen, self.angle_progress[env_ids])
+            angle = None if self.angle_progress is None else self.angle_progress[env_ids]
+            batch = sample_ladders(cfg.ladder, progress, self.gen, angle)
         else:
             batch = self.fixed.take(env_ids)
         self.place(env_ids, batch)

@@ -629,6 +629,7 @@ def test_the_rung_start_angle_curriculum_moves_on_rung_starts_alone(staircase_en
     env = staircase_env
     assert env.rung_curriculum is None and "rung_curriculum" not in env.state_dict()  # off by default
     cur, s, lad = env.terrain.curriculum, env.cfg.ladder_starts, env.terrain.ladder
+    assert lad.angle_progress is None  # every ladder's angle at its world's progress
     saved = (s.prob, s.open_prob, s.rung_hold, s.rung_progress, s.rung_angle_curriculum)
     saved_levels = cur.level.clone()
     s.prob, s.open_prob, s.rung_hold, s.rung_progress, s.rung_angle_curriculum = 0.0, 1.0, "pocket", 1.0, True
@@ -680,8 +681,7 @@ def test_the_rung_start_angle_curriculum_moves_on_rung_starts_alone(staircase_en
         assert torch.equal(rungs.level, torch.where(placed, 6, 5)), (rungs.level, placed)
     finally:
         s.prob, s.open_prob, s.rung_hold, s.rung_progress, s.rung_angle_curriculum = saved
-        env.rung_curriculum = None
-        lad.angle_progress[:] = math.nan
+        env.rung_curriculum = lad.angle_progress = None
         cur.level[:] = saved_levels
         env.reset_idx(ids)
     with pytest.raises(ValueError, match=r"rung_angle_curriculum=True needs .*rung_progress set \(got None"):
