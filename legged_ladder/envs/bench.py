@@ -168,18 +168,17 @@ def flatten_physics_trace(trace: dict, calls: int = 1) -> dict[str, float]:
     return out
 
 
-def physics_trace(env, act, steps: int, warmup: int) -> dict[str, float]:
+def physics_trace(env, act, steps: int) -> dict[str, float]:
     """Milliseconds per env step of each mujoco_warp function in the physics substep loop (collision, its
-    broadphase and narrowphase kinds, constraint, solver, ...), from CUDA events that mujoco_warp's own
-    EventTracer records into a freshly captured step graph, over ``steps`` env steps under ``act``."""
+        broadphase and narrowphase kinds, constraint, solver, ...), from CUDA events that mujoco_warp's own
+        EventTracer records into a freshly captured step graph, over ``steps`` env steps under ``act`` (on a warm env:
+    its kernels loaded)."""
     if env.device.type != "cuda":
         raise ValueError(f"--physics_trace times kernels with CUDA events: it needs a CUDA device, got {env.device}")
     try:
         from mujoco_warp._src.warp_util import EventTracer
     except ImportError as e:  # a private module of mujoco_warp: its testspeed's tracer
         raise RuntimeError(f"--physics_trace needs mujoco_warp's EventTracer (mujoco_warp._src.warp_util): {e}") from e
-    for _ in range(warmup):
-        env.step(act())
     _sync(env.device)
     total: dict[str, float] = {}
     with EventTracer() as tracer:
@@ -231,7 +230,7 @@ def run(
     if profile:
         out["ms_per_step"] = _profile(env, steps, act)
     if trace_physics:
-        out["physics_ms_per_step"] = physics_trace(env, act, min(steps, 50), 0)
+        out["physics_ms_per_step"] = physics_trace(env, act, min(steps, 50))  # after the timed (warm) steps
     if raw:
         ref = sim_bench.run(num_envs, str(env.device), steps, warmup, env_cfg.asset.foot, 0.1)
         out["raw_policy_steps_per_s"] = ref["policy_steps_per_s"]

@@ -136,19 +136,8 @@ class LadderEnv(LeggedEnv):
         curriculum's split and bounds, starting at each world's ladder level; None when off."""
         if not (self.cfg.ladder_starts.rung_angle_curriculum and self.terrain.has_ladders):
             return None
-        c = self.terrain.curriculum
-        fractions = {name: None for name in c.names}
-        counts = c.type_counts
-        for name, count in zip(c.names[1:], counts[1:]):
-            fractions[name] = count / self.num_envs
-        # its own generator for the initial draw (overwritten at once): the env's streams stay as they were
-        quiet = torch.Generator(device=self.device).manual_seed(0)
-        rungs = TerrainCurriculum(self.num_envs, c.num_levels, fractions, 0, c.enabled, self.device, quiet)
-        if not torch.equal(rungs.type, c.type):
-            raise RuntimeError("the rung-start curriculum's world split differs from the terrain curriculum's")
-        rungs.level[:] = c.level
         self.terrain.ladder.angle_progress = torch.full((self.num_envs,), math.nan, device=self.device)
-        return rungs
+        return self.terrain.curriculum.with_own_levels()
 
     # --------------------------------------------------------------------------------- state
     def _update_state(self) -> None:

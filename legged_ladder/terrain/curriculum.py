@@ -3,6 +3,8 @@ reaching the goal promotes it, failing badly demotes it."""
 
 from __future__ import annotations
 
+import copy
+
 import torch
 
 
@@ -41,6 +43,13 @@ class TerrainCurriculum:
         self.type_counts = torch.bincount(self.type, minlength=len(self.names)).tolist()  # worlds per type (fixed)
         top = min(max(initial_max_level, 0), num_levels - 1)
         self.level = torch.randint(0, top + 1, (num_envs,), device=device, generator=gen)
+
+    def with_own_levels(self) -> TerrainCurriculum:
+        """A curriculum of the same worlds, types and bounds whose levels (a copy of these to start) move apart
+        from these: e.g. the rung starts' angle levels (ladder_starts.rung_angle_curriculum)."""
+        other = copy.copy(self)  # the world types are fixed: shared
+        other.level = self.level.clone()
+        return other
 
     def of_type(self, name: str) -> torch.Tensor:
         """[num_envs] bool: the worlds of terrain type ``name``."""

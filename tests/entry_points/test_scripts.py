@@ -202,7 +202,7 @@ def test_physics_trace_counts_the_replayed_graphs_calls_per_step(teacher_env):
     assert flat == pytest.approx({"step": 3.0, "step.collision": 0.45, "step.collision.nxn_broadphase": 0.1})
     act = lambda: torch.zeros(teacher_env.num_envs, teacher_env.num_actions)
     with pytest.raises(ValueError, match="needs a CUDA device, got cpu"):
-        bench.physics_trace(teacher_env, act, 1, 0)
+        bench.physics_trace(teacher_env, act, 1)
 
 
 @pytest.fixture
