@@ -31,6 +31,7 @@ from legged_ladder.terrain.ladder import (
     PAPER_MIN_LENGTH_M,
     LadderBatch,
     LadderRanges,
+    check_ladder_fits,
     min_platform_clearance_m,
     num_rungs,
 )
@@ -90,7 +91,7 @@ class Protocol:
                 errors.append(f"rung_starts={self.rung_starts!r} must be one of {RUNG_HOLDS} (or None)")
             if self.risers:
                 errors.append("rung_starts start on open ladders: not with risers")
-            if num_rungs(torch.tensor(self.lengths_m[0]), torch.tensor(self.spacings_m[1])).item() < 2:
+            if num_rungs(self.lengths_m[0], self.spacings_m[1]) < 2:
                 errors.append(f"rung_starts need 2 rungs or more: ladders of {self.lengths_m[0]} m hold fewer")
         if not 0.0 <= self.riser_open < 1.0 or (self.riser_open and not self.risers):
             errors.append(f"riser_open={self.riser_open} must be in [0, 1), and nonzero only with risers")
@@ -159,6 +160,9 @@ def prepare_env_cfg(env_cfg, p: Protocol) -> None:
     states or on the ladder (unless ``rung_starts``), episodes longer than the time limit, the protocol's
     pushes instead of the task's and no constant random forces, the task's observation noise model (none for
     the teacher) unless noise-free."""
+    check_ladder_fits(
+        p.lengths_m[1], p.spacings_m[0], env_cfg.terrain.ladder.max_rungs, f"lengths {list(p.lengths_m)} m"
+    )
     env_cfg.env.num_envs = p.agents_per_cell * p.num_cells
     env_cfg.env.seed = p.seed
     env_cfg.env.episode_length_s = p.time_limit_s + 1.0

@@ -101,6 +101,19 @@ def num_rungs(length_m, spacing_m):
     return int(math.ceil(length_m / spacing_m - 1e-6)) - 1
 
 
+def check_ladder_fits(max_length_m: float, min_spacing_m: float, max_rungs: int, what: str) -> None:
+    """Raises if the longest, most closely spaced ladder of a range needs more rung slots than the model
+    has (the top rungs would be missing while ladder_state counts them) or rails longer than the model's."""
+    if max_length_m > 2 * RAIL_HALF_LENGTH_M:
+        raise ValueError(f"{what}: ladders up to {max_length_m} m exceed the model's {2 * RAIL_HALF_LENGTH_M} m rails")
+    needed = num_rungs(max_length_m, min_spacing_m)
+    if needed > max_rungs:
+        raise ValueError(
+            f"{what}: a {max_length_m} m ladder at {min_spacing_m} m spacing has {needed} rungs, more than "
+            f"the model's max_rungs={max_rungs} slots (raise terrain.ladder.max_rungs or shorten the ladders)"
+        )
+
+
 def min_platform_clearance_m(theta_deg, clearance_at_90_m: float = 0.08, from_deg: float = 45.0):
     """Least gap between the ladder's top and the platform: 0 up to ``from_deg``, growing linearly to
     ``clearance_at_90_m`` at a vertical ladder, where the feet need room to hook behind the top rung."""
@@ -150,7 +163,7 @@ class LadderRanges:
     spacing_easy_max_m: float = 0.28  # the spacing's upper bound at p = 0 (lower steps)
     foot_x_m: tuple[float, float] = (1.0, 1.6)  # distance of the ladder's foot ahead of the spawn point
     clearance_at_90_m: float = 0.08
-    max_rungs: int = 12  # rung slots in the model (3 m / 0.25 m -> 11)
+    max_rungs: int = 12  # rung slots in the model (3 m / 0.25 m -> 11; checked against length_m and spacing_m)
     risers_until_progress: float = 0.4  # risers fade out by this progress (level 4 of 10); 0: never
     riser_rungs: int = 6  # riser slots in the model: the lowest rungs get one (longer ladders have none)
     # "narrow" (ours: the committed teacher trains with it since iteration 1373, so that resuming it keeps its
@@ -163,11 +176,16 @@ class LadderRanges:
         for name in ("theta_deg", "length_m", "rung_major_m", "width_m", "spacing_m", "foot_x_m"):
             if len(getattr(self, name)) != 2:
                 raise ValueError(f"ladder.{name}={getattr(self, name)} must be a (easy, hard) or (lo, hi) pair")
+        for name in ("width_m", "spacing_m", "foot_x_m"):  # (lo, hi) ranges, unlike the (easy, hard) pairs
+            lo, hi = getattr(self, name)
+            if not 0.0 < lo <= hi:
+                raise ValueError(f"ladder.{name}={getattr(self, name)} must be a range 0 < lo <= hi")
         if not (0.0 < min(self.theta_deg) and max(self.theta_deg) <= 90.0):
             raise ValueError(f"ladder.theta_deg={self.theta_deg} must lie in (0, 90]")
         for name in ("theta_draw_span", "length_draw_span"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"ladder.{name}={getattr(self, name)} must lie in [0, 1]")
+        check_ladder_fits(max(self.length_m), min(self.spacing_m), self.max_rungs, f"ladder.length_m={self.length_m}")
         if min(self.length_m) <= max(self.spacing_m):
             raise ValueError(
                 f"ladder.length_m={self.length_m} must exceed the largest spacing "

@@ -67,6 +67,11 @@ def test_invalid_protocols_are_named():
         Protocol(radii_cm=(20.0,))
     with pytest.raises(ValueError, match="num_envs=3 must be at least the number of cells"):
         Protocol(num_envs=3)
+    from legged_ladder.utils.registry import get_cfgs
+
+    cfg, _ = get_cfgs("ladder_teacher")  # ladders longer than the model's rung slots and rails are refused
+    with pytest.raises(ValueError, match=r"lengths \[1.0, 5.0\] m: ladders up to 5.0 m exceed"):
+        evaluation.prepare_env_cfg(cfg, Protocol(lengths_m=(1.0, 5.0)))
 
 
 def test_rung_starts_protocol_puts_every_agent_on_its_rungs():

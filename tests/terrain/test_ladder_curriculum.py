@@ -122,6 +122,18 @@ def test_ladder_ranges_reject_impossible_values():
         LadderRanges(theta_draw_span=1.5)
     with pytest.raises(ValueError, match=r"length_draw_span=-0.1 must lie in \[0, 1\]"):
         LadderRanges(length_draw_span=-0.1)
+    with pytest.raises(ValueError, match=r"spacing_m=\(0.35, 0.25\) must be a range 0 < lo <= hi"):
+        LadderRanges(spacing_m=(0.35, 0.25))
+    with pytest.raises(ValueError, match=r"width_m=\(-1.0, 1.0\) must be a range"):
+        LadderRanges(width_m=(-1.0, 1.0))
+    # a ladder needing more rung slots than the model holds would be built without its top rungs
+    with pytest.raises(
+        ValueError, match="a 3.2 m ladder at 0.25 m spacing has 12 rungs, more than the model's max_rungs=11"
+    ):
+        LadderRanges(length_m=(0.4, 3.2), max_rungs=11)
+    with pytest.raises(ValueError, match="exceed the model's 3.2 m rails"):
+        LadderRanges(length_m=(0.4, 3.5), max_rungs=20)
+    LadderRanges(length_m=(0.4, 3.2), max_rungs=12)  # 3.2 m at 0.25 m: 12 rungs, every slot used
 
 
 def _centre_line_heights(env, world: int, lo: float, hi: float) -> torch.Tensor:
