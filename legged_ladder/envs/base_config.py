@@ -109,6 +109,11 @@ class NormalizationSection:
     joint_pos: float = 1.0
     joint_vel: float = 0.05
     goal_distance_clip_m: float = 5.0
+    imu_acc: float = 0.1  # imu_history's accelerations (m/s^2); its rates take ang_vel
+    contact_force: float = 0.01  # foot_contact_force (N)
+    external_force: float = 0.1  # external_wrench_base (N, Nm) and external_force_feet (N)
+    ladder_rungs: float = 0.1  # the rung count in ladder_state
+    height_scan_clip_m: float = 3.0  # height_scan is clipped to +-this (m)
     clip_observations: float = 100.0
     clip_actions: float = 100.0
 

@@ -44,18 +44,18 @@ class LadderEnv(LeggedEnv):
         ("tracking_error_history", 36),  # q* - q at 0, -0.02, -0.04 s
         ("standing_mode", 1),
     )
-    IMU_OBS = (("imu_history", 48),)  # 8 x (acc m/s^2 / 10, gyro rad/s x normalization.ang_vel)
-    HEIGHT_OBS = (("height_scan", 231),)  # terrain z - base z (m), clipped to [-3, 3]
+    IMU_OBS = (("imu_history", 48),)  # 8 x (acc m/s^2 x normalization.imu_acc, gyro rad/s x .ang_vel)
+    HEIGHT_OBS = (("height_scan", 231),)  # terrain z - base z (m), clipped to +-normalization.height_scan_clip_m
     PRIVILEGED_OBS = (
         ("body_contact", 13),  # base, 4 thighs, 4 shanks, 4 feet
         ("foot_contact_force", 12),
         ("foot_friction", 4),
         ("external_wrench_base", 6),
-        ("external_force_feet", 12),  # N / 10
+        ("external_force_feet", 12),  # N x normalization.external_force
         ("added_base_mass", 1),
         ("foot_air_time", 4),  # s
         ("foot_pos_base", 12),  # m, base frame
-        ("ladder_state", 6),  # present, L_theta, L_width, L_radius, L_space, rungs / 10
+        ("ladder_state", 6),  # present, L_theta, L_width, L_radius, L_space, rungs x normalization.ladder_rungs
         ("ladder_pose", 4),  # bottom rung position (base frame), relative yaw
     )
     # not in the paper (its teacher sees no base velocity): exact base velocities for ablations, used by no

@@ -54,12 +54,12 @@ class LeggedEnv(VecEnv):
     )
     PRIVILEGED_OBS = (
         ("foot_contact", 4),
-        ("foot_contact_force", 12),  # N / 100, world frame, on the foot
+        ("foot_contact_force", 12),  # N x normalization.contact_force, world frame, on the foot
         ("leg_contact", 8),  # thighs then shanks
         ("base_contact", 1),
         ("foot_friction", 4),
         ("added_base_mass", 1),  # kg
-        ("external_wrench_base", 6),  # N / 10, Nm / 10, world frame
+        ("external_wrench_base", 6),  # N, Nm x normalization.external_force, world frame
         ("terrain_flat", 1),
     )
     GROUPS = (("policy", "POLICY_OBS"), ("privileged", "PRIVILEGED_OBS"))  # (group, its term list)

@@ -50,10 +50,10 @@ class StudentLadderEnv(LadderEnv):
         }
         policy = torch.cat([torch.full((size,), per_term.get(name, 0.0)) for name, size in self.POLICY_OBS])
         samples = self.sim.decimation  # IMU samples per policy step
-        imu = torch.tensor([nz.imu_acc_m_s2_step / 10.0] * 3 + [nz.imu_gyro_rad_s_step * nm.ang_vel] * 3).repeat(
+        imu = torch.tensor([nz.imu_acc_m_s2_step * nm.imu_acc] * 3 + [nz.imu_gyro_rad_s_step * nm.ang_vel] * 3).repeat(
             samples
         )
-        # s_l: present, theta (rad), width, radius, spacing, rungs / 10 (presence and count are known exactly)
+        # s_l: present, theta (rad), width, radius, spacing, scaled rung count (presence and count are known exactly)
         pos, yaw = nz.ladder_position_m_step, nz.ladder_yaw_deg_step * deg
         ladder_step = torch.tensor([0.0] * 6 + [pos, pos, pos, yaw])
         pos, yaw = nz.ladder_position_m_episode, nz.ladder_yaw_deg_episode * deg

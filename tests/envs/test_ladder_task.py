@@ -319,6 +319,30 @@ def test_both_tasks_train_two_iterations(task, tiny_training):
     assert (run / "model_1.pt").is_file()
 
 
+def test_observation_scales_come_from_the_normalization_section(teacher_env):
+    """The fixed scales of the terms (rung count, IMU accelerations, forces, the scan's clip) are config values,
+    so that an exported policy.json carries every one a robot-side runtime needs."""
+    from types import SimpleNamespace
+
+    from legged_ladder.envs.base_config import NormalizationSection
+    from legged_ladder.envs.mdp import observations as obs
+
+    env = teacher_env
+    raw = env.terrain.ladder_state()
+    unit = SimpleNamespace(
+        terrain=env.terrain, cfg=SimpleNamespace(normalization=NormalizationSection(ladder_rungs=1.0))
+    )
+    torch.testing.assert_close(obs.ladder_state(unit)[:, 5], raw[:, 5])  # the rung count itself
+    torch.testing.assert_close(obs.ladder_state(env)[:, 5], raw[:, 5] * env.cfg.normalization.ladder_rungs)
+    assert (raw[:, 5][raw[:, 0] > 0] >= 1).all()  # ladder worlds hold rungs: the scale is seen
+    clip = SimpleNamespace(
+        terrain_z=env.terrain_z,
+        robot=env.robot,
+        cfg=SimpleNamespace(normalization=NormalizationSection(height_scan_clip_m=0.05)),
+    )
+    assert obs.height_scan(clip).abs().max() <= 0.05 and obs.height_scan(env).abs().max() > 0.05
+
+
 def test_base_velocity_group_is_exact_and_can_feed_the_critic(teacher_env, tiny_training):
     env = teacher_env
     env.step(0.3 * torch.randn(4, 12))

@@ -316,6 +316,8 @@ def test_ladder_student_trains_resumes_and_exports_end_to_end(log_root):
     layout = json.loads((run2 / "exported" / "policy.json").read_text())
     assert [g["group"] for g in layout["input"]["groups"]] == ["student_policy", "student_imu", "student_ladder"]
     assert layout["recurrent"]["hidden_size"] == 256
+    scales = layout["input"]["normalization"]  # every fixed input scale, e.g. the student_imu accelerations'
+    assert scales["imu_acc"] == 0.1 and scales["ladder_rungs"] == 0.1 and scales["ang_vel"] == 0.25
     assert math.isclose(layout["control"]["policy_dt_s"], 0.02)
 
 

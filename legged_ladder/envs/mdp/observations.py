@@ -81,7 +81,7 @@ def foot_contact(env) -> torch.Tensor:
 
 @observation
 def foot_contact_force(env) -> torch.Tensor:
-    return env.robot.foot_contact_force.flatten(1) / 100.0
+    return env.robot.foot_contact_force.flatten(1) * env.cfg.normalization.contact_force
 
 
 @observation
@@ -106,7 +106,7 @@ def added_base_mass(env) -> torch.Tensor:
 
 @observation
 def external_wrench_base(env) -> torch.Tensor:
-    return env.external_wrench_base / 10.0
+    return env.external_wrench_base * env.cfg.normalization.external_force
 
 
 @observation
@@ -130,12 +130,14 @@ def tracking_error_history(env) -> torch.Tensor:
 @observation
 def imu_history(env) -> torch.Tensor:
     h = env.imu.samples
-    return torch.cat([h[..., :3] / 10.0, h[..., 3:] * env.cfg.normalization.ang_vel], -1).flatten(1)
+    nm = env.cfg.normalization
+    return torch.cat([h[..., :3] * nm.imu_acc, h[..., 3:] * nm.ang_vel], -1).flatten(1)
 
 
 @observation
 def height_scan(env) -> torch.Tensor:
-    return (env.terrain_z - env.robot.base_pos[:, 2:3]).clamp(-3.0, 3.0)
+    clip = env.cfg.normalization.height_scan_clip_m
+    return (env.terrain_z - env.robot.base_pos[:, 2:3]).clamp(-clip, clip)
 
 
 @observation
@@ -145,7 +147,7 @@ def body_contact(env) -> torch.Tensor:
 
 @observation
 def external_force_feet(env) -> torch.Tensor:
-    return env.external_force_feet.flatten(1) / 10.0
+    return env.external_force_feet.flatten(1) * env.cfg.normalization.external_force
 
 
 @observation
@@ -161,7 +163,7 @@ def foot_pos_base(env) -> torch.Tensor:
 @observation
 def ladder_state(env) -> torch.Tensor:
     s = env.terrain.ladder_state().clone()
-    s[:, 5] /= 10.0
+    s[:, 5] *= env.cfg.normalization.ladder_rungs
     return s
 
 
