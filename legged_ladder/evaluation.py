@@ -203,7 +203,7 @@ def front_feet_under_rung(
     foot_x: torch.Tensor, sole_z: torch.Tensor, near_x: torch.Tensor, bottom_z: torch.Tensor
 ) -> torch.Tensor:
     """[N] a front foot (LF, RF: the first two of [N, 4]) is past the rung's near edge and its sole below the
-    rung's underside: the stance in which the shank catches under the rung (LADDER_LEARNING.md)."""
+    rung's underside: the stance in which the shank catches under the rung (docs/CLIMBING_ANALYSIS.md)."""
     return ((foot_x[:, :2] > near_x[:, None]) & (sole_z[:, :2] < bottom_z[:, None])).any(-1)
 
 
@@ -244,7 +244,7 @@ def run_protocol(env, policy, p: Protocol, progress: bool = True, on_step=None) 
     plat_edge = lad.params.platform_edge_x()
     plat_top = lad.params.top()[:, 2]
     start_z = env.robot.base_pos[:, 2].clone()
-    rung1, _ = lad.bottom_rung_w()  # the trap at the foot (LADDER_LEARNING.md): front feet under rung 1
+    rung1, _ = lad.bottom_rung_w()  # the trap at the foot (docs/CLIMBING_ANALYSIS.md): front feet under rung 1
     rung1_near_x = rung1[:, 0] - lad.params.rung_major_m
     rung1_bottom_z = rung1[:, 2] - lad.params.rung_minor_m
     under_steps = torch.zeros(n, device=dev)

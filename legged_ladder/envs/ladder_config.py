@@ -52,7 +52,7 @@ class LadderRewardScales(RewardScales):
 
 @dataclass
 class LadderStartSection:
-    """Reverse-curriculum starts (ours; LADDER_LEARNING.md E3, after Florensa et al. 2017): a share of the
+    """Reverse-curriculum starts (ours; docs/CLIMBING_ANALYSIS.md E3, after Florensa et al. 2017): a share of the
     fresh resets of ladder worlds with risers put the robot on the staircase instead of before it, at a
     uniform point between "front feet on the first tread" and "hind feet on the platform", base pitched
     along the steps and each foot on its tread (sagittal leg IK). Their episodes move no curriculum level
@@ -96,7 +96,7 @@ class LadderStartSection:
     rung_progress: float | None = None
     # which way the knees of a rung start bend: "stance" (each as in the standing pose, front KFE < 0, hind > 0:
     # every run up to iteration 3585), "front_flipped" (front knees bent forward, KFE > 0, the climbing posture
-    # that held under the standing PD in LADDER_LEARNING.md section 4) or "flipped" (all four the other way).
+    # that held under the standing PD in docs/CLIMBING_ANALYSIS.md section 4) or "flipped" (all four the other way).
     # Measured with pocket holds, held at the start's joint targets for 2 s, 8 ladders per angle (CPU, 1-3 m,
     # 2.5 cm rungs): tipped at 45 / 60 / 75 / 90 deg: stance 4, 7, 7, 8 of 8 (the front hooks' mouths face down
     # toward the ladder, so the rungs slide out as the body turns back); front_flipped 1, 0, 4, 3; flipped 0, 1,

@@ -138,7 +138,7 @@ class LadderRanges:
     with the earlier 30 deg end (a 0.15 m first step) the ladder level stayed 0 for 550 iterations, from 5 deg
     it rose (docs/TRAINING_LOG.md). The 60-90 deg / 1-3 m ladders of the paper come from p = 0.65 on. Risers
     (boards that close the space under each tread, so that the rungs become a staircase and the front
-    shanks cannot catch under rung 1: LADDER_LEARNING.md, "the trap at the foot") fade out by
+    shanks cannot catch under rung 1: docs/CLIMBING_ANALYSIS.md, "the trap at the foot") fade out by
     risers_until_progress (0 disables them), as ``riser_fade`` says: "drop", each ladder has them with
     probability 1 - p / risers_until_progress; "narrow", every ladder has them up to that progress, each board
     cut back from the next rung by p / risers_until_progress of the run between the rungs, so that the gap
