@@ -241,8 +241,10 @@ def main(argv=None) -> dict:
         return evaluate_one(args.task, None, protocol, args, out, args.video)
     path = cli.policy_path(args, train_cfg)
     if args.perturb:
-        return perturbation(args, path, Path(args.out) if args.out else path.parent / "perturbation")
-    out = Path(args.out) if args.out else path.parent / f"eval_{mode}"
+        return perturbation(
+            args, path, Path(args.out) if args.out else cli.results_dir(path, args.task, "perturbation")
+        )
+    out = Path(args.out) if args.out else cli.results_dir(path, args.task, f"eval_{mode}")
     return evaluate_one(args.task, path, protocol, args, out, args.video)
 
 

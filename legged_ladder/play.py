@@ -71,7 +71,7 @@ def main(argv=None) -> dict:
     if args.export:
         from legged_ladder.export import export_policy
 
-        files = export_policy(runner, env, train_cfg, path.parent / "exported")
+        files = export_policy(runner, env, train_cfg, cli.results_dir(path, args.task, "exported"))
         print("exported " + ", ".join(str(p) for p in files.values()))
 
     recorder = viewer = None

@@ -119,8 +119,19 @@ def policy_path(args: argparse.Namespace, train_cfg) -> Path:
     experiment = args.experiment_name or train_cfg.experiment_name
     path = Path(args.policy) if args.policy else find_checkpoint(experiment, args.load_run, args.checkpoint)
     if not path.is_file():
-        raise FileNotFoundError(f"checkpoint {str(path)!r} does not exist")
+        raise FileNotFoundError(
+            f"checkpoint {str(path)!r} does not exist (--policy takes a .pt file: a run's slim.pt "
+            f"or model_*.pt, or resources/policies/<task>/latest.pt)"
+        )
     return path
+
+
+def results_dir(policy: Path, task: str, name: str) -> Path:
+    """Where play/evaluate write what they make of checkpoint ``policy``: folder ``name`` beside it, unless it is
+    one of the repository's committed policies (resources/, tracked files), then under the log root."""
+    if policy.resolve().is_relative_to((REPO_ROOT / "resources").resolve()):
+        return log_root() / task / f"{policy.parent.name}_{policy.stem}" / name
+    return policy.parent / name
 
 
 def teacher_path(given: str, task: str) -> Path:

@@ -641,3 +641,14 @@ def test_condensed_train_log_keeps_the_ladder_figures_and_the_errors():
         f"it 3600 rew -1.00 {figures}",
         f"it 3601 rew 2.00 {figures}",  # the last one read
     ], out
+
+
+def test_results_of_committed_policies_go_under_the_log_root(tmp_path, monkeypatch):
+    from legged_ladder.utils import cli
+
+    monkeypatch.setenv("LEGGED_LADDER_LOG_ROOT", str(tmp_path / "logs"))
+    committed = cli.REPO_ROOT / "resources" / "policies" / "ladder_teacher" / "latest.pt"
+    out = cli.results_dir(committed, "ladder_teacher", "eval_noise_free")
+    assert out == tmp_path / "logs" / "ladder_teacher" / "ladder_teacher_latest" / "eval_noise_free"
+    run = tmp_path / "logs" / "ladder_teacher" / "run1" / "slim.pt"  # a run's checkpoint: beside it
+    assert cli.results_dir(run, "ladder_teacher", "exported") == run.parent / "exported"
