@@ -43,7 +43,7 @@ def add_common_args(p: argparse.ArgumentParser) -> None:
 def task_cfgs(args: argparse.Namespace):
     """(env_cfg, train_cfg) of ``args.task`` with the command line's overrides applied; None after
     --list_tasks. A missing --task lists the tasks and exits."""
-    from legged_ladder.utils.config import apply_overrides, check_positive
+    from legged_ladder.utils.config import apply_overrides, check_positive, check_shares
     from legged_ladder.utils.registry import get_cfgs, task_names
 
     if args.list_tasks or not args.task:
@@ -57,6 +57,7 @@ def task_cfgs(args: argparse.Namespace):
     apply_overrides(train_cfg, train_over)
     check_positive(env_cfg)
     check_positive(train_cfg)
+    check_shares(env_cfg)
     if env_over or train_over:
         print("config overrides:", " ".join(args.overrides))
     return env_cfg, train_cfg

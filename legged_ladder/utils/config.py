@@ -44,7 +44,8 @@ def apply_override(cfg: Any, path: str, value: Any) -> None:
             if key not in names:
                 raise KeyError(f"unknown config key {path!r}: {where} has no {key!r} (has {names})")
             if last:
-                setattr(node, key, _checked(path, getattr(node, key), value))
+                kind = next(f.type for f in dataclasses.fields(node) if f.name == key)
+                setattr(node, key, _checked(path, getattr(node, key), value, str(kind)))
             else:
                 node = getattr(node, key)
         else:
@@ -63,15 +64,21 @@ def revalidate(cfg: Any) -> None:
             cfg.__post_init__()
 
 
-def _checked(path: str, old: Any, value: Any) -> Any:
-    """``value`` for a field whose default is ``old``, converted where that is lossless (int -> float,
-    list -> tuple); a value of another type, or a tuple of another length, is an error naming the key."""
+def _checked(path: str, old: Any, value: Any, annotation: str = "") -> Any:
+    """``value`` for a field whose default is ``old`` (declared ``annotation``), converted where that is lossless
+    (int -> float, list -> tuple); a value of another type, or a tuple of another length, is an error naming
+    the key. An optional field (default None) declared ``float | None`` or ``int | None`` takes a number or None."""
 
     def fail(what: str):
         raise ValueError(f"config override {path}={value!r}: {what}")
 
-    if old is None or isinstance(old, dict):
-        return value  # optional or free-form fields (e.g. actuator_net_path, obs_groups)
+    if old is None:
+        numeric = annotation.replace(" ", "") in ("float|None", "int|None", "Optional[float]", "Optional[int]")
+        if numeric and value is not None and (isinstance(value, bool) or not isinstance(value, (int, float))):
+            fail("expected a number or None")
+        return float(value) if numeric and "float" in annotation and value is not None else value
+    if isinstance(old, dict):
+        return value  # free-form fields (e.g. obs_groups)
     if isinstance(old, bool):
         if not isinstance(value, bool):
             fail("expected True or False")
@@ -127,6 +134,19 @@ def check_positive(cfg: Any, keys=POSITIVE_KEYS) -> None:
                 break
         if node is not None and not node > 0:
             raise ValueError(f"config {path}={node!r}: the {what} must be positive")
+
+
+def check_shares(cfg: Any, where: str = "") -> None:
+    """Raises for a probability or share field (``prob``, ``*_prob``, ``ladder_fraction``, ``flat_fraction``) of
+    the dataclass tree ``cfg`` outside [0, 1], naming it."""
+    if not dataclasses.is_dataclass(cfg):
+        return
+    for f in dataclasses.fields(cfg):
+        value, path = getattr(cfg, f.name), f"{where}{f.name}"
+        share = f.name == "prob" or f.name.endswith("_prob") or f.name in ("ladder_fraction", "flat_fraction")
+        if share and isinstance(value, (int, float)) and not 0.0 <= value <= 1.0:
+            raise ValueError(f"config {path}={value!r}: a probability or share must lie in [0, 1]")
+        check_shares(value, f"{path}.")
 
 
 def apply_overrides(cfg: Any, overrides: list[str]) -> None:

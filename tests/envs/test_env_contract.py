@@ -91,6 +91,8 @@ def test_registry_errors():
         ("env.episode_length_s=0", "env.episode_length_s=0.0: the episode length must be positive"),
         ("train.num_steps_per_env=0", "num_steps_per_env=0: the steps per env must be positive"),
         ("train.algorithm.learning_rate=abc", "learning_rate='abc': expected a number"),
+        ("commands.goal_base_height_m=abc", "goal_base_height_m='abc': expected a number or None"),
+        ("terrain.ladder_fraction=1.5", "terrain.ladder_fraction=1.5: a probability or share must lie in [0, 1]"),
     ],
 )
 def test_bad_overrides_are_named_before_anything_is_built(override, message, log_root):
@@ -110,6 +112,11 @@ def test_good_overrides_convert_losslessly():
     assert cfg.terrain.ladder.theta_deg == (45.0, 90.0) and isinstance(cfg.terrain.ladder.theta_deg[0], float)
     assert cfg.rewards.scales.joints == -1.0 and cfg.height_scan_bvh is False
     assert train_cfg.obs_groups["critic"] == ["policy"]
+    apply_overrides(cfg, ["commands.goal_base_height_m=1", "ladder_starts.prob=1"])  # optional and share fields
+    assert cfg.commands.goal_base_height_m == 1.0 and isinstance(cfg.commands.goal_base_height_m, float)
+    fresh, _ = get_cfgs("ladder_teacher")
+    apply_overrides(fresh, ["commands.goal_base_height_m=None"])
+    assert fresh.commands.goal_base_height_m is None
 
 
 @pytest.mark.parametrize(
