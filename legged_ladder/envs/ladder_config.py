@@ -167,6 +167,10 @@ class LadderEnvCfg(LeggedEnvCfg):
     flat_max_spread_m: float = 0.04
 
 
+# the observation groups the teacher acts and is valued on (the student distils from the same ones)
+TEACHER_GROUPS = ("policy", "imu", "height_scan", "privileged")
+
+
 def teacher_train_cfg(experiment: str) -> TrainCfg:
     """IPO with the IMU-encoder teacher network (paper: 15,000 epochs of 4096 worlds x 48 steps; ours: the same
     batch as 8192 x 24, see TEACHER_NUM_ENVS)."""
@@ -178,6 +182,5 @@ def teacher_train_cfg(experiment: str) -> TrainCfg:
         critic=TeacherModelCfg(),
         algorithm=IPOAlgorithmCfg(),
     )
-    groups = ["policy", "imu", "height_scan", "privileged"]
-    cfg.obs_groups = {"actor": list(groups), "critic": list(groups)}
+    cfg.obs_groups = {"actor": list(TEACHER_GROUPS), "critic": list(TEACHER_GROUPS)}
     return cfg

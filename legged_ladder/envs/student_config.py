@@ -11,7 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from legged_ladder.envs.base_config import EnvSection, PolicyModelCfg, TeacherModelCfg
-from legged_ladder.envs.ladder_config import LadderEnvCfg
+from legged_ladder.envs.ladder_config import TEACHER_GROUPS, LadderEnvCfg
 from legged_ladder.utils.config import to_dict
 
 
@@ -83,7 +83,6 @@ class DistillationAlgorithmCfg:
 
 
 STUDENT_GROUPS = ["student_policy", "student_imu", "student_ladder"]
-TEACHER_GROUPS = ["policy", "imu", "height_scan", "privileged"]
 
 
 @dataclass

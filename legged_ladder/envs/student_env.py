@@ -24,7 +24,6 @@ class StudentLadderEnv(LadderEnv):
         ("student_imu", "IMU_OBS"),
         ("student_ladder", "STUDENT_LADDER_OBS"),
     )
-    TEACHER_GROUPS = tuple(g for g, _ in LadderEnv.GROUPS)
 
     def _init_buffers(self) -> None:
         super()._init_buffers()

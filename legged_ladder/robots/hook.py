@@ -16,7 +16,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
@@ -198,10 +198,6 @@ def variant(name: str) -> HookParams:
     if name not in HOOK_VARIANTS:
         raise ValueError(f"unknown hook variant {name!r}; choose one of {sorted(HOOK_VARIANTS)}")
     return HOOK_VARIANTS[name]
-
-
-def with_opening(p: HookParams, radius_m: float) -> HookParams:
-    return replace(p, opening_radius_m=radius_m)
 
 
 def add_hook_foot(

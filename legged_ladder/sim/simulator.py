@@ -298,10 +298,6 @@ class Simulator:
                 return
             wp.capture_launch(graph)
 
-    def invalidate_graphs(self) -> None:
-        """Call after changing substep_hooks or the actuator: graphs are re-recorded on the next use."""
-        self._step_graph = self._reset_graph = None
-
     def step(self) -> Health:
         """Advances every world by one policy step (``decimation`` physics substeps)."""
         self._run(self._substeps, "_step_graph")

@@ -7,13 +7,6 @@ import math
 import torch
 
 
-def quat_rotate(q: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
-    """Rotates ``v`` [..., 3] from the body frame of unit quaternion ``q`` [..., 4] to the world frame."""
-    w, xyz = q[..., :1], q[..., 1:]
-    t = 2.0 * torch.cross(xyz, v, dim=-1)
-    return v + w * t + torch.cross(xyz, t, dim=-1)
-
-
 def quat_rotate_inverse(q: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
     """Rotates a world-frame ``v`` [..., 3] into the body frame of ``q`` [..., 4]."""
     w, xyz = q[..., :1], q[..., 1:]
