@@ -34,12 +34,22 @@ from rsl_rl_ext.runners import read_checkpoint
 
 def parse_args(argv=None) -> argparse.Namespace:
     p = argparse.ArgumentParser(description="Success grid of a ladder policy (the paper's simulation protocol)")
-    cli.add_common_args(p)
     d = evaluation.Protocol()
+    cli.add_common_args(p, num_envs_default=f"{d.num_envs}, the agents over all cells")
     p.add_argument("--policy", metavar="FILE", help="checkpoint file (full or slim); default: --load_run/--checkpoint")
-    p.add_argument("--thetas", type=float, nargs="+", default=list(d.thetas_deg), help="ladder inclinations (deg)")
-    p.add_argument("--radii", type=float, nargs="+", default=list(d.radii_cm), help="rung radii (cm)")
-    p.add_argument("--ladders", type=int, default=d.ladders_per_cell, help="different ladders per cell")
+    p.add_argument(
+        "--thetas",
+        type=float,
+        nargs="+",
+        default=list(d.thetas_deg),
+        help="ladder inclinations (deg; default: %(default)s)",
+    )
+    p.add_argument(
+        "--radii", type=float, nargs="+", default=list(d.radii_cm), help="rung radii (cm; default: %(default)s)"
+    )
+    p.add_argument(
+        "--ladders", type=int, default=d.ladders_per_cell, help="different ladders per cell (default: %(default)s)"
+    )
     p.add_argument("--lengths", type=float, nargs=2, default=list(d.lengths_m), metavar=("LO", "HI"))
     p.add_argument("--widths", type=float, nargs=2, default=list(d.widths_m), metavar=("LO", "HI"))
     p.add_argument("--spacings", type=float, nargs=2, default=list(d.spacings_m), metavar=("LO", "HI"))

@@ -30,8 +30,8 @@ from legged_ladder.utils.registry import make_env, make_runner
 
 def parse_args(argv=None) -> argparse.Namespace:
     p = argparse.ArgumentParser(description="Roll out a trained legged_ladder policy")
-    cli.add_common_args(p)
-    p.add_argument("--max_steps", type=int, default=1000, help="policy steps to roll out")
+    cli.add_common_args(p, num_envs_default="16")
+    p.add_argument("--max_steps", type=int, default=1000, help="policy steps to roll out (default: %(default)s)")
     p.add_argument("--video", metavar="PATH.mp4", help="render world 0 offscreen into this video (goal: green)")
     p.add_argument(
         "--policy",

@@ -18,10 +18,10 @@ def log_root() -> Path:
     return Path(os.environ.get("LEGGED_LADDER_LOG_ROOT", REPO_ROOT / "logs"))
 
 
-def add_common_args(p: argparse.ArgumentParser) -> None:
+def add_common_args(p: argparse.ArgumentParser, num_envs_default: str = "the task's") -> None:
     p.add_argument("--task", help="registered task name (see --list_tasks)")
     p.add_argument("--list_tasks", action="store_true", help="print the registered tasks and exit")
-    p.add_argument("--num_envs", type=int, help="number of parallel worlds (default: the task's)")
+    p.add_argument("--num_envs", type=int, help=f"number of parallel worlds (default: {num_envs_default})")
     p.add_argument("--seed", type=int)
     p.add_argument("--device", help="cpu, cuda or cuda:N (default: CUDA when present)")
     p.add_argument("--experiment_name", help="logs/<experiment_name>/... (default: the task's)")
@@ -29,7 +29,9 @@ def add_common_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--load_run", default=None, help="run folder name under the experiment (default: latest)")
     p.add_argument("--checkpoint", type=int, default=None, help="iteration of model_<it>.pt (default: latest)")
     p.add_argument(
-        "--headless", action="store_true", help="accepted for legged_gym compatibility; training never opens a viewer"
+        "--headless",
+        action="store_true",
+        help="accepted for legged_gym compatibility: nothing opens a viewer unless asked (play.py --viewer)",
     )
     p.add_argument(
         "overrides",
