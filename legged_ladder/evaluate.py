@@ -282,4 +282,4 @@ def perturbation(args, path: Path, out: Path) -> dict:
 
 
 if __name__ == "__main__":
-    main()
+    cli.run_main(main)

@@ -153,4 +153,4 @@ def open_viewer(env) -> _Viewer:
 
 
 if __name__ == "__main__":
-    main()
+    cli.run_main(main)

@@ -268,4 +268,4 @@ def _raise_terminated(signum, frame):
 
 
 if __name__ == "__main__":
-    main()
+    cli.run_main(main)

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import re
+import sys
 from datetime import datetime
 from pathlib import Path
 
@@ -16,6 +18,19 @@ REPO_ROOT = Path(__file__).resolve().parents[2]
 def log_root() -> Path:
     """Where runs land: $LEGGED_LADDER_LOG_ROOT, else <repo>/logs."""
     return Path(os.environ.get("LEGGED_LADDER_LOG_ROOT", REPO_ROOT / "logs"))
+
+
+def run_main(main) -> None:
+    """Runs an entry point's ``main()`` from the command line: a bad input (an unknown task or config key, an
+    impossible value, a missing checkpoint), raised as KeyError, ValueError or FileNotFoundError with a message
+    that names it, ends the command with that message alone; LEGGED_LADDER_TRACEBACK=1 keeps the traceback."""
+    try:
+        main()
+    except (KeyError, ValueError, FileNotFoundError) as e:
+        if os.environ.get("LEGGED_LADDER_TRACEBACK"):
+            raise
+        message = e.args[0] if e.args else repr(e)
+        sys.exit(f"error: {message}\n(LEGGED_LADDER_TRACEBACK=1 shows where it was raised)")
 
 
 def add_common_args(p: argparse.ArgumentParser, num_envs_default: str = "the task's") -> None:
@@ -55,7 +70,14 @@ def task_cfgs(args: argparse.Namespace):
         return None
     env_cfg, train_cfg = get_cfgs(args.task)
     env_over, train_over = split_overrides(args.overrides)
-    apply_overrides(env_cfg, env_over)
+    try:
+        apply_overrides(env_cfg, env_over)
+    except KeyError as e:  # a training key given without its prefix
+        train_keys = {f.name for f in dataclasses.fields(train_cfg)}
+        missed = [o for o in env_over if o.split(".", 1)[0] in train_keys]
+        if missed:
+            raise KeyError(f"{e.args[0]}; training settings take the prefix train.: train.{missed[0]}") from e
+        raise
     apply_overrides(train_cfg, train_over)
     check_positive(env_cfg)
     check_positive(train_cfg)

@@ -652,3 +652,22 @@ def test_results_of_committed_policies_go_under_the_log_root(tmp_path, monkeypat
     assert out == tmp_path / "logs" / "ladder_teacher" / "ladder_teacher_latest" / "eval_noise_free"
     run = tmp_path / "logs" / "ladder_teacher" / "run1" / "slim.pt"  # a run's checkpoint: beside it
     assert cli.results_dir(run, "ladder_teacher", "exported") == run.parent / "exported"
+
+
+def test_command_line_errors_end_with_their_message_alone(monkeypatch):
+    from legged_ladder.utils import cli
+
+    def bad_task():
+        raise KeyError("unknown task 'ladder_nope'; registered tasks: anymal_d_rough")
+
+    with pytest.raises(SystemExit, match="^error: unknown task 'ladder_nope'; registered tasks: anymal_d_rough\n"):
+        cli.run_main(bad_task)
+    monkeypatch.setenv("LEGGED_LADDER_TRACEBACK", "1")
+    with pytest.raises(KeyError, match="ladder_nope"):  # the traceback kept on request
+        cli.run_main(bad_task)
+
+    def bug():
+        raise RuntimeError("not an input error")
+
+    with pytest.raises(RuntimeError):  # anything else keeps its traceback
+        cli.run_main(bug)

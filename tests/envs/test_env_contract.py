@@ -103,6 +103,16 @@ def test_bad_overrides_are_named_before_anything_is_built(override, message, log
     assert not log_root.exists()  # no half-made run folder
 
 
+def test_a_training_key_without_its_prefix_is_pointed_to_it():
+    import argparse
+
+    from legged_ladder.utils import cli
+
+    args = argparse.Namespace(task="anymal_d_rough", list_tasks=False, overrides=["algorithm.learning_rate=3e-4"])
+    with pytest.raises(KeyError, match=r"take the prefix train.: train.algorithm.learning_rate=3e-4"):
+        cli.task_cfgs(args)
+
+
 def test_good_overrides_convert_losslessly():
     from legged_ladder.utils.registry import get_cfgs
 
