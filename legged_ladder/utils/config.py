@@ -33,7 +33,7 @@ def apply_override(cfg: Any, path: str, value: Any) -> None:
         last = i == len(parts) - 1
         where = ".".join(parts[:i]) or "<root>"
         if isinstance(node, dict):
-            if key not in node and not last:
+            if key not in node:  # (obs_groups: a misspelt group role would be ignored by rsl-rl)
                 raise KeyError(f"unknown config key {path!r}: {where} has no {key!r} (has {sorted(node)})")
             if last:
                 node[key] = value

@@ -111,6 +111,9 @@ def test_a_training_key_without_its_prefix_is_pointed_to_it():
     args = argparse.Namespace(task="anymal_d_rough", list_tasks=False, overrides=["algorithm.learning_rate=3e-4"])
     with pytest.raises(KeyError, match=r"take the prefix train.: train.algorithm.learning_rate=3e-4"):
         cli.task_cfgs(args)
+    args.overrides = ["train.obs_groups.critc=['policy']"]
+    with pytest.raises(KeyError, match=r"obs_groups has no 'critc' \(has \['actor', 'critic'\]\)"):
+        cli.task_cfgs(args)
 
 
 def test_good_overrides_convert_losslessly():
