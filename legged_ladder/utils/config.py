@@ -40,12 +40,11 @@ def apply_override(cfg: Any, path: str, value: Any) -> None:
             else:
                 node = node[key]
         elif dataclasses.is_dataclass(node):
-            names = [f.name for f in dataclasses.fields(node)]
-            if key not in names:
-                raise KeyError(f"unknown config key {path!r}: {where} has no {key!r} (has {names})")
+            fields = {f.name: f for f in dataclasses.fields(node)}
+            if key not in fields:
+                raise KeyError(f"unknown config key {path!r}: {where} has no {key!r} (has {list(fields)})")
             if last:
-                kind = next(f.type for f in dataclasses.fields(node) if f.name == key)
-                setattr(node, key, _checked(path, getattr(node, key), value, str(kind)))
+                setattr(node, key, _checked(path, getattr(node, key), value, str(fields[key].type)))
             else:
                 node = getattr(node, key)
         else:
@@ -67,16 +66,18 @@ def revalidate(cfg: Any) -> None:
 def _checked(path: str, old: Any, value: Any, annotation: str = "") -> Any:
     """``value`` for a field whose default is ``old`` (declared ``annotation``), converted where that is lossless
     (int -> float, list -> tuple); a value of another type, or a tuple of another length, is an error naming
-    the key. An optional field (default None) declared ``float | None`` or ``int | None`` takes a number or None."""
+    the key. An optional number (default None, declared ``float | None`` or ``int | None``) takes a number or None."""
 
     def fail(what: str):
         raise ValueError(f"config override {path}={value!r}: {what}")
 
     if old is None:
-        numeric = annotation.replace(" ", "") in ("float|None", "int|None", "Optional[float]", "Optional[int]")
-        if numeric and value is not None and (isinstance(value, bool) or not isinstance(value, (int, float))):
+        number = annotation.replace(" ", "") in ("float|None", "int|None")
+        if not number or value is None:
+            return value
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
             fail("expected a number or None")
-        return float(value) if numeric and "float" in annotation and value is not None else value
+        return float(value) if annotation.startswith("float") else value
     if isinstance(old, dict):
         return value  # free-form fields (e.g. obs_groups)
     if isinstance(old, bool):
