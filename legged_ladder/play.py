@@ -27,10 +27,12 @@ import torch
 from legged_ladder.utils import cli
 from legged_ladder.utils.registry import make_env, make_runner
 
+PLAY_NUM_ENVS = 16  # worlds rolled out unless --num_envs says
+
 
 def parse_args(argv=None) -> argparse.Namespace:
     p = argparse.ArgumentParser(description="Roll out a trained legged_ladder policy")
-    cli.add_common_args(p, num_envs_default="16")
+    cli.add_common_args(p, num_envs_default=str(PLAY_NUM_ENVS))
     p.add_argument("--max_steps", type=int, default=1000, help="policy steps to roll out (default: %(default)s)")
     p.add_argument("--video", metavar="PATH.mp4", help="render world 0 offscreen into this video (goal: green)")
     p.add_argument(
@@ -46,7 +48,7 @@ def parse_args(argv=None) -> argparse.Namespace:
     )
     a = p.parse_args(argv)
     if a.num_envs is None:
-        a.num_envs = 16
+        a.num_envs = PLAY_NUM_ENVS
     return a
 
 
