@@ -160,6 +160,9 @@ class LadderEnvCfg(LeggedEnvCfg):
     constraints: ConstraintsSection = field(default_factory=ConstraintsSection)
     noise: NoiseSection = field(default_factory=lambda: NoiseSection(add_noise=False))  # paper: noiseless teacher
     ladder_starts: LadderStartSection = field(default_factory=LadderStartSection)
+    # the teacher's height scan o_e, a yaw-aligned grid around the base (paper: 2 x 1 m at 10 cm, 21 x 11 points)
+    height_scan_size_m: tuple[float, float] = (2.0, 1.0)
+    height_scan_resolution_m: float = 0.1
     height_scan_bvh: bool = True  # rays through a terrain BVH; False: test every geom (same heights, slower)
     # delta_f (flat terrain) is local: the height-scan points within this half size (x, y) around the base
     # (the feet of the standing robot) spread in height by less than flat_max_spread_m

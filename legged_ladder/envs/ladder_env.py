@@ -45,7 +45,9 @@ class LadderEnv(LeggedEnv):
         ("standing_mode", 1),
     )
     IMU_OBS = (("imu_history", 48),)  # 8 x (acc m/s^2 x normalization.imu_acc, gyro rad/s x .ang_vel)
-    HEIGHT_OBS = (("height_scan", 231),)  # terrain z - base z (m), clipped to +-normalization.height_scan_clip_m
+    # terrain z - base z (m), clipped to +-normalization.height_scan_clip_m; 231 points on the paper's grid, an env
+    # of another grid (height_scan_size_m, height_scan_resolution_m) documents its own count
+    HEIGHT_OBS = (("height_scan", 231),)
     PRIVILEGED_OBS = (
         ("body_contact", 13),  # base, 4 thighs, 4 shanks, 4 feet
         ("foot_contact_force", 12),
@@ -73,7 +75,11 @@ class LadderEnv(LeggedEnv):
     def _build_sim(self) -> None:
         super()._build_sim()
         self.imu = ImuHistory(self.sim)  # one sample per 400 Hz substep: control.decimation of them
-        self.height_scanner = HeightScanner(self.sim, use_bvh=self.cfg.height_scan_bvh)
+        cfg = self.cfg
+        self.height_scanner = HeightScanner(
+            self.sim, *cfg.height_scan_size_m, cfg.height_scan_resolution_m, use_bvh=cfg.height_scan_bvh
+        )
+        self.HEIGHT_OBS = (("height_scan", self.height_scanner.num_rays),)  # documented by the config's grid
         hx, hy = self.cfg.flat_footprint_half_m
         pts = self.height_scanner.points_b
         self._footprint = ((pts[:, 0].abs() <= hx + 1e-6) & (pts[:, 1].abs() <= hy + 1e-6)).nonzero().flatten()

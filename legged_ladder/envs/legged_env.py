@@ -453,13 +453,13 @@ class LeggedEnv(VecEnv):
         """Every group of GROUPS from its terms (a subclass may derive some groups from others)."""
         return {group: self._group(getattr(self, attr)) for group, attr in self.GROUPS}
 
-    @classmethod
-    def observation_layout(cls) -> dict[str, list[tuple[str, int, int]]]:
-        """{group: [(term, start, size), ...]}: the documented order of every observation group."""
+    def observation_layout(self) -> dict[str, list[tuple[str, int, int]]]:
+        """{group: [(term, start, size), ...]}: the documented order of every observation group (of this env: a
+        size can follow its config, e.g. the height scan's grid)."""
         layout = {}
-        for group, attr in cls.GROUPS:
+        for group, attr in self.GROUPS:
             start, rows = 0, []
-            for name, size in getattr(cls, attr):
+            for name, size in getattr(self, attr):
                 rows.append((name, start, size))
                 start += size
             layout[group] = rows

@@ -1,5 +1,5 @@
-"""Height scan around the robot by ray casting (mujoco_warp.rays): a yaw-aligned grid, 2 m x 1 m at
-10 cm by default, rays cast straight down from above all terrain against terrain geoms only.
+"""Height scan around the robot by ray casting (mujoco_warp.rays): a yaw-aligned grid (the teacher's: 2 m x 1 m
+at 10 cm, ``LadderEnvCfg.height_scan_*``), rays cast straight down from above all terrain against terrain geoms only.
 
 By default the rays go through a per-world BVH of the terrain geoms (a mujoco_warp render context with
 no cameras, refit before every scan because resets move terrain geoms): without it every ray tests every
@@ -19,9 +19,7 @@ RAY_ORIGIN_Z_M = 10.0  # above every terrain piece (ladders top out near 3 m)
 
 
 class HeightScanner:
-    def __init__(
-        self, sim, length_m: float = 2.0, width_m: float = 1.0, resolution_m: float = 0.1, use_bvh: bool = True
-    ):
+    def __init__(self, sim, length_m: float, width_m: float, resolution_m: float, use_bvh: bool = True):
         self.sim = sim
         nx, ny = int(round(length_m / resolution_m)) + 1, int(round(width_m / resolution_m)) + 1
         xs = torch.linspace(-length_m / 2, length_m / 2, nx)

@@ -116,6 +116,7 @@ POSITIVE_KEYS = {
     "env.episode_length_s": "episode length",
     "control.decimation": "substeps",
     "commands.goal_radius_m": "goal radius",
+    "height_scan_resolution_m": "height scan resolution",
     "max_iterations": "iterations",
     "num_steps_per_env": "steps per env",
     "save_interval": "save interval",

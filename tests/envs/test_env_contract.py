@@ -13,7 +13,7 @@ from legged_ladder.utils.registry import get_cfgs, get_task, make_env, register
 def test_observation_groups_match_the_documented_layout(rough_env):
     obs = rough_env.get_observations()
     assert isinstance(obs, TensorDict)
-    layout = LeggedEnv.observation_layout()
+    layout = rough_env.observation_layout()
     for group, rows in layout.items():
         name, start, size = rows[-1]
         assert obs[group].shape == (8, start + size)

@@ -7,7 +7,7 @@ from dataclasses import fields
 import pytest
 import torch
 
-from legged_ladder.envs import LadderEnv, mdp
+from legged_ladder.envs import mdp
 from legged_ladder.envs.base_config import RewardScales
 from legged_ladder.envs.state import RobotState
 from legged_ladder.terrain.ladder import PAPER_MIN_LENGTH_M
@@ -117,7 +117,7 @@ def test_orientation_stand_still_and_collisions(state):
 
 def test_observation_groups_sizes_and_documented_order(teacher_env):
     obs = teacher_env.get_observations()
-    layout = LadderEnv.observation_layout()
+    layout = teacher_env.observation_layout()
     sizes = {g: sum(r[2] for r in rows) for g, rows in layout.items()}
     assert sizes == {"policy": 94, "imu": 48, "height_scan": 231, "privileged": 74, "base_velocity": 6}
     assert {g: obs[g].shape[-1] for g in sizes} == sizes

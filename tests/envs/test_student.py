@@ -28,8 +28,8 @@ def student_env():
     return make_env("ladder_student", cfg, num_envs=4, device="cpu")
 
 
-def test_student_groups_hold_no_privileged_or_height_scan_entries():
-    layout = StudentLadderEnv.observation_layout()
+def test_student_groups_hold_no_privileged_or_height_scan_entries(student_env):
+    layout = student_env.observation_layout()
     onboard = {n for n, _ in StudentLadderEnv.POLICY_OBS + StudentLadderEnv.IMU_OBS} | {"ladder_state", "ladder_pose"}
     secret = {n for n, _ in StudentLadderEnv.PRIVILEGED_OBS + StudentLadderEnv.HEIGHT_OBS} - {
         "ladder_state",

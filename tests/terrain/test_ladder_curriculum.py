@@ -8,6 +8,7 @@ import pytest
 import torch
 
 from legged_ladder.envs.goals import sample_goals
+from legged_ladder.envs.ladder_config import LadderEnvCfg
 from legged_ladder.robots import anymal_d
 from legged_ladder.terrain.curriculum import TerrainCurriculum
 from legged_ladder.terrain.height_scan import HeightScanner
@@ -138,7 +139,8 @@ def test_ladder_ranges_reject_impossible_values():
 
 def _centre_line_heights(env, world: int, lo: float, hi: float) -> torch.Tensor:
     """Terrain heights under the ladder's centre line (y = 0) at x in [lo, hi], in order of x."""
-    scanner = HeightScanner(env.sim)
+    paper = LadderEnvCfg()  # the teacher's grid on this terrain env
+    scanner = HeightScanner(env.sim, *paper.height_scan_size_m, paper.height_scan_resolution_m)
     row = scanner.points_b[:, 1].abs() < 1e-6
     xs, hs = [], []
     for x in torch.arange(lo, hi + 1.0, 1.0):

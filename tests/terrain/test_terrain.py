@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 import torch
 
+from legged_ladder.envs.ladder_config import LadderEnvCfg
 from legged_ladder.terrain.curriculum import TerrainCurriculum
 from legged_ladder.terrain.height_scan import HeightScanner
 from legged_ladder.terrain.ladder import (
@@ -116,7 +117,8 @@ def test_height_scan_reads_a_known_box(ladder_env):
     env.sim.model_field("geom_pos")[2, gid] = torch.tensor([0.3, 0.0, 0.12 - 0.25])  # top face at 0.12 m
     env.sim.model_field("geom_quat")[2, gid] = torch.tensor([1.0, 0, 0, 0])
     env.sim.sync_static_geoms(ids, rough.geom_ids)
-    scanner = HeightScanner(env.sim)
+    paper = LadderEnvCfg()  # the teacher's grid on this terrain env
+    scanner = HeightScanner(env.sim, *paper.height_scan_size_m, paper.height_scan_resolution_m)
     assert scanner.num_rays == 21 * 11
     base = torch.zeros(4, 3)
     h = scanner.scan(base, torch.zeros(4))[2]
@@ -195,7 +197,8 @@ def test_height_scan_bvh_matches_brute_force_over_ladders_and_boxes(teacher_env)
     """The BVH path (default) returns the brute-force heights over rungs, platforms and boxes, and follows
     the terrain when it moves (a box placed by hand, then new terrain from a reset)."""
     env = teacher_env
-    fast, brute = env.height_scanner, HeightScanner(env.sim, use_bvh=False)
+    grid = (*env.cfg.height_scan_size_m, env.cfg.height_scan_resolution_m)
+    fast, brute = env.height_scanner, HeightScanner(env.sim, *grid, use_bvh=False)
     assert fast._rc is not None and brute._rc is None
     rough, world = env.terrain.rough, int(torch.nonzero(~env.terrain.is_ladder)[0])
     ids = torch.tensor([world])
@@ -328,3 +331,16 @@ def test_a_new_terrain_type_is_one_class_and_a_fraction(monkeypatch):
     assert env.terrain.episode_metrics(torch.arange(4), torch.zeros(4), torch.zeros(4)) == {
         "block_episodes": torch.tensor(2.0)
     }
+
+
+def test_the_height_scan_grid_is_a_config_setting():
+    """height_scan_size_m / height_scan_resolution_m set the teacher's scan and the size its group documents:
+    2 x 1 m at 20 cm is 11 x 6 points (the paper's 10 cm: 21 x 11 = 231)."""
+    from legged_ladder.utils.config import apply_overrides
+    from legged_ladder.utils.registry import get_cfgs, make_env
+
+    cfg, _ = get_cfgs("ladder_teacher")
+    apply_overrides(cfg, ["height_scan_resolution_m=0.2"])
+    env = make_env("ladder_teacher", cfg, num_envs=2, device="cpu")
+    assert env.get_observations()["height_scan"].shape == (2, 66)
+    assert env.observation_layout()["height_scan"] == [("height_scan", 0, 66)]
