@@ -43,7 +43,7 @@ with torch.inference_mode():
     for t in range(steps):
         rung, reached = env.started_on_rungs.clone(), env.goal_reached_ever.clone()
         full = LeggedEnv._scored(env, ids)  # simulated from their start, as the rung-start levels count them
-        gained = env.max_base_z - env.start_base_z
+        gained = env.height_gained(ids)  # the measure a stall demotes by
         obs, _, dones, _ = env.step(policy(obs))
         reset_ended(policy, dones)
         d = dones & rung & full
