@@ -410,7 +410,7 @@ def main(argv=None) -> dict:
         metavar="section.key=value",
         help="env overrides; train ones as train.key=value (--train)",
     )
-    a = p.parse_args(argv)
+    a = p.parse_intermixed_args(argv)
     if a.policy and not Path(a.policy).is_file():
         p.error(f"--policy {a.policy}: no such checkpoint file")
     if a.trace and a.train is None:

@@ -48,6 +48,7 @@ def add_common_args(p: argparse.ArgumentParser, num_envs_default: str = "the tas
         action="store_true",
         help="accepted for legged_gym compatibility: nothing opens a viewer unless asked (play.py --viewer)",
     )
+    # the entry points parse with parse_intermixed_args, so overrides may stand between options too
     p.add_argument(
         "overrides",
         nargs="*",

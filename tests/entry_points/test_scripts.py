@@ -11,7 +11,7 @@ import pytest
 import torch
 
 import legged_ladder
-from legged_ladder import play, train
+from legged_ladder import evaluate, play, train
 
 
 @pytest.fixture
@@ -118,15 +118,17 @@ def test_env_benchmark_reports_steps_per_second():
             "anymal_d_rough",
             "--num_envs",
             "2",
+            "terrain.ladder_fraction=0.5",
             "--device",
             "cpu",
             "--steps",
             "3",
             "--warmup",
             "1",
-            "terrain.ladder_fraction=0.5",
+            "sim.broadphase=nxn",  # overrides on both sides of options
         ]
     )
+    assert out["overrides"] == ["terrain.ladder_fraction=0.5", "sim.broadphase=nxn"]
     assert out["env_steps_per_s"] > 0 and out["raw_policy_steps_per_s"] > 0 and 0 < out["env_over_raw"]
 
 
@@ -403,6 +405,17 @@ def test_logger_flag_picks_rsl_rl_writers():
     assert train.parse_args(["--task=ladder_teacher", "--logger", "neptune"]).logger == "neptune"
     with pytest.raises(SystemExit):
         train.parse_args(["--task=ladder_teacher", "--logger", "mlflow"])
+
+
+def test_overrides_may_stand_between_options(tmp_path):
+    """`a=1 --resume_from F b=2` used to stop argparse at the second override ("unrecognized arguments")."""
+    ckpt = tmp_path / "c.pt"
+    ckpt.write_bytes(b"")
+    args = train.parse_args(["--task=ladder_teacher", "train.num_steps_per_env=8", "--resume_from", str(ckpt), "a.b=1"])
+    assert args.overrides == ["train.num_steps_per_env=8", "a.b=1"] and args.resume_from == str(ckpt)
+    a = evaluate.parse_args(["--task=ladder_teacher", "--hold_start", "a.b=1", "--thetas", "30", "--noise_free", "c=2"])
+    assert a.overrides == ["a.b=1", "c=2"] and a.thetas == [30.0]
+    assert play.parse_args(["--task=ladder_teacher", "a.b=1", "--num_envs", "2", "c=2"]).overrides == ["a.b=1", "c=2"]
 
 
 def test_ladder_video_shows_the_goal_from_the_side(tmp_path, teacher_env, train_teacher):
