@@ -7,6 +7,8 @@ from legged_ladder.utils.host_syncs import HostSyncCounter
 # host waits of a step in which worlds of both types reset (staircase starts off): 11, against 64 before the
 # per-type splits read their group sizes once (measured on CPU with HostSyncCounter)
 MAX_SYNCS_STEP_WITH_RESETS = 11
+# the same for a step whose resets are rung starts with their angle curriculum (scripts/reset_step_cost.py: 13)
+MAX_SYNCS_STEP_WITH_RUNG_STARTS = 13
 
 
 def test_the_counter_names_each_kind_of_host_wait_and_passes_masked_where():
@@ -73,3 +75,19 @@ def test_a_step_with_resets_of_both_world_types_waits_a_bounded_number_of_times(
     assert syncs.total <= MAX_SYNCS_STEP_WITH_RESETS, syncs.by_site
     generator = [n for site, n in syncs.by_site.items() if "terrain/generator.py" in site]
     assert sum(generator) <= 3, syncs.by_site  # one per split by type: reset, curriculum, metrics
+
+
+def test_a_step_whose_resets_start_on_the_rungs_waits_a_bounded_number_of_times():
+    """Rung starts (leg IK onto the hardest ladders) and their angle curriculum, measured by the script that
+    reports a reset step's host cost."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[2] / "scripts" / "reset_step_cost.py"
+    spec = importlib.util.spec_from_file_location("reset_step_cost", path)
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    curriculum, fresh = "ladder_starts.rung_angle_curriculum=True", "domain_rand.resume_previous_state_prob=0"
+    out = script.main(["1.0", "--num_envs", "4", curriculum, fresh])
+    assert out["resets"] == 1 and out["rung_starts"] == 1
+    assert out["host_waits"] <= MAX_SYNCS_STEP_WITH_RUNG_STARTS, out["host_waits_by_site"]

@@ -1,0 +1,52 @@
+"""Host cost of one ladder_teacher step in which a quarter of the ladder worlds reset (CPU): the host waits
+(HostSyncCounter, what stalls a GPU) and the ATen ops the torch profiler counts (nested ones included).
+
+    OMP_NUM_THREADS=1 python scripts/reset_step_cost.py OPEN_PROB [--num_envs 64] [section.key=value ...]
+
+OPEN_PROB is the share of those resets that start mid-climb (rung starts, pocket holds, the hardest ladders).
+"""
+
+import argparse
+
+import torch
+from torch.profiler import ProfilerActivity, profile
+
+from legged_ladder.envs import bench
+from legged_ladder.utils.host_syncs import HostSyncCounter
+
+
+def main(argv: list[str] | None = None) -> dict:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("open_prob", type=float)
+    p.add_argument("--num_envs", type=int, default=64)
+    p.add_argument("overrides", nargs="*", metavar="section.key=value")
+    a = p.parse_intermixed_args(argv)
+    overrides = [
+        f"ladder_starts.open_prob={a.open_prob}",
+        "ladder_starts.rung_hold=pocket",
+        "ladder_starts.rung_progress=1",
+        "ladder_starts.rung_knees=mixed",
+        "terrain.ladder_fraction=1.0",
+        *a.overrides,
+    ]
+    env, _, _ = bench.build("ladder_teacher", a.num_envs, "cpu", overrides)
+    act = torch.zeros(env.num_envs, env.num_actions)
+    for measured in (False, False, True):  # the first resets warm the caches up
+        env.step(act)
+        env.episode_length_buf[:] = 1
+        env.episode_length_buf[: a.num_envs // 4] = env.max_episode_length
+        if not measured:
+            env.step(act)
+            continue
+        with HostSyncCounter() as syncs, profile(activities=[ProfilerActivity.CPU]) as prof:
+            env.step(act)
+    ops = sum(e.count for e in prof.key_averages() if e.key.startswith("aten::"))
+    rung_starts = int(env.started_on_rungs[: a.num_envs // 4].sum())
+    out = {"overrides": overrides, "resets": a.num_envs // 4, "rung_starts": rung_starts}
+    out |= {"host_waits": syncs.total, "host_waits_by_site": syncs.by_site, "aten_ops": ops}
+    print(out)
+    return out
+
+
+if __name__ == "__main__":
+    main()
