@@ -30,19 +30,22 @@ def main(argv: list[str] | None = None) -> dict:
         *a.overrides,
     ]
     env, _, _ = bench.build("ladder_teacher", a.num_envs, "cpu", overrides)
-    act = torch.zeros(env.num_envs, env.num_actions)
-    for measured in (False, False, True):  # the first resets warm the caches up
+    act, resets = torch.zeros(env.num_envs, env.num_actions), a.num_envs // 4
+
+    def time_out_a_quarter():
         env.step(act)
         env.episode_length_buf[:] = 1
-        env.episode_length_buf[: a.num_envs // 4] = env.max_episode_length
-        if not measured:
-            env.step(act)
-            continue
-        with HostSyncCounter() as syncs, profile(activities=[ProfilerActivity.CPU]) as prof:
-            env.step(act)
+        env.episode_length_buf[:resets] = env.max_episode_length
+
+    for _ in range(2):  # the first resets warm the caches up
+        time_out_a_quarter()
+        env.step(act)
+    time_out_a_quarter()
+    with HostSyncCounter() as syncs, profile(activities=[ProfilerActivity.CPU]) as prof:
+        env.step(act)
     ops = sum(e.count for e in prof.key_averages() if e.key.startswith("aten::"))
-    rung_starts = int(env.started_on_rungs[: a.num_envs // 4].sum())
-    out = {"overrides": overrides, "resets": a.num_envs // 4, "rung_starts": rung_starts}
+    rung_starts = int(env.started_on_rungs[:resets].sum())
+    out = {"overrides": overrides, "resets": resets, "rung_starts": rung_starts}
     out |= {"host_waits": syncs.total, "host_waits_by_site": syncs.by_site, "aten_ops": ops}
     print(out)
     return out
