@@ -32,8 +32,7 @@ def main(argv: list[str] | None = None) -> dict:
     env, _, _ = bench.build("ladder_teacher", a.num_envs, "cpu", overrides)
     act, resets = torch.zeros(env.num_envs, env.num_actions), a.num_envs // 4
 
-    def time_out_a_quarter():
-        env.step(act)
+    def time_out_a_quarter():  # the next step resets the first quarter of the worlds, and only them
         env.episode_length_buf[:] = 1
         env.episode_length_buf[:resets] = env.max_episode_length
 
