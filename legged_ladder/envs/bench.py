@@ -8,6 +8,8 @@ next to the raw simulation figure of the same robot, measured in the same proces
     python -m legged_ladder.envs.bench --task ladder_teacher --num_envs 4096 --no_raw --profile \
         --policy resources/policies/ladder_teacher/latest.pt sim.broadphase=sap_tile   # a trained policy's
     python -m legged_ladder.envs.bench --task ladder_teacher --num_envs 16 --contacts --policy <checkpoint>
+    python -m legged_ladder.envs.bench --task ladder_teacher --num_envs 16 --contacts --policy <checkpoint> \
+        --checkpoint_levels terrain.ladder_fraction=1.0                   # on the terrain it trained on
     python -m legged_ladder.envs.bench --task ladder_teacher --num_envs 8192 --no_raw --physics_trace \
         --policy resources/policies/ladder_teacher/latest.pt        # ms per mujoco_warp function (CUDA)
     python -m legged_ladder.envs.bench --task ladder_teacher --num_envs 4096 --train 5 \
@@ -69,13 +71,20 @@ def build(task: str, num_envs: int, device: str | None, overrides: list[str]):
     return make_env(task, env_cfg, num_envs=num_envs, device=device), env_cfg, train_cfg
 
 
-def policy_actions(env, train_cfg, policy: str):
+def load_policy(runner, policy: str, levels: bool) -> None:
+    """The checkpoint's networks; with ``levels`` its curriculum too: every world redrawn at the levels it
+    trained on (steeper, longer ladders, robots on the rungs), the physics load of its training, where a new
+    env's worlds stand at levels 0..terrain.initial_max_level."""
+    runner.load(policy, map_location=str(runner.env.device), weights_only=not levels)
+
+
+def policy_actions(env, train_cfg, policy: str, levels: bool = False):
     """A checkpoint's policy acting on the env's latest observations (a trained policy's contacts and resets
-    differ from random actions')."""
+    differ from random actions'); ``levels``: see ``load_policy``."""
     from legged_ladder.utils.registry import make_runner
 
     runner = make_runner(env, train_cfg, log_dir=None)
-    runner.load(policy, map_location=str(env.device), weights_only=True)
+    load_policy(runner, policy, levels)
     act = runner.get_inference_policy(device=env.device)
 
     def actions():
@@ -210,9 +219,10 @@ def run(
     profile: bool = False,
     policy: str | None = None,
     trace_physics: bool = False,
+    levels: bool = False,
 ) -> dict:
     env, env_cfg, train_cfg = build(task, num_envs, device, overrides)
-    act = policy_actions(env, train_cfg, policy) if policy else random_actions(env)
+    act = policy_actions(env, train_cfg, policy, levels) if policy else random_actions(env)
     sps = timed_steps(env, act, steps, warmup)
     out = {
         "task": task,
@@ -221,6 +231,7 @@ def run(
         "foot": env_cfg.asset.foot,
         "actuator": env_cfg.control.actuator,
         "policy": policy,
+        "checkpoint_levels": levels,
         "overrides": overrides,
         "env_steps_per_s": round(sps),
         "bad_world_resets": int(env.bad_world_resets),
@@ -246,6 +257,7 @@ def train_run(
     overrides: list[str],
     policy: str | None = None,
     trace_dir: str | None = None,
+    levels: bool = False,
 ) -> dict:
     """rsl-rl's training loop on the task for 1 + ``iterations`` iterations (the first warms up): collection
     steps/s, learning seconds per iteration and end-to-end steps/s, next to the same env stepped alone with
@@ -258,7 +270,7 @@ def train_run(
     env, _, train_cfg = build(task, num_envs, device, overrides)
     runner = make_runner(env, train_cfg, log_dir=None)
     if policy:
-        runner.load(policy, map_location=str(env.device), weights_only=True)
+        load_policy(runner, policy, levels)
     if is_student(train_cfg):
         runner.load_teacher(str(cli.teacher_path(train_cfg.teacher_checkpoint, task)), map_location=str(env.device))
     times = []
@@ -281,6 +293,7 @@ def train_run(
         "num_envs": env.num_envs,
         "iterations": iterations,
         "policy": policy,
+        "checkpoint_levels": levels,
         "overrides": overrides,
         "steps_per_iteration": steps,
         "collection_steps_per_s": round(steps / collect),
@@ -340,7 +353,13 @@ def geom_kind(name: str) -> str:
 
 
 def contact_census(
-    task: str, num_envs: int, device: str | None, steps: int, overrides: list[str], policy: str | None = None
+    task: str,
+    num_envs: int,
+    device: str | None,
+    steps: int,
+    overrides: list[str],
+    policy: str | None = None,
+    levels: bool = False,
 ) -> dict:
     """Where the physics time goes with terrain: per world and policy step (sampled after the step's last
     substep), the broadphase's candidate pairs, the contacts by (robot part, terrain piece), the constraint
@@ -348,7 +367,7 @@ def contact_census(
     from collections import Counter
 
     env, _, train_cfg = build(task, num_envs, device, overrides)
-    act = policy_actions(env, train_cfg, policy) if policy else random_actions(env)
+    act = policy_actions(env, train_cfg, policy, levels) if policy else random_actions(env)
     mjm, d = env.mjm, env.sim.data
     kinds = [geom_kind(mjm.geom(g).name) for g in range(mjm.ngeom)]
     pairs, candidates, contacts, nefc, niter = Counter(), 0, 0, [], []
@@ -369,6 +388,7 @@ def contact_census(
         "num_envs": env.num_envs,
         "steps": steps,
         "policy": policy,
+        "checkpoint_levels": levels,
         "nxn_pairs_per_world": int(env.sim.model.nxn_geom_pair_filtered.shape[0]),
         "broadphase_candidates_per_world": round(candidates / world_steps, 2),
         "contacts_per_world": round(contacts / world_steps, 2),
@@ -398,6 +418,11 @@ def main(argv=None) -> dict:
         "--contacts", action="store_true", help="instead: the contact census (candidates, contacts by pair, rows)"
     )
     p.add_argument("--policy", metavar="FILE", help="act with this checkpoint's policy (default: random actions)")
+    p.add_argument(
+        "--checkpoint_levels",
+        action="store_true",
+        help="with --policy: its worlds at the checkpoint's curriculum levels, not a new env's levels 0-3",
+    )
     p.add_argument("--trace", metavar="DIR", help="with --train: profile one more iteration, write ops.txt, trace")
     p.add_argument(
         "--physics_trace",
@@ -413,14 +438,16 @@ def main(argv=None) -> dict:
     a = p.parse_intermixed_args(argv)
     if a.policy and not Path(a.policy).is_file():
         p.error(f"--policy {a.policy}: no such checkpoint file")
+    if a.checkpoint_levels and not a.policy:
+        p.error("--checkpoint_levels takes the levels of the --policy checkpoint: give --policy FILE too")
     if a.trace and a.train is None:
         p.error("--trace profiles a training iteration: give --train N too")
     if a.train is not None and a.train < 1:
         p.error(f"--train {a.train}: time at least one iteration")
     if a.train is not None:
-        result = train_run(a.task, a.num_envs, a.device, a.train, a.overrides, a.policy, a.trace)
+        result = train_run(a.task, a.num_envs, a.device, a.train, a.overrides, a.policy, a.trace, a.checkpoint_levels)
     elif a.contacts:
-        result = contact_census(a.task, a.num_envs, a.device, a.steps, a.overrides, a.policy)
+        result = contact_census(a.task, a.num_envs, a.device, a.steps, a.overrides, a.policy, a.checkpoint_levels)
     else:
         result = run(
             a.task,
@@ -433,6 +460,7 @@ def main(argv=None) -> dict:
             a.profile,
             a.policy,
             a.physics_trace,
+            a.checkpoint_levels,
         )
     print(json.dumps(result))
     return result

@@ -459,9 +459,9 @@ class LadderEnv(LeggedEnv):
             state["rung_curriculum"] = self.rung_curriculum.state_dict()
         return state
 
-    def load_state_dict(self, state: dict) -> None:
+    def _load_curricula(self, state: dict) -> None:
         """A checkpoint saved without rung-start levels starts them at its ladder levels."""
-        super().load_state_dict(state)
+        super()._load_curricula(state)
         if self.rung_curriculum is None:
             return
         if "rung_curriculum" in state:

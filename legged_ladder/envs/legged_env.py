@@ -471,4 +471,14 @@ class LeggedEnv(VecEnv):
         return {"terrain": self.terrain.state_dict()}
 
     def load_state_dict(self, state: dict) -> None:
+        """Restores the curricula, then starts every world's episode anew on its restored level: the terrain
+        drawn when the env was built is that of levels 0..terrain.initial_max_level, on which a resumed run's
+        first episodes, play.py and the benches would otherwise go on. The episodes this cuts are not scored
+        (the restored levels stay) and none restarts from its previous state."""
+        self._load_curricula(state)
+        self.episode_steps[:] = 0  # unscored (_scored)
+        self.episode_length_buf[:] = 0  # a first reset: no "previous episode" starts
+        self.reset_worlds(torch.arange(self.num_envs, device=self.device))
+
+    def _load_curricula(self, state: dict) -> None:
         self.terrain.load_state_dict(state["terrain"])

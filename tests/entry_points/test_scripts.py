@@ -157,7 +157,10 @@ def test_contact_census_counts_contacts_by_part_and_terrain():
     from legged_ladder.utils.cli import REPO_ROOT
 
     teacher = str(REPO_ROOT / "resources/policies/ladder_teacher/latest.pt")
-    out = bench.main([*args, "--policy", teacher])  # the committed teacher acting
+    out = bench.main([*args, "--policy", teacher, "--checkpoint_levels"])  # the committed teacher on its levels
+    assert out["checkpoint_levels"] and out["policy"] == teacher
+    with pytest.raises(SystemExit):
+        bench.main([*args, "--checkpoint_levels"])  # whose levels? (no --policy)
     by_pair = out["contacts_per_world_by_pair"]
     assert out["nxn_pairs_per_world"] > 0 and any("foot" in pair for pair in by_pair)  # it stands on its feet
     assert sum(by_pair.values()) == pytest.approx(out["contacts_per_world"], abs=0.01)
