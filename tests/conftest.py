@@ -98,3 +98,19 @@ def resume_world():
             env.cfg.domain_rand.resume_previous_state_prob = prob
 
     return resume
+
+
+@pytest.fixture(scope="session")
+def load_script():
+    """load_script(name): the module of scripts/<name>.py (the scripts folder is not a package)."""
+    import importlib.util
+    from pathlib import Path
+
+    def load(name: str):
+        path = Path(__file__).resolve().parents[1] / "scripts" / f"{name}.py"
+        spec = importlib.util.spec_from_file_location(name, path)
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+        return module
+
+    return load

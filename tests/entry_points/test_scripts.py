@@ -617,17 +617,11 @@ def test_ab_bench_script_runs_each_tree_its_own_code(tmp_path):
         assert done.returncode == 2 and f"BASE={bad}" in done.stderr
 
 
-def test_condensed_train_log_keeps_the_ladder_figures_and_the_errors():
+def test_condensed_train_log_keeps_the_ladder_figures_and_the_errors(load_script):
     """scripts/condense_train_log.py on blocks as rsl-rl 5.5 prints them: a block's numbers on one line (ANSI
     codes and the block's text lines dropped, nan kept), only every --every-th iteration and the last one read,
     and every line between blocks kept, indented or "key: value" ones too (a traceback, an exit code)."""
-    import importlib.util
-    from pathlib import Path
-
-    path = Path(legged_ladder.__file__).resolve().parents[1] / "scripts" / "condense_train_log.py"
-    spec = importlib.util.spec_from_file_location("condense_train_log", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    module = load_script("condense_train_log")
     pad = lambda key: f"{key:>40}"
     block = lambda it, reward: [
         "#" * 80,

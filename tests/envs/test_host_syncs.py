@@ -77,16 +77,10 @@ def test_a_step_with_resets_of_both_world_types_waits_a_bounded_number_of_times(
     assert sum(generator) <= 3, syncs.by_site  # one per split by type: reset, curriculum, metrics
 
 
-def test_a_step_whose_resets_start_on_the_rungs_waits_a_bounded_number_of_times():
+def test_a_step_whose_resets_start_on_the_rungs_waits_a_bounded_number_of_times(load_script):
     """Rung starts (leg IK onto the hardest ladders) and their angle curriculum, measured by the script that
     reports a reset step's host cost."""
-    import importlib.util
-    from pathlib import Path
-
-    path = Path(__file__).resolve().parents[2] / "scripts" / "reset_step_cost.py"
-    spec = importlib.util.spec_from_file_location("reset_step_cost", path)
-    script = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(script)
+    script = load_script("reset_step_cost")
     curriculum, fresh = "ladder_starts.rung_angle_curriculum=True", "domain_rand.resume_previous_state_prob=0"
     out = script.main(["1.0", "--num_envs", "4", curriculum, fresh])
     assert out["resets"] == 1 and out["rung_starts"] == 1
