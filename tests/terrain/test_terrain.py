@@ -181,19 +181,23 @@ def test_env_checkpoint_carries_the_curriculum(ladder_env):
     (before, the worlds kept the terrain of the levels they had when built until their next reset)."""
     env, all_ = ladder_env, torch.arange(4)
     cur, lad = env.terrain.curriculum, env.terrain.ladder
-    cur.level[:] = torch.tensor([7, 9, 4, 2])
-    state = env.state_dict()
-    cur.level[:] = 0
-    env.episode_steps[:] = 0  # (the episodes this reset ends are not scored)
-    env.reset_worlds(all_)  # on level-0 ladders now
-    env.episode_steps[:] = env.episode_length_buf[:] = 100  # mid-episode, as if scored on an ending
-    env.goal_reached_ever[:] = True
-    env.load_state_dict(state)
-    assert cur.level.tolist() == [7, 9, 4, 2]  # not promoted by the cut episodes
-    ranges, p = env.cfg.terrain.ladder, cur.progress(all_[:2])
-    major = ranges.rung_major_m[0] + (ranges.rung_major_m[1] - ranges.rung_major_m[0]) * p
-    assert torch.allclose(lad.params.rung_major_m[:2], major) and lad.present[:2].all()  # the levels' ladders
-    assert (env.episode_length_buf == 0).all() and not env.goal_reached_ever.any()  # new episodes
+    before = env.state_dict()  # the shared env goes back to its levels afterwards
+    try:
+        cur.level[:] = torch.tensor([7, 9, 4, 2])
+        state = env.state_dict()
+        cur.level[:] = 0
+        env.episode_steps[:] = 0  # (the episodes this reset ends are not scored)
+        env.reset_worlds(all_)  # on level-0 ladders now
+        env.episode_steps[:] = env.episode_length_buf[:] = 100  # mid-episode, as if scored on an ending
+        env.goal_reached_ever[:] = True
+        env.load_state_dict(state)
+        assert cur.level.tolist() == [7, 9, 4, 2]  # not promoted by the cut episodes
+        ranges, p = env.cfg.terrain.ladder, cur.progress(all_[:2])
+        major = ranges.rung_major_m[0] + (ranges.rung_major_m[1] - ranges.rung_major_m[0]) * p
+        assert torch.allclose(lad.params.rung_major_m[:2], major) and lad.present[:2].all()  # the levels' ladders
+        assert (env.episode_length_buf == 0).all() and not env.goal_reached_ever.any()  # new episodes
+    finally:
+        env.load_state_dict(before)
 
 
 def test_preview_draws_a_png(tmp_path):
