@@ -18,6 +18,10 @@ from legged_ladder.utils.config import to_dict
 class EnvSection:
     num_envs: int = 4096
     episode_length_s: float = 10.0
+    # end an episode (as a time-out) this long after its goal was first reached; None: run the full length.
+    # For distillation: a student that stands at its goal learns nothing new there (58% of the steps of
+    # ladder_student's episodes came after the goal)
+    end_after_goal_s: float | None = None
     seed: int = 1
 
 

@@ -75,6 +75,8 @@ class LeggedEnv(VecEnv):
         self.gen = torch.Generator(device=self.device).manual_seed(int(cfg.env.seed))
         self.dt = self.sim.dt
         self.max_episode_length = int(math.ceil(cfg.env.episode_length_s / self.dt))
+        after = cfg.env.end_after_goal_s
+        self.end_after_goal_steps = None if after is None else max(1, round(after / self.dt))
         self._init_buffers()
         self._prepare_rewards()
         domain_rand.randomize_model_params(self)
@@ -152,6 +154,7 @@ class LeggedEnv(VecEnv):
         self.goal_pos_w = z(n, 3)
         self.goal_yaw = z(n)
         self.goal_reached_ever = torch.zeros(n, dtype=torch.bool, device=dev)
+        self.steps_since_goal = torch.zeros(n, dtype=torch.long, device=dev)  # 1 in the step it was reached
         self.goal_dist = z(n)
         self.start_goal_dist = z(n)
         self.start_base_z = z(n)  # base height at the episode's start (m)
@@ -209,6 +212,7 @@ class LeggedEnv(VecEnv):
         self.episode_steps += 1
         self._update_state()
         self._advance_state()
+        self.steps_since_goal = torch.where(self.goal_reached_ever, self.steps_since_goal + 1, 0)
         domain_rand.push_robots(self)
         self._check_termination(health.bad)
         self._warn_on_bad_worlds()
@@ -258,6 +262,8 @@ class LeggedEnv(VecEnv):
     def _check_termination(self, bad_worlds: torch.Tensor) -> None:
         tipped = self.robot.inclination > TERMINATION_ANGLE_RAD  # beyond 100 deg of pitch or roll
         self.time_out_buf = self.episode_length_buf >= self.max_episode_length
+        if self.end_after_goal_steps is not None:
+            self.time_out_buf |= self.steps_since_goal > self.end_after_goal_steps
         self.bad_world_resets += bad_worlds.sum()
         self.reset_buf = tipped | self.time_out_buf | bad_worlds
         self.time_out_buf &= ~(tipped | bad_worlds)
@@ -367,6 +373,7 @@ class LeggedEnv(VecEnv):
         self.episode_length_buf[env_ids] = 0
         self.episode_steps[env_ids] = 0
         self.goal_reached_ever[env_ids] = False
+        self.steps_since_goal[env_ids] = 0
         self.start_goal_dist[env_ids] = (self.goal_pos_w[env_ids, :2] - qpos[:, :2]).norm(dim=-1)
         self.start_base_z[env_ids] = qpos[:, 2]
         self.max_base_z[env_ids] = qpos[:, 2]

@@ -114,6 +114,7 @@ def _checked(path: str, old: Any, value: Any, annotation: str = "") -> Any:
 POSITIVE_KEYS = {
     "env.num_envs": "worlds",
     "env.episode_length_s": "episode length",
+    "env.end_after_goal_s": "time after the goal (None: full episodes)",
     "control.decimation": "substeps",
     "commands.goal_radius_m": "goal radius",
     "height_scan_resolution_m": "height scan resolution",

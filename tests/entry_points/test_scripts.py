@@ -681,3 +681,32 @@ def test_command_line_errors_end_with_their_message_alone(monkeypatch):
 
     with pytest.raises(RuntimeError):  # anything else keeps its traceback
         cli.run_main(bug)
+
+
+def test_student_gap_acts_with_the_checkpoints_own_teacher_and_hands_over(load_script, tmp_path, monkeypatch):
+    """scripts/student_gap.py on the committed student: the teacher that labels (and takes over) is the one
+    the checkpoint carries, not the random one a weights-only load leaves; every step of every agent is
+    counted in one phase; after --handover_s the teacher's action is the one returned."""
+    from pathlib import Path
+
+    from rsl_rl_ext.runners import read_checkpoint
+
+    module = load_script("student_gap")
+    policy = Path(legged_ladder.__file__).resolve().parents[1] / "resources/policies/ladder_student/latest.pt"
+    real, made = module.GapPolicy, []
+    monkeypatch.setattr(module, "GapPolicy", lambda *a: made.append(real(*a)) or made[-1])
+    args = ["--policy", str(policy), "--device", "cpu", "--thetas", "30", "--radii", "2.5", "--ladders", "1"]
+    args += ["--num_envs", "2", "--time_limit", "0.2", "--noise_free", "--handover_s", "0.1"]
+    report = module.main([*args, "--json", str(tmp_path / "gap.json")])
+    saved = read_checkpoint(policy, "cpu")["teacher_state_dict"]
+    weights = made[0].teacher.state_dict()
+    assert sorted(weights) == sorted(saved) and all(torch.equal(v, saved[k]) for k, v in weights.items())
+    steps = round(0.2 / made[0].env.dt)
+    for run, gap in zip(report["runs"], made):
+        assert run["agents"] == 2 and gap.count.sum().item() == 2 * steps
+        assert sum(p["step_share"] for p in run["gap_by_phase"].values()) == pytest.approx(1.0, abs=2e-3)
+    assert [r["handover_s"] for r in report["runs"]] == [None, 0.1]
+    assert json.loads((tmp_path / "gap.json").read_text()) == report
+    obs = made[1].env.get_observations()
+    made[1].t = made[1].handover_step  # past the handover the teacher acts
+    assert torch.equal(made[1](obs), made[1].teacher(obs))

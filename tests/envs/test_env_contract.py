@@ -188,3 +188,27 @@ def test_episode_rewards_are_logged_as_the_sum_of_the_episodes_terms(rough_env):
     for name, total in totals.items():
         logged = extras["log"][f"Episode_Reward/{name}"]
         assert logged.item() == pytest.approx(total / env.cfg.env.episode_length_s, rel=1e-5, abs=1e-7), name
+
+
+def test_end_after_goal_s_times_an_episode_out_that_long_after_its_goal(rough_env):
+    """env.end_after_goal_s: the episode ends (a time-out, not a failure) N steps after the goal was first
+    reached; without the option (the default) standing at the goal goes on."""
+    env = rough_env
+    assert env.cfg.env.end_after_goal_s is None and env.end_after_goal_steps is None
+    try:
+        for limit in (None, 3):
+            env.end_after_goal_steps = limit
+            env.reset_worlds(torch.arange(8))
+            env.episode_length_buf[:] = 0
+            env.goal_pos_w[4] = env.sim.qpos[4, :3]  # world 4 stands on its goal from the first step
+            ended = []
+            for step in range(5):
+                _, _, dones, extras = env.step(torch.zeros(8, 12))
+                if dones[4]:
+                    ended.append(step)
+                    assert extras["time_outs"][4]
+            # reached in step 0: with a limit of 3 steps it ends in step 3 (0.06 s later), once
+            assert ended == ([] if limit is None else [3]), limit
+    finally:
+        env.end_after_goal_steps = None
+        env.reset_worlds(torch.arange(8))

@@ -1,0 +1,151 @@
+"""Where the student falls short of its teacher on the evaluation ladders (#20 diagnostics, CPU or GPU).
+
+Two measurements on the evaluation protocol's ladders (``legged_ladder/evaluate.py``'s worlds and outcomes):
+1. The action gap: the student acts; its frozen teacher (the one its checkpoint carries) labels every step
+   on the same state, as in DAgger. The mean squared action difference is split by where the robot is:
+   ``approach`` (base more than ``FOOT_ZONE_M`` before rung 1), ``foot`` (within it, base not yet risen by
+   the first rung's height), ``ladder`` (risen).
+2. Handover: the student acts for the first ``--handover_s`` seconds of each episode, then the teacher takes
+   over. If the teacher climbs from where the student stalled, the student's gap is in imitation (more or
+   better distillation); if it does not, the student leads itself into states the teacher cannot leave.
+
+    OMP_NUM_THREADS=1 python scripts/student_gap.py --policy resources/policies/ladder_student/latest.pt \\
+        --device cpu --radii 2.5 --ladders 8 --lengths 0.5 0.9 --num_envs 64 --thetas 20 25 30 35 \\
+        --noise_free --handover_s 0 6 12
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import torch
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from legged_ladder import evaluate, evaluation  # noqa: E402
+from legged_ladder.utils import cli  # noqa: E402
+from legged_ladder.utils.registry import make_env, make_runner  # noqa: E402
+from rsl_rl_ext.runners import read_checkpoint  # noqa: E402
+
+FOOT_ZONE_M = 0.6  # base within this distance (x) before rung 1's near edge: the robot is at the foot
+PHASES = ("approach", "foot", "ladder")
+
+
+class GapPolicy:
+    """The student acts (or, from ``handover_step`` on, the teacher); both act on every step, and the squared
+    action difference is summed per phase of each agent's position."""
+
+    def __init__(self, env, student, teacher, handover_step: int | None):
+        self.env, self.student, self.teacher = env, student, teacher
+        self.handover_step = handover_step
+        self.t = 0
+        self.gap = torch.zeros(len(PHASES), device=env.device)
+        self.count = torch.zeros(len(PHASES), device=env.device)
+
+    def _measure_ladders(self) -> None:
+        """Rung 1 and the start heights of the protocol's worlds (run_protocol fixes and resets them first)."""
+        lad = self.env.terrain.ladder
+        rung1, _ = lad.bottom_rung_w()
+        self.rung1_x = rung1[:, 0] - lad.params.rung_major_m
+        self.first_rung_z = lad.params.first_rung_top_z()
+        self.start_z = self.env.robot.base_pos[:, 2].clone()
+
+    def phase(self) -> torch.Tensor:
+        base = self.env.robot.base_pos
+        risen = base[:, 2] - self.start_z >= self.first_rung_z
+        near = base[:, 0] > self.rung1_x - FOOT_ZONE_M
+        return torch.where(risen, 2, torch.where(near, 1, 0))
+
+    def __call__(self, obs) -> torch.Tensor:
+        if self.t == 0:
+            self._measure_ladders()
+        a_student = self.student(obs)
+        a_teacher = self.teacher(obs)
+        err = (a_student - a_teacher).pow(2).mean(-1)
+        phase = self.phase()
+        self.gap.index_add_(0, phase, err)
+        self.count.index_add_(0, phase, torch.ones_like(err))
+        self.t += 1
+        if self.handover_step is not None and self.t > self.handover_step:
+            return a_teacher
+        return a_student
+
+    def reset(self, dones: torch.Tensor) -> None:
+        evaluation.reset_ended(self.student, dones)
+        evaluation.reset_ended(self.teacher, dones)
+
+    def gap_by_phase(self) -> dict:
+        mean = (self.gap / self.count.clamp(min=1)).tolist()
+        share = (self.count / self.count.sum().clamp(min=1)).tolist()
+        return {p: {"action_mse": round(m, 4), "step_share": round(s, 3)} for p, m, s in zip(PHASES, mean, share)}
+
+
+def load_student_and_teacher(runner, path: Path, device: str):
+    """The student's inference policy and the frozen teacher its checkpoint carries. The runner's
+    weights-only load (as ``evaluate.py`` does) restores the student alone and leaves the teacher random,
+    so the teacher is loaded from the checkpoint's ``teacher_state_dict`` here."""
+    runner.load(str(path), map_location=device, weights_only=True)
+    loaded = read_checkpoint(path, device)
+    if "teacher_state_dict" not in loaded:
+        raise SystemExit(f"{path}: holds no teacher (keys {sorted(loaded)}); pass a student checkpoint")
+    runner.alg.load(loaded, {"student": False, "teacher": True, "optimizer": False, "iteration": False}, True)
+    return runner.get_inference_policy(device=device), runner.alg.teacher.eval()
+
+
+def parse_args(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--handover_s", type=float, nargs="*", default=[], help="teacher takes over after these seconds")
+    p.add_argument("--task", default="ladder_student")
+    p.add_argument("--json", metavar="FILE", help="write the results here")
+    own, rest = p.parse_known_args(argv)
+    args = evaluate.parse_args(["--task", own.task, *rest])
+    return own, args
+
+
+def main(argv=None) -> dict:
+    own, args = parse_args(argv)
+    protocol = evaluate.protocol_from_args(args)
+    env_cfg, train_cfg = cli.task_cfgs(argparse.Namespace(**{**vars(args), "list_tasks": False}))
+    evaluation.prepare_env_cfg(env_cfg, protocol)
+    env = make_env(args.task, env_cfg, device=args.device)
+    runner = make_runner(env, train_cfg, log_dir=None)
+    runner.write_slim = False
+    path = cli.policy_path(args, train_cfg)
+    student, teacher = load_student_and_teacher(runner, path, str(env.device))
+    report = {"policy": str(path), "noise_free": protocol.noise_free, "runs": []}
+    for handover in [None, *own.handover_s]:
+        steps = None if handover is None else round(handover / env.dt)
+        policy = GapPolicy(env, student, teacher, steps)
+        start = time.time()
+        results = evaluation.run_protocol(env, policy, protocol, progress=False)
+        outcome = results["outcome"]
+        goals = int((outcome == evaluation.OUTCOMES.index("success")).sum())
+        run = {
+            "handover_s": handover,
+            "goals": goals,
+            "agents": len(outcome),
+            "outcomes": {name: int((outcome == i).sum()) for i, name in enumerate(evaluation.OUTCOMES)},
+            "gap_by_phase": policy.gap_by_phase(),
+            # the trap at the foot (docs/CLIMBING_ANALYSIS.md): share of each agent's steps, mean over agents
+            "front_feet_under_rung1_share": round(float(results["front_feet_under_rung1_share"].mean()), 3),
+            "stalled_share": round(float(results["stalled_share"].mean()), 3),
+            "wall_s": round(time.time() - start, 1),
+        }
+        report["runs"].append(run)
+        who = "student throughout" if handover is None else f"teacher after {handover:g} s"
+        print(
+            f"{who}: {goals}/{len(outcome)} goals, outcomes {run['outcomes']}, gap {run['gap_by_phase']}, "
+            f"front feet under rung 1 {run['front_feet_under_rung1_share']:.0%} of steps, "
+            f"stalled {run['stalled_share']:.0%}"
+        )
+    if own.json:
+        Path(own.json).write_text(json.dumps(report, indent=2))
+    return report
+
+
+if __name__ == "__main__":
+    main()
