@@ -89,6 +89,7 @@ def test_registry_errors():
         ("terrain.curriculum=1", "terrain.curriculum=1: expected True or False"),
         ("env.num_envs=2.5", "env.num_envs=2.5: expected an integer"),
         ("env.episode_length_s=0", "env.episode_length_s=0.0: the episode length must be positive"),
+        ("env.end_after_goal_s=-1", "env.end_after_goal_s=-1.0: the time after the goal (None: full episodes) must"),
         ("train.num_steps_per_env=0", "num_steps_per_env=0: the steps per env must be positive"),
         ("train.algorithm.learning_rate=abc", "learning_rate='abc': expected a number"),
         ("commands.goal_base_height_m=abc", "goal_base_height_m='abc': expected a number or None"),
