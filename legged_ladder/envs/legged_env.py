@@ -212,7 +212,6 @@ class LeggedEnv(VecEnv):
         self.episode_steps += 1
         self._update_state()
         self._advance_state()
-        self.steps_since_goal = torch.where(self.goal_reached_ever, self.steps_since_goal + 1, 0)
         domain_rand.push_robots(self)
         self._check_termination(health.bad)
         self._warn_on_bad_worlds()
@@ -258,6 +257,9 @@ class LeggedEnv(VecEnv):
         higher = torch.fmax(self.max_base_z[ids], self.robot.base_pos[ids, 2])
         self.max_base_z[ids] = torch.where(self.bad_buf[ids], self.max_base_z[ids], higher)  # a blown-up world's
         # state is garbage (or NaN): it must not count as climbing
+        if self.end_after_goal_steps is not None:  # counted only where env.end_after_goal_s reads it
+            since = self.steps_since_goal[ids]
+            self.steps_since_goal[ids] = torch.where(self.goal_reached_ever[ids], since + 1, 0)
 
     def _check_termination(self, bad_worlds: torch.Tensor) -> None:
         tipped = self.robot.inclination > TERMINATION_ANGLE_RAD  # beyond 100 deg of pitch or roll
