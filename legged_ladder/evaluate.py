@@ -120,12 +120,18 @@ def protocol_from_args(a: argparse.Namespace) -> evaluation.Protocol:
     )
 
 
-def load_policy(env, train_cfg, path: Path):
-    """The inference policy of checkpoint ``path`` (the runner names a file made for other observations)."""
+def load_runner(env, train_cfg, path: Path):
+    """A runner holding the weights of checkpoint ``path`` (it names a file made for other observations). A
+    student checkpoint's teacher is not restored by this weights-only load."""
     runner = make_runner(env, train_cfg, log_dir=None)
     runner.write_slim = False
     runner.load(str(path), map_location=str(env.device), weights_only=True)
-    return runner.get_inference_policy(device=str(env.device))
+    return runner
+
+
+def load_policy(env, train_cfg, path: Path):
+    """The inference policy of checkpoint ``path``."""
+    return load_runner(env, train_cfg, path).get_inference_policy(device=str(env.device))
 
 
 def write_results(results: dict, summary: dict, p: evaluation.Protocol, out: Path, meta: dict) -> None:
@@ -163,16 +169,16 @@ def checkpoint_task(spec: str, default: str) -> tuple[str, Path]:
     return task, path
 
 
-def protocol_env(task: str, path: Path | None, protocol: evaluation.Protocol, args):
-    """(env, policy): the task's env prepared for ``protocol`` and the checkpoint's inference policy (path None:
-    the start-holding script of --hold_start)."""
+def protocol_env(task: str, path: Path | None, protocol: evaluation.Protocol, args, load=load_policy):
+    """(env, policy): the task's env prepared for ``protocol`` and ``load(env, train_cfg, path)``, by default the
+    checkpoint's inference policy (path None: the start-holding script of --hold_start)."""
     env_cfg, train_cfg = cli.task_cfgs(argparse.Namespace(**{**vars(args), "task": task, "list_tasks": False}))
     if not hasattr(env_cfg, "ladder_starts"):
         raise SystemExit(f"--task {task}: evaluation needs a ladder task (one with LadderEnv), e.g. ladder_teacher")
     evaluation.prepare_env_cfg(env_cfg, protocol)
     cli.announce_build(task, env_cfg.env.num_envs, args.device)
     env = make_env(task, env_cfg, device=args.device)
-    return env, evaluation.HoldStartTargets(env) if path is None else load_policy(env, train_cfg, path)
+    return env, evaluation.HoldStartTargets(env) if path is None else load(env, train_cfg, path)
 
 
 def evaluate_one(

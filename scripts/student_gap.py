@@ -28,7 +28,6 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from legged_ladder import evaluate, evaluation  # noqa: E402
 from legged_ladder.utils import cli  # noqa: E402
-from legged_ladder.utils.registry import make_env, make_runner  # noqa: E402
 from rsl_rl_ext.runners import read_checkpoint  # noqa: E402
 
 FOOT_ZONE_M = 0.6  # base within this distance (x) before rung 1's near edge: the robot is at the foot
@@ -84,11 +83,12 @@ class GapPolicy:
         return {p: {"action_mse": round(m, 4), "step_share": round(s, 3)} for p, m, s in zip(PHASES, mean, share)}
 
 
-def load_student_and_teacher(runner, path: Path, device: str):
-    """The student's inference policy and the frozen teacher its checkpoint carries. The runner's
-    weights-only load (as ``evaluate.py`` does) restores the student alone and leaves the teacher random,
-    so the teacher is loaded from the checkpoint's ``teacher_state_dict`` here."""
-    runner.load(str(path), map_location=device, weights_only=True)
+def load_student_and_teacher(env, train_cfg, path: Path):
+    """The student's inference policy and the frozen teacher its checkpoint carries. ``evaluate.py``'s
+    weights-only load restores the student alone and leaves the teacher random, so the teacher is loaded
+    from the checkpoint's ``teacher_state_dict`` here."""
+    device = str(env.device)
+    runner = evaluate.load_runner(env, train_cfg, path)
     loaded = read_checkpoint(path, device)
     if "teacher_state_dict" not in loaded:
         raise SystemExit(f"{path}: holds no teacher (keys {sorted(loaded)}); pass a student checkpoint")
@@ -109,13 +109,9 @@ def parse_args(argv=None):
 def main(argv=None) -> dict:
     own, args = parse_args(argv)
     protocol = evaluate.protocol_from_args(args)
-    env_cfg, train_cfg = cli.task_cfgs(argparse.Namespace(**{**vars(args), "list_tasks": False}))
-    evaluation.prepare_env_cfg(env_cfg, protocol)
-    env = make_env(args.task, env_cfg, device=args.device)
-    runner = make_runner(env, train_cfg, log_dir=None)
-    runner.write_slim = False
+    _, train_cfg = cli.task_cfgs(args)
     path = cli.policy_path(args, train_cfg)
-    student, teacher = load_student_and_teacher(runner, path, str(env.device))
+    env, (student, teacher) = evaluate.protocol_env(args.task, path, protocol, args, load_student_and_teacher)
     report = {"policy": str(path), "noise_free": protocol.noise_free, "runs": []}
     for handover in [None, *own.handover_s]:
         steps = None if handover is None else round(handover / env.dt)
