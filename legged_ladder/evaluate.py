@@ -72,6 +72,13 @@ def parse_args(argv=None) -> argparse.Namespace:
         "(LadderEnv.rung_starts) with this hold (ladder_starts.rung_hold), to measure rung-to-rung climbing",
     )
     p.add_argument(
+        "--trap_starts",
+        action="store_true",
+        help="diagnostics, not the paper's start: every agent whose ladder leaves room starts in the trap at the "
+        "foot (LadderEnv.trap_starts: standing, front feet under rung 1; each cell counts them in trap_starts), "
+        "to measure whether a policy gets out",
+    )
+    p.add_argument(
         "--hold_start",
         action="store_true",
         help="diagnostics, no policy: every agent holds the joint targets of its start state "
@@ -117,6 +124,7 @@ def protocol_from_args(a: argparse.Namespace) -> evaluation.Protocol:
         risers=a.risers is not None,
         riser_open=a.risers or 0.0,
         rung_starts=a.rung_starts,
+        trap_starts=a.trap_starts,
     )
 
 

@@ -63,6 +63,9 @@ class Protocol:
     # not the paper's: every agent starts mid-climb (LadderEnv.rung_starts) with this rung hold ("sole" or
     # "pocket", ladder_starts.rung_hold) instead of before the ladder; None: the paper's start
     rung_starts: str | None = None
+    # not the paper's: every agent whose ladder leaves room starts in the trap at the foot (LadderEnv.trap_starts:
+    # standing, the front feet under rung 1), to measure whether a policy gets out; the others start before it
+    trap_starts: bool = False
 
     def __post_init__(self):
         errors = []
@@ -93,6 +96,8 @@ class Protocol:
                 errors.append("rung_starts start on open ladders: not with risers")
             if num_rungs(self.lengths_m[0], self.spacings_m[1]) < 2:
                 errors.append(f"rung_starts need 2 rungs or more: ladders of {self.lengths_m[0]} m hold fewer")
+        if self.trap_starts and (self.risers or self.rung_starts is not None):
+            errors.append("trap_starts start under rung 1 of open ladders: not with risers or rung_starts")
         if not 0.0 <= self.riser_open < 1.0 or (self.riser_open and not self.risers):
             errors.append(f"riser_open={self.riser_open} must be in [0, 1), and nonzero only with risers")
         if errors:
@@ -107,6 +112,8 @@ class Protocol:
     def mode(self) -> str:
         """The protocol's name in output folders and titles: noise_free or protocol, and its start."""
         base = "noise_free" if self.noise_free else "protocol"
+        if self.trap_starts:
+            return f"{base}_trap_starts"
         return base if self.rung_starts is None else f"{base}_rung_starts_{self.rung_starts}"
 
     @property
@@ -176,6 +183,7 @@ def prepare_env_cfg(env_cfg, p: Protocol) -> None:
         s.prob, s.open_prob, s.rung_progress = 0.0, 0.0, None  # the protocol's ladders, not training's
         if p.rung_starts is not None:  # every agent on the rungs, whatever the angle
             s.open_prob, s.rung_hold, s.rung_max_theta_deg = 1.0, p.rung_starts, 90.0
+        s.trap_prob = 1.0 if p.trap_starts else 0.0
     env_cfg.noise.add_noise = env_cfg.noise.add_noise and not p.noise_free  # the teacher's is off
     if p.noise_free and hasattr(env_cfg, "student_noise"):  # the student's own observation noise
         env_cfg.student_noise.noise_level = 0.0
@@ -244,6 +252,7 @@ def run_protocol(env, policy, p: Protocol, progress: bool = True, on_step=None) 
     plat_edge = lad.params.platform_edge_x()
     plat_top = lad.params.top()[:, 2]
     start_z = env.robot.base_pos[:, 2].clone()
+    started_in_trap = getattr(env, "started_in_trap", torch.zeros(n, dtype=torch.bool, device=dev)).clone()
     rung1, _ = lad.bottom_rung_w()  # the trap at the foot (docs/CLIMBING_ANALYSIS.md): front feet under rung 1
     rung1_near_x = rung1[:, 0] - lad.params.rung_major_m
     rung1_bottom_z = rung1[:, 2] - lad.params.rung_minor_m
@@ -324,6 +333,7 @@ def run_protocol(env, policy, p: Protocol, progress: bool = True, on_step=None) 
         "spacing_m": ladders.spacing_m,
         "front_feet_under_rung1_share": under_steps / alive_steps.clamp(min=1),
         "stalled_share": stalled_steps / alive_steps.clamp(min=1),
+        "started_in_trap": started_in_trap,
         "outcome": classify(success, terminated, rose),
         "time_to_goal_s": time_to_goal,
         "climb_speed_m_s": speed,
@@ -364,6 +374,7 @@ def summarize(results: dict[str, torch.Tensor], p: Protocol) -> dict:
             "agents": int(mask.sum()),
             "success_rate": float((outcome == 0).float().mean()),
             "failures": {name: int((outcome == k + 1).sum()) for k, name in enumerate(FAILURES)},
+            "trap_starts": int(results["started_in_trap"][mask].sum()) if "started_in_trap" in results else 0,
             "climb_speed_m_s": _speed_stats(results["climb_speed_m_s"][mask]),
         }
         for name in FAILURE_SHARES:

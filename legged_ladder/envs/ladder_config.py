@@ -59,7 +59,9 @@ class LadderStartSection:
     and log their goal rate apart (Metrics/goal_reached_ladder_start). Every run since iteration 509 of the
     committed teacher used prob 0.3, and its first ladder goals came with it (docs/TRAINING_LOG.md; not ablated).
     ``open_prob`` does the same on open ladders with rung starts (``Metrics/goal_reached_ladder_rung_start``
-    apart as well). prob = open_prob = 0: every episode starts before the ladder, as in the paper."""
+    apart as well), ``trap_prob`` on open ladders with trap starts (the front feet under rung 1,
+    ``Metrics/goal_reached_ladder_trap_start``). prob = open_prob = trap_prob = 0: every episode starts before
+    the ladder, as in the paper."""
 
     prob: float = 0.3
     yaw_deg: float = 5.0  # heading +- this about the climbing direction
@@ -115,8 +117,30 @@ class LadderStartSection:
     # at 30 deg to the platform. The levels start at each world's ladder level (also when resuming a
     # checkpoint saved without them)
     rung_angle_curriculum: bool = False
+    # trap starts (ours, LadderEnv.trap_starts): this share of the fresh resets of the open ladder worlds (no
+    # risers) that take no rung start begins in the trap at the foot (docs/CLIMBING_ANALYSIS.md section 2):
+    # standing on the floor in the default pose, the front feet's centres trap_depth_m past rung 1's near edge
+    # (uniform over the depths at which the front legs and the base clear the lowest rungs and the platform by
+    # trap_clearance_m; a ladder that leaves none starts before the ladder). Walking in, the teacher's front
+    # feet stood 6-33 cm past that edge at 30 deg (iteration 1585, docs/TRAINING_LOG.md); the student's get there
+    # 1.5 s into its approach and, handed the robot then, teacher 4682 does not get out (scripts/student_gap.py).
+    # Unscored, logged apart (Metrics/*_ladder_trap_start). 0: none. From them the iteration-4728 teacher
+    # reaches 34 of 114 goals on short 20-35 deg ladders that it climbs 125 of 128 times from the paper's start
+    # (docs/TRAINING_LOG.md)
+    trap_prob: float = 0.0
+    trap_depth_m: tuple[float, float] = (0.0, 0.33)
+    trap_clearance_m: float = 0.01
 
     def __post_init__(self):
+        for name in ("prob", "open_prob", "trap_prob"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ValueError(f"ladder_starts.{name}={getattr(self, name)}: must be a share in [0, 1]")
+        lo, hi = self.trap_depth_m
+        if not lo <= hi or self.trap_clearance_m < 0:
+            raise ValueError(
+                f"ladder_starts.trap_depth_m={self.trap_depth_m} must be a range lo <= hi (m) and "
+                f"trap_clearance_m={self.trap_clearance_m} >= 0"
+            )
         if self.rung_hold not in RUNG_HOLDS:
             raise ValueError(f"ladder_starts.rung_hold={self.rung_hold!r}: choose one of {RUNG_HOLDS}")
         if self.rung_knees not in RUNG_KNEES:

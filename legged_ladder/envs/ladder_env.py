@@ -90,6 +90,7 @@ class LadderEnv(LeggedEnv):
         self.leg_ik = SagittalLegIK(self.mjm, self.sim.device)
         self.sole_offset_m = self._sole_offset_m()
         self.hook_pocket = self._hook_pocket()
+        self.trap_profile = self._trap_profile()
 
     def _sole_offset_m(self) -> float:
         """How far the lowest point of the foot geoms lies below the foot centre in the default stance (a
@@ -107,6 +108,36 @@ class LadderEnv(LeggedEnv):
                 raise RuntimeError(f"no foot geom found below foot body {mjm.body(body).name}")
             offsets.append(0.3 - dist)
         return float(max(offsets))
+
+    def _trap_profile(self) -> tuple[torch.Tensor, torch.Tensor, float]:
+        """The collision geoms of the base and the front legs in the default pose as sagittal capsules (base
+        frame x, z; the base at the origin), for placing trap starts clear of the rungs: (ends [P, 2, 2], radii
+        [P], the geoms' largest |y| (m)). A capsule is itself, a box its x extent thickened by its half height
+        (its x-z section lies inside), any other geom (the hook's hulls, the ball) a point thickened by its
+        bounding radius. The hind legs stand a body length behind rung 1 and are not checked."""
+        mjm = self.mjm
+        data = mujoco.MjData(mjm)
+        data.qpos[:7] = [0.0, 0.0, 5.0, 1.0, 0.0, 0.0, 0.0]
+        data.qpos[7:] = anymal_d.default_joint_pos()
+        mujoco.mj_forward(mjm, data)
+        front = {i for i in range(mjm.nbody) if mjm.body(i).name[:2] in ("LF", "RF")} | {self.base_id}
+        ends, radii, y_max = [], [], 0.0
+        for g in range(mjm.ngeom):
+            if mjm.geom_bodyid[g] not in front or not (mjm.geom_contype[g] or mjm.geom_conaffinity[g]):
+                continue
+            pos, rot, size = data.geom_xpos[g] - [0.0, 0.0, 5.0], data.geom_xmat[g].reshape(3, 3), mjm.geom_size[g]
+            kind = mjm.geom_type[g]
+            if kind == mujoco.mjtGeom.mjGEOM_CAPSULE:
+                half, radius = rot[:, 2] * size[1], size[0]
+            elif kind == mujoco.mjtGeom.mjGEOM_BOX and abs(rot[2, 2]) > 1 - 1e-6:
+                half, radius = rot[:, 0] * size[0], size[2]
+            else:
+                half, radius = np.zeros(3), mjm.geom_rbound[g]
+            ends.append([(pos - half)[[0, 2]], (pos + half)[[0, 2]]])
+            radii.append(radius)
+            y_max = max(y_max, abs(pos[1]) + np.abs(half[1]) + radius)
+        t = lambda v: torch.tensor(np.array(v), dtype=torch.float32, device=self.sim.device)
+        return t(ends), t(radii), y_max
 
     def _init_buffers(self) -> None:
         super()._init_buffers()
@@ -133,6 +164,7 @@ class LadderEnv(LeggedEnv):
         self.started_on_stairs = torch.zeros(n, dtype=torch.bool, device=dev)  # of them, a staircase start
         self.started_on_rungs = torch.zeros(n, dtype=torch.bool, device=dev)  # of them, a rung start
         self.rung_knees_flipped = torch.zeros(n, dtype=torch.bool, device=dev)  # of them, with all knees flipped
+        self.started_in_trap = torch.zeros(n, dtype=torch.bool, device=dev)  # of them, a trap start
         self.start_draw = torch.ones(n, device=dev)  # with rung_progress: the draw that picks a rung start
         self.rung_curriculum = self._make_rung_curriculum()
         self.violation_steps = torch.zeros(n, len(COST_NAMES), device=dev)  # this episode's steps with cost > 0
@@ -201,7 +233,10 @@ class LadderEnv(LeggedEnv):
         if mixed:  # the rung starts by their knees as well
             flipped = self.rung_knees_flipped[env_ids]
             masks += [rung_started & ~flipped, rung_started & flipped]
-        groups = torch.stack(masks).float()  # [3 or 5, m]
+        trapped = self.cfg.ladder_starts.trap_prob > 0
+        if trapped:  # the trap starts, last
+            masks.append(self.started_in_trap[env_ids])
+        groups = torch.stack(masks).float()  # [3-6, m]
         on_ladder, started, *counts = groups.sum(-1).tolist()
         reached = groups[1:] @ self.goal_reached_ever[env_ids].float()
         if on_ladder:  # do the soft joint ranges bind the climbing stances?
@@ -209,16 +244,18 @@ class LadderEnv(LeggedEnv):
                 log[f"Metrics/violation_{name}_ladder"] = r
         if started:  # the staircase starts, apart from the full climbs (and from the rung starts)
             log["Metrics/goal_reached_ladder_start"] = reached[0] / started
-        if self.cfg.ladder_starts.open_prob > 0 and counts[0]:  # the rung starts alone (and by knees, if mixed)
-            # goals, and how they climb before any goal comes: the most the base rose (m), the tip-over share
+        if self.cfg.ladder_starts.open_prob > 0 or trapped:
+            # the rung starts alone (and by knees, if mixed) and the trap starts: goals, and how they climb
+            # before any goal comes: the most the base rose (m), the tip-over share
             outcome = torch.stack([self.height_gained(env_ids), self.tipped_buf[env_ids].float()], 1)  # [m, 2]
-            suffixes = ("", "_stance_knees", "_flipped_knees") if mixed else ("",)
-            sums = groups[2:] @ outcome  # [1 or 3, 2]: the rung-start groups' summed climb and tip-overs
-            for suffix, count, goals, (climb, tipped) in zip(suffixes, counts, reached[1:], sums):
+            names = ["rung_start"] + (["rung_start_stance_knees", "rung_start_flipped_knees"] if mixed else [])
+            names += ["trap_start"] if trapped else []
+            sums = groups[2:] @ outcome  # [groups, 2]: each start group's summed climb and tip-overs
+            for name, count, goals, (climb, tipped) in zip(names, counts, reached[1:], sums):
                 if count:
-                    log[f"Metrics/goal_reached_ladder_rung_start{suffix}"] = goals / count
-                    log[f"Metrics/climb_height_m_ladder_rung_start{suffix}"] = climb / count
-                    log[f"Metrics/tipped_ladder_rung_start{suffix}"] = tipped / count
+                    log[f"Metrics/goal_reached_ladder_{name}"] = goals / count
+                    log[f"Metrics/climb_height_m_ladder_{name}"] = climb / count
+                    log[f"Metrics/tipped_ladder_{name}"] = tipped / count
         if self.rung_curriculum is not None:
             log["Terrain/mean_level_ladder_rung_start"] = self.rung_curriculum.stats()["Terrain/mean_level_ladder"]
 
@@ -266,9 +303,9 @@ class LadderEnv(LeggedEnv):
 
     def _spawn_states(self, env_ids: torch.Tensor, yaw: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         qpos, qvel = super()._spawn_states(env_ids, yaw)
-        pick = stairs = rungs = torch.zeros(len(env_ids), dtype=torch.bool, device=self.device)
+        pick = stairs = rungs = traps = torch.zeros(len(env_ids), dtype=torch.bool, device=self.device)
         s = self.cfg.ladder_starts
-        if (s.prob > 0 or s.open_prob > 0) and self.terrain.has_ladders:
+        if (s.prob > 0 or s.open_prob > 0 or s.trap_prob > 0) and self.terrain.has_ladders:
             lad = self.terrain.ladder
             on_ladder = self.terrain.is_ladder[env_ids] & lad.present[env_ids]
             p = lad.params
@@ -276,25 +313,35 @@ class LadderEnv(LeggedEnv):
             off_level = s.rung_progress is not None
             if off_level:  # drawn with the terrain (_terrain_progress): below open_prob a rung start, the rest rescaled
                 draw = self.start_draw[env_ids]
-                stair_draw = (draw - s.open_prob) / max(1.0 - s.open_prob, 1e-9)
-                stairs = on_ladder & risers & (draw >= s.open_prob) & (stair_draw < s.prob)
             else:
                 draw = torch.rand(len(env_ids), device=self.device, generator=self.gen)
+            rest_draw = (draw - s.open_prob) / max(1.0 - s.open_prob, 1e-9)  # the draws of no rung start, in [0, 1)
+            if off_level:
+                stairs = on_ladder & risers & (draw >= s.open_prob) & (rest_draw < s.prob)
+            else:
                 stairs = on_ladder & risers & (draw < s.prob)
             steep_ok = (p.theta_deg[env_ids] <= s.rung_max_theta_deg) | self.pocket_holds(env_ids)
             fits = (p.num_rungs[env_ids] >= 2) & steep_ok
             rungs = on_ladder & ~risers & fits & (draw < s.open_prob)
             # a ladder of rung_progress that takes no rung start: its episode starts before it, unscored too
             unplaced = on_ladder & (draw < s.open_prob) & ~rungs & off_level
+            depth = None
+            if s.trap_prob > 0:  # open ladders of the world's level, where a trap start fits
+                depth, fits_trap = self.trap_placements(env_ids)
+                traps = on_ladder & ~risers & fits_trap & (draw >= s.open_prob) & (rest_draw < s.trap_prob)
             self.rung_knees_flipped[env_ids] = False  # (rung_starts sets its own)
-            counts = torch.stack([stairs.sum(), rungs.sum()]).tolist()  # one host wait for both kinds of start
-            for count, chosen, starts in zip(counts, (stairs, rungs), (self.staircase_starts, self.rung_starts)):
+            kinds = (stairs, rungs, traps)
+            counts = torch.stack([k.sum() for k in kinds]).tolist()  # one host wait for every kind of start
+            starts = (self.staircase_starts, self.rung_starts, self.trap_starts)
+            for count, chosen, start in zip(counts, kinds, starts):
                 if count:
                     rows = torch.argsort((~chosen).byte(), stable=True)[:count]  # chosen's positions, in order
-                    qpos[rows], qvel[rows] = starts(env_ids[rows])
-            pick = stairs | rungs | unplaced
+                    where = () if start is not self.trap_starts else (depth[rows],)
+                    qpos[rows], qvel[rows] = start(env_ids[rows], *where)
+            pick = stairs | rungs | unplaced | traps
         self.started_on_ladder[env_ids] = pick
         self.started_on_stairs[env_ids], self.started_on_rungs[env_ids] = stairs, rungs
+        self.started_in_trap[env_ids] = traps
         return qpos, qvel
 
     def staircase_starts(self, env_ids: torch.Tensor, where: torch.Tensor | None = None):
@@ -411,6 +458,71 @@ class LadderEnv(LeggedEnv):
         # beyond the pocket's few mm of clearance around the rung
         yaw_deg = torch.where(pocket, 0.0, s.yaw_deg)
         return self._stance_state(*base_over(foot_x, foot_z), pitch, foot_x, foot_z, yaw_deg=yaw_deg, knee_sign=knees)
+
+    # rungs that a trap start checks for clearance: the lowest four (higher ones lie above the base's top or
+    # ahead of the front feet at every angle and spacing of LadderRanges)
+    TRAP_RUNGS = 4
+    TRAP_DEPTHS = 34  # depths tried per world, evenly over ladder_starts.trap_depth_m (1 cm apart by default)
+
+    def trap_placements(self, env_ids: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Where the trap starts of worlds ``env_ids`` can stand: (depth [m] m, fits [m] bool). depth is how
+        far the front feet's centres lie past rung 1's near edge, drawn uniformly among the depths of
+        ladder_starts.trap_depth_m (TRAP_DEPTHS of them) at which the base's and front legs' capsules
+        (``trap_profile``, default pose on the floor, yawed by up to ladder_starts.yaw_deg) clear the lowest
+        TRAP_RUNGS rungs and the platform by trap_clearance_m; fits is False where no depth does."""
+        s, dev = self.cfg.ladder_starts, self.device
+        sub = self.terrain.ladder.params.take(env_ids)
+        slots = min(self.TRAP_RUNGS, self.terrain.ladder.max_rungs)
+        rungs = sub.rung_centers(slots)[..., [0, 2]]  # [m, R, 2]
+        used = torch.arange(slots, device=dev)[None] < sub.num_rungs[:, None]
+        rung_r = torch.maximum(sub.rung_major_m, sub.rung_minor_m)
+        ends, radii, y_max = self.trap_profile
+        margin = s.trap_clearance_m + y_max * math.sin(math.radians(s.yaw_deg))  # a yawed leg moves along x
+        depth = torch.linspace(s.trap_depth_m[0], s.trap_depth_m[1], self.TRAP_DEPTHS, device=dev)
+        base_x, base_z, _ = self._trap_base((rungs[:, 0, 0] - sub.rung_major_m)[:, None], depth[None])  # [m, K]
+        origin = torch.stack([base_x, torch.full_like(base_x, base_z)], -1)  # [m, K, 2]
+        a = origin[:, :, None] + ends[None, None, :, 0]  # [m, K, P, 2] capsule ends in the world
+        b = origin[:, :, None] + ends[None, None, :, 1]
+        ab = b - a
+        ap = rungs[:, None, None] - a[..., None, :]  # [m, K, P, R, 2]
+        t = ((ap * ab[..., None, :]).sum(-1) / (ab * ab).sum(-1).clamp(min=1e-12)[..., None]).clamp(0, 1)
+        dist = (ap - t[..., None] * ab[..., None, :]).norm(dim=-1)  # rung axis to capsule axis
+        gap = dist - radii[None, None, :, None] - rung_r[:, None, None, None]
+        clear = ((gap > margin) | ~used[:, None, None]).all(-1).all(-1)  # [m, K]
+        # the platform's box: a capsule ahead of its near edge or above its top
+        front_x = torch.maximum(a[..., 0], b[..., 0]) + radii
+        low_z = torch.minimum(a[..., 1], b[..., 1]) - radii
+        edge, top = sub.platform_edge_x()[:, None, None], sub.top()[:, 2, None, None]
+        clear &= ((front_x < edge - margin) | (low_z > top + margin)).all(-1)
+        draw = torch.rand(clear.shape, device=dev, generator=self.gen)
+        pick = torch.where(clear, draw, -1.0).argmax(-1)
+        return depth[pick], clear.any(-1)
+
+    def _trap_base(self, rung1_near_x: torch.Tensor, depth: torch.Tensor) -> tuple[torch.Tensor, float, float]:
+        """(base x, base height, foot centre height) of the default pose standing on the floor with its front
+        feet's centres ``depth`` past ``rung1_near_x`` (the two broadcast)."""
+        stance = self.default_stance_xz
+        foot_z = self.sole_offset_m + self.cfg.ladder_starts.foot_clearance_m
+        base_x = rung1_near_x + depth - stance[self.front_legs, 0].mean()
+        return base_x, float(foot_z - stance[:, 1].mean()), foot_z
+
+    def trap_starts(self, env_ids: torch.Tensor, depth: torch.Tensor | None = None):
+        """Start states (qpos, qvel) in the trap at the foot of open ladders ``env_ids``: the default pose on the
+        floor, the front feet's centres ``depth`` [m] (or a number) past rung 1's near edge (default:
+        ``trap_placements``'), yawed within +-ladder_starts.yaw_deg."""
+        m, dev = len(env_ids), self.device
+        if depth is None:
+            depth, fits = self.trap_placements(env_ids)
+            if not fits.all():
+                bad = env_ids[~fits].tolist()
+                raise ValueError(f"no trap start clears the rungs and platform of worlds {bad}")
+        sub = self.terrain.ladder.params.take(env_ids)
+        near = sub.rung_centers(1)[:, 0, 0] - sub.rung_major_m
+        base_x, base_z, foot_z = self._trap_base(near, torch.as_tensor(depth, device=dev).expand(m))
+        foot_x = base_x[:, None] + self.default_stance_xz[None, :, 0]
+        return self._stance_state(
+            base_x, torch.full_like(base_x, base_z), torch.zeros_like(base_x), foot_x, torch.full_like(foot_x, foot_z)
+        )
 
     def rung_knee_signs(self, env_ids: torch.Tensor) -> torch.Tensor:
         """[m, 4] +-1: which way each knee of the rung starts of worlds ``env_ids`` bends (ladder_starts.rung_knees;

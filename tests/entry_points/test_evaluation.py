@@ -95,6 +95,26 @@ def test_rung_starts_protocol_puts_every_agent_on_its_rungs():
         Protocol(rung_starts="sole", lengths_m=(0.5, 0.9))
 
 
+def test_trap_starts_protocol_asks_every_open_ladder_world_for_a_trap_start():
+    """--trap_starts: the env config asks every ladder world for a trap start (LadderEnv.trap_starts, tested
+    with the curriculum) and no other ladder start, the output folders say so; risers or rung starts with it
+    are refused by name."""
+    from legged_ladder.utils.registry import get_cfgs
+
+    p = Protocol(thetas_deg=(30.0,), radii_cm=(2.5,), ladders_per_cell=2, num_envs=2, trap_starts=True, noise_free=True)
+    assert p.mode == "noise_free_trap_starts"
+    cfg, _ = get_cfgs("ladder_teacher")
+    cfg.ladder_starts.prob = cfg.ladder_starts.open_prob = 0.3
+    evaluation.prepare_env_cfg(cfg, p)
+    s = cfg.ladder_starts
+    assert (s.trap_prob, s.prob, s.open_prob) == (1.0, 0.0, 0.0)
+    evaluation.prepare_env_cfg(cfg, Protocol())
+    assert cfg.ladder_starts.trap_prob == 0.0  # a training config's trap starts do not carry into the protocol
+    for bad in ({"risers": True}, {"rung_starts": "pocket", "lengths_m": (1.0, 3.0)}):
+        with pytest.raises(ValueError, match="trap_starts start under rung 1 of open ladders"):
+            Protocol(trap_starts=True, **bad)
+
+
 @pytest.fixture(scope="module")
 def eval_env():
     """A ladder_teacher env prepared for a 2-cell protocol with 2 agents per cell."""
@@ -198,11 +218,13 @@ def test_tiny_evaluation_writes_csv_json_png(tmp_path, tiny_training):
         "spacing_m",
         "front_feet_under_rung1_share",
         "stalled_share",
+        "started_in_trap",
         "outcome",
         "time_to_goal_s",
         "climb_speed_m_s",
     ]
-    assert len(rows) == 5 and all(r.split(",")[9] in evaluation.OUTCOMES for r in rows[1:])
+    assert len(rows) == 5 and all(r.split(",")[10] in evaluation.OUTCOMES for r in rows[1:])
+    assert all(r.split(",")[9] == "0" for r in rows[1:])  # the paper's start: no trap starts
     saved = json.loads((out / "summary.json").read_text())
     assert saved["mode"] == "noise_free" and len(saved["cells"]) == 2 and saved == {**saved, **summary}
     assert 0.0 <= saved["mean_success_rate"] <= 1.0 and math.isfinite(saved["wall_time_s"])

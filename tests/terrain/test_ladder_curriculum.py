@@ -500,6 +500,122 @@ def test_flipped_knees_hang_rung_starts_that_the_standing_knees_drop(open_ladder
         LadderStartSection(rung_knees="bent")
 
 
+def _front_feet_under_rung1(env):
+    from legged_ladder.evaluation import front_feet_under_rung
+
+    lad = env.terrain.ladder
+    rung1, _ = lad.bottom_rung_w()
+    feet = env.sim.xpos[:, env.foot_ids]
+    sole_z = feet[..., 2] - env.sole_offset_m
+    return front_feet_under_rung(feet[..., 0], sole_z, rung1[:, 0] - lad.params.rung_major_m, rung1[:, 2] - 0.025)
+
+
+def test_trap_starts_stand_under_rung_1_clear_of_the_ladder(open_ladder_env):
+    """Trap starts on the 30-90 deg ladders: at spawn no contact, the front feet under rung 1 (evaluation's
+    predicate) at a depth within ladder_starts.trap_depth_m and the soles just above the floor; held at the
+    standing targets for 1.5 s they stand on four feet without tipping, the front feet still under the rung.
+    The clearance check is what keeps them clear: a depth it refuses does touch the ladder at spawn."""
+    env, ids = open_ladder_env, torch.arange(8)
+    s = env.cfg.ladder_starts
+    depth, fits = env.trap_placements(ids)
+    assert fits.all() and ((depth >= s.trap_depth_m[0]) & (depth <= s.trap_depth_m[1])).all()
+    qpos, qvel = env.trap_starts(ids, depth)
+    env.sim.reset(ids, qpos, qvel)
+    env._update_state()
+    r = env.robot
+    assert not (r.leg_contact.any() or r.base_contact.any() or r.foot_contact.any())
+    assert _front_feet_under_rung1(env).all()
+    sole_z = env.sim.xpos[:, env.foot_ids, 2] - env.sole_offset_m
+    assert ((sole_z > 0) & (sole_z < 0.02)).all()
+    tipped = torch.zeros(8, dtype=torch.bool)
+    for _ in range(75):
+        env.sim.q_target[:] = env.default_joint_pos
+        env.sim.step()
+        env._update_state()
+        tipped |= env.robot.inclination > math.radians(20)
+    assert not tipped.any() and (env.robot.foot_contact.sum(-1) == 4).all() and _front_feet_under_rung1(env).all()
+    # a refused depth: the feet 10 cm past the near edge of the 30 deg ladder put their shanks through rung 1
+    saved = s.trap_depth_m
+    try:
+        s.trap_depth_m = (0.1, 0.1)
+        _, fits = env.trap_placements(ids)
+    finally:
+        s.trap_depth_m = saved
+    assert not fits[0]
+    qpos, qvel = env.trap_starts(ids[:1], 0.1)
+    env.sim.reset(ids[:1], qpos, qvel)
+    env._update_state()
+    assert env.robot.leg_contact[0, 4:6].all()  # both front shanks
+
+
+def test_a_ladder_without_room_takes_no_trap_start(open_ladder_env):
+    """A 0.4 m ladder at 20 deg (one rung, 10 cm up) leaves no depth at which the front legs clear both rung 1
+    and the platform: it is reported as not fitting, and a trap start on it is refused by name."""
+    env, ids = open_ladder_env, torch.arange(8)
+    lad = env.terrain.ladder
+    short = dataclasses.replace(
+        lad.params.take(ids[:1]),
+        theta_deg=torch.tensor([20.0]),
+        length_m=torch.tensor([0.4]),
+    )
+    lad.place(ids[:1], short)
+    _, fits = env.trap_placements(ids)
+    assert not fits[0] and fits[1:].all()
+    with pytest.raises(ValueError, match=r"no trap start clears the rungs and platform of worlds \[0\]"):
+        env.trap_starts(ids[:2])
+
+
+def test_trap_starts_are_drawn_on_open_ladder_worlds_and_logged_apart(staircase_env):
+    """ladder_starts.trap_prob = 1: every fresh reset of an open ladder world with room for it starts in the
+    trap (none on the staircases of riser worlds), as a ladder start kept out of the curriculum, its goals,
+    climb and tip-overs logged apart as Metrics/*_ladder_trap_start."""
+    env = staircase_env
+    cur, s = env.terrain.curriculum, env.cfg.ladder_starts
+    saved, saved_levels, saved_tipped = (s.prob, s.trap_prob), cur.level.clone(), env.tipped_buf.clone()
+    s.prob, s.trap_prob = 0.0, 1.0
+    cur.level[:] = torch.tensor([0, 0, 6, 6, 6, 6, 6, 6])  # two staircases, six open ladders of 33-62 deg
+    try:
+        env.reset_idx(torch.arange(8))
+        lad = env.terrain.ladder
+        risers = lad.params.risers
+        assert risers[:2].all() and not risers[2:].any()
+        _, fits = env.trap_placements(torch.arange(8))
+        traps = ~risers & fits
+        assert traps.sum() >= 4 and torch.equal(env.started_in_trap, traps)
+        assert torch.equal(env.started_on_ladder, traps) and not env.started_on_rungs.any()
+        env._update_state()
+        assert _front_feet_under_rung1(env)[traps].all() and not _front_feet_under_rung1(env)[~traps].any()
+        env.episode_steps[:] = env.episode_length_buf[:] = 100
+        env.goal_reached_ever[:] = False
+        first = torch.nonzero(traps)[0]
+        env.goal_reached_ever[first] = True
+        env.max_base_z[:] = env.start_base_z + 0.1
+        env.max_base_z[first] += 0.6
+        env.tipped_buf[:] = ~traps  # the others tipped: not counted in the trap starts' rate
+        env.extras = {"log": {}}
+        env._end_episodes(torch.arange(8))
+        log = env.extras["log"]
+        share = 1.0 / traps.sum().item()
+        assert log["Metrics/goal_reached_ladder_trap_start"].item() == pytest.approx(share)
+        assert log["Metrics/climb_height_m_ladder_trap_start"].item() == pytest.approx(0.1 + 0.6 * share)
+        assert log["Metrics/tipped_ladder_trap_start"].item() == 0.0
+        assert "Metrics/goal_reached_ladder_rung_start" not in log
+        assert (cur.level[traps] == 6).all()  # failed, but not demoted
+    finally:
+        s.prob, s.trap_prob = saved
+        cur.level[:] = saved_levels
+        env.tipped_buf[:] = saved_tipped
+        env.reset_idx(torch.arange(8))
+    assert not env.started_on_ladder.any() and not env.started_in_trap.any()
+
+
+def test_trap_and_start_shares_are_checked():
+    with pytest.raises(ValueError, match=r"ladder_starts.trap_prob=1.5: must be a share in \[0, 1\]"):
+        LadderEnvCfg().ladder_starts.__class__(trap_prob=1.5)
+    with pytest.raises(ValueError, match=r"trap_depth_m=\(0.3, 0.1\) must be a range"):
+        LadderEnvCfg().ladder_starts.__class__(trap_depth_m=(0.3, 0.1))
+
+
 def test_rung_hold_names_its_choices_and_needs_a_hook():
     from legged_ladder.envs.ladder_config import LadderStartSection
     from legged_ladder.utils.registry import get_cfgs, make_env
