@@ -164,9 +164,9 @@ def sample_protocol_ladders(p: Protocol, device) -> tuple[LadderBatch, torch.Ten
 
 def prepare_env_cfg(env_cfg, p: Protocol) -> None:
     """The task's env config for the protocol: ladder worlds only, no curriculum, no starts from earlier
-    states or on the ladder (unless ``rung_starts``), episodes longer than the time limit, the protocol's
-    pushes instead of the task's and no constant random forces, the task's observation noise model (none for
-    the teacher) unless noise-free."""
+    states or on the ladder (unless ``rung_starts`` or ``trap_starts``), episodes longer than the time limit,
+    the protocol's pushes instead of the task's and no constant random forces, the task's observation noise
+    model (none for the teacher) unless noise-free."""
     check_ladder_fits(
         p.lengths_m[1], p.spacings_m[0], env_cfg.terrain.ladder.max_rungs, f"lengths {list(p.lengths_m)} m"
     )
@@ -254,7 +254,7 @@ def run_protocol(env, policy, p: Protocol, progress: bool = True, on_step=None) 
     start_z = env.robot.base_pos[:, 2].clone()
     started_in_trap = getattr(env, "started_in_trap", torch.zeros(n, dtype=torch.bool, device=dev)).clone()
     rung1, _ = lad.bottom_rung_w()  # the trap at the foot (docs/CLIMBING_ANALYSIS.md): front feet under rung 1
-    rung1_near_x = rung1[:, 0] - lad.params.rung_major_m
+    rung1_near_x = lad.params.rung1_near_x()
     rung1_bottom_z = rung1[:, 2] - lad.params.rung_minor_m
     under_steps = torch.zeros(n, device=dev)
     stalled_steps = torch.zeros(n, device=dev)
@@ -364,7 +364,7 @@ FAILURE_SHARES = ("front_feet_under_rung1_share", "stalled_share")
 
 def summarize(results: dict[str, torch.Tensor], p: Protocol) -> dict:
     """Per-cell success rate, failure counts, climbing speed and the failures' FAILURE_SHARES, and means."""
-    cells = []
+    cells, trap = [], results.get("started_in_trap")
     for c, (theta, radius) in enumerate(p.cells):
         mask = results["cell"] == c
         outcome = results["outcome"][mask]
@@ -374,7 +374,9 @@ def summarize(results: dict[str, torch.Tensor], p: Protocol) -> dict:
             "agents": int(mask.sum()),
             "success_rate": float((outcome == 0).float().mean()),
             "failures": {name: int((outcome == k + 1).sum()) for k, name in enumerate(FAILURES)},
-            "trap_starts": int(results["started_in_trap"][mask].sum()) if "started_in_trap" in results else 0,
+            # the agents that started in the trap (run_protocol's results say which) and their success alone
+            "trap_starts": int(trap[mask].sum()) if trap is not None else 0,
+            "trap_success_rate": _mean_or_none((outcome == 0)[trap[mask]].float()) if trap is not None else None,
             "climb_speed_m_s": _speed_stats(results["climb_speed_m_s"][mask]),
         }
         for name in FAILURE_SHARES:

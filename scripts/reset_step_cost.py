@@ -1,9 +1,10 @@
 """Host cost of one ladder_teacher step in which a quarter of the ladder worlds reset (CPU): the host waits
 (HostSyncCounter, what stalls a GPU) and the ATen ops the torch profiler counts (nested ones included).
 
-    OMP_NUM_THREADS=1 python scripts/reset_step_cost.py OPEN_PROB [--num_envs 64] [section.key=value ...]
+    OMP_NUM_THREADS=1 python scripts/reset_step_cost.py OPEN_PROB [--num_envs 64] [--level L] [section.key=value ...]
 
-OPEN_PROB is the share of those resets that start mid-climb (rung starts, pocket holds, the hardest ladders).
+OPEN_PROB is the share of those resets that start mid-climb (rung starts, pocket holds, the hardest ladders);
+``--level`` puts every world on that curriculum level first (e.g. open ladders for trap starts).
 """
 
 import argparse
@@ -19,6 +20,7 @@ def main(argv: list[str] | None = None) -> dict:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("open_prob", type=float)
     p.add_argument("--num_envs", type=int, default=64)
+    p.add_argument("--level", type=int, help="every world's curriculum level (default: the task's initial ones)")
     p.add_argument("overrides", nargs="*", metavar="section.key=value")
     a = p.parse_intermixed_args(argv)
     overrides = [
@@ -31,6 +33,8 @@ def main(argv: list[str] | None = None) -> dict:
     ]
     env, _, _ = bench.build("ladder_teacher", a.num_envs, "cpu", overrides)
     act, resets = torch.zeros(env.num_envs, env.num_actions), a.num_envs // 4
+    if a.level is not None:
+        env.terrain.curriculum.level[:] = a.level
 
     def time_out_a_quarter():  # the next step resets the first quarter of the worlds, and only them
         env.episode_length_buf[:] = 1
@@ -43,8 +47,8 @@ def main(argv: list[str] | None = None) -> dict:
     with HostSyncCounter() as syncs, profile(activities=[ProfilerActivity.CPU]) as prof:
         env.step(act)
     ops = sum(e.count for e in prof.key_averages() if e.key.startswith("aten::"))
-    rung_starts = int(env.started_on_rungs[:resets].sum())
-    out = {"overrides": overrides, "resets": resets, "rung_starts": rung_starts}
+    rung_starts, trap_starts = int(env.started_on_rungs[:resets].sum()), int(env.started_in_trap[:resets].sum())
+    out = {"overrides": overrides, "resets": resets, "rung_starts": rung_starts, "trap_starts": trap_starts}
     out |= {"host_waits": syncs.total, "host_waits_by_site": syncs.by_site, "aten_ops": ops}
     print(out)
     return out

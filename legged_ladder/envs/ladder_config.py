@@ -118,15 +118,14 @@ class LadderStartSection:
     # checkpoint saved without them)
     rung_angle_curriculum: bool = False
     # trap starts (ours, LadderEnv.trap_starts): this share of the fresh resets of the open ladder worlds (no
-    # risers) that take no rung start begins in the trap at the foot (docs/CLIMBING_ANALYSIS.md section 2):
+    # risers) not drawn for a rung start begins in the trap at the foot (docs/CLIMBING_ANALYSIS.md section 2):
     # standing on the floor in the default pose, the front feet's centres trap_depth_m past rung 1's near edge
     # (uniform over the depths at which the front legs and the base clear the lowest rungs and the platform by
     # trap_clearance_m; a ladder that leaves none starts before the ladder). Walking in, the teacher's front
     # feet stood 6-33 cm past that edge at 30 deg (iteration 1585, docs/TRAINING_LOG.md); the student's get there
     # 1.5 s into its approach and, handed the robot then, teacher 4682 does not get out (scripts/student_gap.py).
-    # Unscored, logged apart (Metrics/*_ladder_trap_start). 0: none. From them the iteration-4728 teacher
-    # reaches 34 of 114 goals on short 20-35 deg ladders that it climbs 125 of 128 times from the paper's start
-    # (docs/TRAINING_LOG.md)
+    # Unscored, logged apart (Metrics/*_ladder_trap_start). 0: none (README "Terrain and feet": what the
+    # committed teacher makes of them)
     trap_prob: float = 0.0
     trap_depth_m: tuple[float, float] = (0.0, 0.33)
     trap_clearance_m: float = 0.01

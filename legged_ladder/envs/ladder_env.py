@@ -149,6 +149,11 @@ class LadderEnv(LeggedEnv):
         self.front_legs = torch.tensor([leg[1] == "F" for leg in anymal_d.LEGS], device=dev)  # [4], LEGS order
         stance_x = self.default_stance_xz[:, 0]
         self.stance_span_m = stance_x[self.front_legs].mean() - stance_x[~self.front_legs].mean()  # front - hind feet
+        # a trap start's stance (LadderEnv._trap_base), read to the host once: the front feet's mean x in the base
+        # frame, and the foot centres' and the base's heights standing on the floor
+        self.trap_front_x_m = float(stance_x[self.front_legs].mean())
+        self.trap_foot_z_m = self.sole_offset_m + self.cfg.ladder_starts.foot_clearance_m
+        self.trap_base_z_m = self.trap_foot_z_m - float(self.default_stance_xz[:, 1].mean())
         self._rung_knee_signs = {
             name: self.leg_ik.knee_sign
             * torch.tensor([-1.0 if leg in legs else 1.0 for leg in anymal_d.LEGS], device=dev)
@@ -165,6 +170,8 @@ class LadderEnv(LeggedEnv):
         self.started_on_rungs = torch.zeros(n, dtype=torch.bool, device=dev)  # of them, a rung start
         self.rung_knees_flipped = torch.zeros(n, dtype=torch.bool, device=dev)  # of them, with all knees flipped
         self.started_in_trap = torch.zeros(n, dtype=torch.bool, device=dev)  # of them, a trap start
+        # of them, drawn for a rung start on a ladder of rung_progress that takes none: started before it
+        self.started_unplaced = torch.zeros(n, dtype=torch.bool, device=dev)
         self.start_draw = torch.ones(n, device=dev)  # with rung_progress: the draw that picks a rung start
         self.rung_curriculum = self._make_rung_curriculum()
         self.violation_steps = torch.zeros(n, len(COST_NAMES), device=dev)  # this episode's steps with cost > 0
@@ -303,14 +310,14 @@ class LadderEnv(LeggedEnv):
 
     def _spawn_states(self, env_ids: torch.Tensor, yaw: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         qpos, qvel = super()._spawn_states(env_ids, yaw)
-        pick = stairs = rungs = traps = torch.zeros(len(env_ids), dtype=torch.bool, device=self.device)
+        pick = stairs = rungs = traps = unplaced = torch.zeros(len(env_ids), dtype=torch.bool, device=self.device)
         s = self.cfg.ladder_starts
         if (s.prob > 0 or s.open_prob > 0 or s.trap_prob > 0) and self.terrain.has_ladders:
             lad = self.terrain.ladder
             on_ladder = self.terrain.is_ladder[env_ids] & lad.present[env_ids]
             p = lad.params
             risers = p.risers[env_ids]
-            off_level = s.rung_progress is not None
+            off_level = s.rung_progress is not None and s.open_prob > 0  # as _terrain_progress draws it
             if off_level:  # drawn with the terrain (_terrain_progress): below open_prob a rung start, the rest rescaled
                 draw = self.start_draw[env_ids]
             else:
@@ -333,15 +340,15 @@ class LadderEnv(LeggedEnv):
             kinds = (stairs, rungs, traps)
             counts = torch.stack([k.sum() for k in kinds]).tolist()  # one host wait for every kind of start
             starts = (self.staircase_starts, self.rung_starts, self.trap_starts)
-            for count, chosen, start in zip(counts, kinds, starts):
+            extras = ((), (), (depth,))  # per-world arguments of each kind's start: the traps' drawn depths
+            for count, chosen, start, extra in zip(counts, kinds, starts, extras):
                 if count:
                     rows = torch.argsort((~chosen).byte(), stable=True)[:count]  # chosen's positions, in order
-                    where = () if start is not self.trap_starts else (depth[rows],)
-                    qpos[rows], qvel[rows] = start(env_ids[rows], *where)
+                    qpos[rows], qvel[rows] = start(env_ids[rows], *(a[rows] for a in extra))
             pick = stairs | rungs | unplaced | traps
         self.started_on_ladder[env_ids] = pick
         self.started_on_stairs[env_ids], self.started_on_rungs[env_ids] = stairs, rungs
-        self.started_in_trap[env_ids] = traps
+        self.started_in_trap[env_ids], self.started_unplaced[env_ids] = traps, unplaced
         return qpos, qvel
 
     def staircase_starts(self, env_ids: torch.Tensor, where: torch.Tensor | None = None):
@@ -462,12 +469,12 @@ class LadderEnv(LeggedEnv):
     # rungs that a trap start checks for clearance: the lowest four (higher ones lie above the base's top or
     # ahead of the front feet at every angle and spacing of LadderRanges)
     TRAP_RUNGS = 4
-    TRAP_DEPTHS = 34  # depths tried per world, evenly over ladder_starts.trap_depth_m (1 cm apart by default)
+    TRAP_DEPTH_STEP_M = 0.01  # the depths tried per world: ladder_starts.trap_depth_m at this step
 
     def trap_placements(self, env_ids: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Where the trap starts of worlds ``env_ids`` can stand: (depth [m] m, fits [m] bool). depth is how
         far the front feet's centres lie past rung 1's near edge, drawn uniformly among the depths of
-        ladder_starts.trap_depth_m (TRAP_DEPTHS of them) at which the base's and front legs' capsules
+        ladder_starts.trap_depth_m (TRAP_DEPTH_STEP_M apart) at which the base's and front legs' capsules
         (``trap_profile``, default pose on the floor, yawed by up to ladder_starts.yaw_deg) clear the lowest
         TRAP_RUNGS rungs and the platform by trap_clearance_m; fits is False where no depth does."""
         s, dev = self.cfg.ladder_starts, self.device
@@ -475,11 +482,12 @@ class LadderEnv(LeggedEnv):
         slots = min(self.TRAP_RUNGS, self.terrain.ladder.max_rungs)
         rungs = sub.rung_centers(slots)[..., [0, 2]]  # [m, R, 2]
         used = torch.arange(slots, device=dev)[None] < sub.num_rungs[:, None]
-        rung_r = torch.maximum(sub.rung_major_m, sub.rung_minor_m)
+        rung_r = sub.rung_major_m  # (>= the minor semi-axis: the rung's section lies within it)
         ends, radii, y_max = self.trap_profile
         margin = s.trap_clearance_m + y_max * math.sin(math.radians(s.yaw_deg))  # a yawed leg moves along x
-        depth = torch.linspace(s.trap_depth_m[0], s.trap_depth_m[1], self.TRAP_DEPTHS, device=dev)
-        base_x, base_z, _ = self._trap_base((rungs[:, 0, 0] - sub.rung_major_m)[:, None], depth[None])  # [m, K]
+        lo, hi = s.trap_depth_m
+        depth = torch.linspace(lo, hi, round((hi - lo) / self.TRAP_DEPTH_STEP_M) + 1, device=dev)
+        base_x, base_z, _ = self._trap_base(sub.rung1_near_x()[:, None], depth[None])  # [m, K]
         origin = torch.stack([base_x, torch.full_like(base_x, base_z)], -1)  # [m, K, 2]
         a = origin[:, :, None] + ends[None, None, :, 0]  # [m, K, P, 2] capsule ends in the world
         b = origin[:, :, None] + ends[None, None, :, 1]
@@ -501,23 +509,19 @@ class LadderEnv(LeggedEnv):
     def _trap_base(self, rung1_near_x: torch.Tensor, depth: torch.Tensor) -> tuple[torch.Tensor, float, float]:
         """(base x, base height, foot centre height) of the default pose standing on the floor with its front
         feet's centres ``depth`` past ``rung1_near_x`` (the two broadcast)."""
-        stance = self.default_stance_xz
-        foot_z = self.sole_offset_m + self.cfg.ladder_starts.foot_clearance_m
-        base_x = rung1_near_x + depth - stance[self.front_legs, 0].mean()
-        return base_x, float(foot_z - stance[:, 1].mean()), foot_z
+        return rung1_near_x + depth - self.trap_front_x_m, self.trap_base_z_m, self.trap_foot_z_m
 
     def trap_starts(self, env_ids: torch.Tensor, depth: torch.Tensor | None = None):
         """Start states (qpos, qvel) in the trap at the foot of open ladders ``env_ids``: the default pose on the
-        floor, the front feet's centres ``depth`` [m] (or a number) past rung 1's near edge (default:
-        ``trap_placements``'), yawed within +-ladder_starts.yaw_deg."""
+        floor, the front feet's centres ``depth`` [m] (or a number) past rung 1's near edge (default: drawn by
+        ``trap_placements``), yawed within +-ladder_starts.yaw_deg."""
         m, dev = len(env_ids), self.device
         if depth is None:
             depth, fits = self.trap_placements(env_ids)
             if not fits.all():
                 bad = env_ids[~fits].tolist()
                 raise ValueError(f"no trap start clears the rungs and platform of worlds {bad}")
-        sub = self.terrain.ladder.params.take(env_ids)
-        near = sub.rung_centers(1)[:, 0, 0] - sub.rung_major_m
+        near = self.terrain.ladder.params.take(env_ids).rung1_near_x()
         base_x, base_z, foot_z = self._trap_base(near, torch.as_tensor(depth, device=dev).expand(m))
         foot_x = base_x[:, None] + self.default_stance_xz[None, :, 0]
         return self._stance_state(
@@ -592,7 +596,7 @@ class LadderEnv(LeggedEnv):
         rung = self.started_on_rungs[env_ids] & full
         reached = rung & self.goal_reached_ever[env_ids]
         stalled = rung & (self.height_gained(env_ids) < self.cfg.terrain.ladder_demote_below_m)
-        unplaced = self.started_on_ladder[env_ids] & ~self.started_on_stairs[env_ids] & ~self.started_on_rungs[env_ids]
+        unplaced = self.started_unplaced[env_ids]  # (not the trap starts: they say nothing of the rung starts)
         self.rung_curriculum.update(env_ids, reached, stalled | (unplaced & full))
 
     def _scored(self, env_ids: torch.Tensor) -> torch.Tensor:

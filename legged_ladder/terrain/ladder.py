@@ -322,6 +322,10 @@ class LadderBatch:
         x = top[:, 0] + self.platform_gap_m + past_edge_m
         return torch.stack([x, torch.zeros_like(x), top[:, 2]], -1)
 
+    def rung1_near_x(self) -> torch.Tensor:
+        """x of rung 1's near edge: a front foot past it and below the rung is in the trap at the foot."""
+        return self.foot_x_m + self.spacing_m * self.direction[:, 0] - self.rung_major_m
+
     def first_rung_top_z(self) -> torch.Tensor:
         return self.spacing_m * torch.sin(torch.deg2rad(self.theta_deg)) + self.rung_minor_m
 

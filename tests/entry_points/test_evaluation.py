@@ -113,6 +113,16 @@ def test_trap_starts_protocol_asks_every_open_ladder_world_for_a_trap_start():
     for bad in ({"risers": True}, {"rung_starts": "pocket", "lengths_m": (1.0, 3.0)}):
         with pytest.raises(ValueError, match="trap_starts start under rung 1 of open ladders"):
             Protocol(trap_starts=True, **bad)
+    # a cell's trap starts are counted, and their success is given apart from the agents that had no room
+    res = {
+        "cell": torch.zeros(4, dtype=torch.long),
+        "started_in_trap": torch.tensor([True, True, True, False]),
+        "outcome": torch.tensor([0, 3, 3, 0]),
+        "climb_speed_m_s": torch.tensor([0.2, math.nan, math.nan, 0.2]),
+    }
+    (cell,) = evaluation.summarize(res, Protocol(thetas_deg=(30.0,), radii_cm=(2.5,), num_envs=4))["cells"]
+    assert cell["trap_starts"] == 3 and cell["trap_success_rate"] == pytest.approx(1 / 3, abs=1e-3)  # (rounded)
+    assert cell["success_rate"] == 0.5
 
 
 @pytest.fixture(scope="module")

@@ -85,3 +85,16 @@ def test_a_step_whose_resets_start_on_the_rungs_waits_a_bounded_number_of_times(
     out = script.main(["1.0", "--num_envs", "4", curriculum, fresh])
     assert out["resets"] == 1 and out["rung_starts"] == 1
     assert out["host_waits"] <= MAX_SYNCS_STEP_WITH_RUNG_STARTS, out["host_waits_by_site"]
+
+
+def test_a_step_whose_resets_start_in_the_trap_waits_no_more_than_one_without_them(load_script):
+    """Trap starts (their placement check and draw) add no host wait to a reset step: the same step with
+    trap_prob 0 and 1 on level-6 ladders (open, with room for a trap start)."""
+    script = load_script("reset_step_cost")
+    fresh = "domain_rand.resume_previous_state_prob=0"
+    waits = {}
+    for prob in (0.0, 1.0):
+        out = script.main(["0", "--num_envs", "4", "--level", "6", f"ladder_starts.trap_prob={prob}", fresh])
+        assert out["resets"] == 1 and out["trap_starts"] == int(prob), out
+        waits[prob] = out["host_waits"]
+    assert waits[1.0] <= waits[0.0], waits

@@ -507,7 +507,7 @@ def _front_feet_under_rung1(env):
     rung1, _ = lad.bottom_rung_w()
     feet = env.sim.xpos[:, env.foot_ids]
     sole_z = feet[..., 2] - env.sole_offset_m
-    return front_feet_under_rung(feet[..., 0], sole_z, rung1[:, 0] - lad.params.rung_major_m, rung1[:, 2] - 0.025)
+    return front_feet_under_rung(feet[..., 0], sole_z, lad.params.rung1_near_x(), rung1[:, 2] - lad.params.rung_minor_m)
 
 
 def test_trap_starts_stand_under_rung_1_clear_of_the_ladder(open_ladder_env):
@@ -574,8 +574,24 @@ def test_trap_starts_are_drawn_on_open_ladder_worlds_and_logged_apart(staircase_
     saved, saved_levels, saved_tipped = (s.prob, s.trap_prob), cur.level.clone(), env.tipped_buf.clone()
     s.prob, s.trap_prob = 0.0, 1.0
     cur.level[:] = torch.tensor([0, 0, 6, 6, 6, 6, 6, 6])  # two staircases, six open ladders of 33-62 deg
+    drawn = []
+    placements = env.trap_placements
+
+    def placements_seen(ids):  # the depths that the reset draws are the ones its starts stand at
+        depth, fits = placements(ids)
+        drawn.append((ids, depth))
+        return depth, fits
+
     try:
+        env.trap_placements = placements_seen
         env.reset_idx(torch.arange(8))
+        del env.trap_placements  # (the method again)
+        assert len(drawn) == 1  # once per reset
+        ids, depth = drawn[0]
+        front_x = env.sim.qpos[ids, 0] + env.default_stance_xz[env.front_legs, 0].mean()
+        stood = front_x - env.terrain.ladder.params.rung1_near_x()[ids]
+        trapped = env.started_in_trap[ids]
+        assert torch.allclose(stood[trapped], depth[trapped], atol=1e-4), (stood, depth)
         lad = env.terrain.ladder
         risers = lad.params.risers
         assert risers[:2].all() and not risers[2:].any()
@@ -602,6 +618,7 @@ def test_trap_starts_are_drawn_on_open_ladder_worlds_and_logged_apart(staircase_
         assert "Metrics/goal_reached_ladder_rung_start" not in log
         assert (cur.level[traps] == 6).all()  # failed, but not demoted
     finally:
+        env.__dict__.pop("trap_placements", None)
         s.prob, s.trap_prob = saved
         cur.level[:] = saved_levels
         env.tipped_buf[:] = saved_tipped
@@ -809,8 +826,22 @@ def test_the_rung_start_angle_curriculum_moves_on_rung_starts_alone(staircase_en
         env.max_base_z[:] = env.start_base_z + 0.3  # a climb without a goal: the placed ones stay
         env._end_episodes(ids)
         assert torch.equal(rungs.level, torch.where(placed, 6, 5)), (rungs.level, placed)
+        # trap starts (on the draws not taken for a rung start) say nothing of the rung starts: a trap episode
+        # that rose nothing leaves its world's rung-start level where it was, a rung start's is demoted
+        s.rung_hold, s.open_prob, s.trap_prob = "pocket", 0.5, 1.0
+        cur.level[:] = 6  # open ladders of the worlds' own level, with room for a trap start
+        rungs.level[:] = 4
+        env.episode_steps[:] = 0
+        env.reset_idx(ids)
+        traps, on_rungs = env.started_in_trap.clone(), env.started_on_rungs.clone()
+        assert traps.any() and on_rungs.any() and not (traps & on_rungs).any(), (traps, on_rungs)  # (seeded)
+        env.episode_steps[:] = env.episode_length_buf[:] = 100
+        env.max_base_z[:] = env.start_base_z
+        env._end_episodes(ids)
+        assert torch.equal(rungs.level, torch.where(on_rungs, 3, 4)), (rungs.level, on_rungs, traps)
     finally:
         s.prob, s.open_prob, s.rung_hold, s.rung_progress, s.rung_angle_curriculum = saved
+        s.trap_prob = 0.0
         env.rung_curriculum = lad.angle_progress = None
         cur.level[:] = saved_levels
         env.reset_idx(ids)
