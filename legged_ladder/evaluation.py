@@ -252,7 +252,7 @@ def run_protocol(env, policy, p: Protocol, progress: bool = True, on_step=None) 
     plat_edge = lad.params.platform_edge_x()
     plat_top = lad.params.top()[:, 2]
     start_z = env.robot.base_pos[:, 2].clone()
-    started_in_trap = getattr(env, "started_in_trap", torch.zeros(n, dtype=torch.bool, device=dev)).clone()
+    started_in_trap = env.started_in_trap.clone()
     rung1, _ = lad.bottom_rung_w()  # the trap at the foot (docs/CLIMBING_ANALYSIS.md): front feet under rung 1
     rung1_near_x = lad.params.rung1_near_x()
     rung1_bottom_z = rung1[:, 2] - lad.params.rung_minor_m

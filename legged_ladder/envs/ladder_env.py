@@ -149,8 +149,8 @@ class LadderEnv(LeggedEnv):
         self.front_legs = torch.tensor([leg[1] == "F" for leg in anymal_d.LEGS], device=dev)  # [4], LEGS order
         stance_x = self.default_stance_xz[:, 0]
         self.stance_span_m = stance_x[self.front_legs].mean() - stance_x[~self.front_legs].mean()  # front - hind feet
-        # a trap start's stance (LadderEnv._trap_base), read to the host once: the front feet's mean x in the base
-        # frame, and the foot centres' and the base's heights standing on the floor
+        # a trap start's stance (_trap_base_x, trap_starts), read to the host once: the front feet's mean x in the
+        # base frame, and the foot centres' and the base's heights standing on the floor
         self.trap_front_x_m = float(stance_x[self.front_legs].mean())
         self.trap_foot_z_m = self.sole_offset_m + self.cfg.ladder_starts.foot_clearance_m
         self.trap_base_z_m = self.trap_foot_z_m - float(self.default_stance_xz[:, 1].mean())
@@ -323,10 +323,8 @@ class LadderEnv(LeggedEnv):
             else:
                 draw = torch.rand(len(env_ids), device=self.device, generator=self.gen)
             rest_draw = (draw - s.open_prob) / max(1.0 - s.open_prob, 1e-9)  # the draws of no rung start, in [0, 1)
-            if off_level:
-                stairs = on_ladder & risers & (draw >= s.open_prob) & (rest_draw < s.prob)
-            else:
-                stairs = on_ladder & risers & (draw < s.prob)
+            on_stairs = (draw >= s.open_prob) & (rest_draw < s.prob) if off_level else draw < s.prob
+            stairs = on_ladder & risers & on_stairs
             steep_ok = (p.theta_deg[env_ids] <= s.rung_max_theta_deg) | self.pocket_holds(env_ids)
             fits = (p.num_rungs[env_ids] >= 2) & steep_ok
             rungs = on_ladder & ~risers & fits & (draw < s.open_prob)
@@ -487,8 +485,8 @@ class LadderEnv(LeggedEnv):
         margin = s.trap_clearance_m + y_max * math.sin(math.radians(s.yaw_deg))  # a yawed leg moves along x
         lo, hi = s.trap_depth_m
         depth = torch.linspace(lo, hi, round((hi - lo) / self.TRAP_DEPTH_STEP_M) + 1, device=dev)
-        base_x, base_z, _ = self._trap_base(sub.rung1_near_x()[:, None], depth[None])  # [m, K]
-        origin = torch.stack([base_x, torch.full_like(base_x, base_z)], -1)  # [m, K, 2]
+        base_x = self._trap_base_x(sub.rung1_near_x()[:, None], depth[None])  # [m, K]
+        origin = torch.stack([base_x, torch.full_like(base_x, self.trap_base_z_m)], -1)  # [m, K, 2]
         a = origin[:, :, None] + ends[None, None, :, 0]  # [m, K, P, 2] capsule ends in the world
         b = origin[:, :, None] + ends[None, None, :, 1]
         ab = b - a
@@ -506,10 +504,10 @@ class LadderEnv(LeggedEnv):
         pick = torch.where(clear, draw, -1.0).argmax(-1)
         return depth[pick], clear.any(-1)
 
-    def _trap_base(self, rung1_near_x: torch.Tensor, depth: torch.Tensor) -> tuple[torch.Tensor, float, float]:
-        """(base x, base height, foot centre height) of the default pose standing on the floor with its front
-        feet's centres ``depth`` past ``rung1_near_x`` (the two broadcast)."""
-        return rung1_near_x + depth - self.trap_front_x_m, self.trap_base_z_m, self.trap_foot_z_m
+    def _trap_base_x(self, rung1_near_x: torch.Tensor, depth: torch.Tensor) -> torch.Tensor:
+        """Base x of the default pose with its front feet's centres ``depth`` past ``rung1_near_x`` (the two
+        broadcast); standing on the floor, the base at trap_base_z_m and the feet at trap_foot_z_m."""
+        return rung1_near_x + depth - self.trap_front_x_m
 
     def trap_starts(self, env_ids: torch.Tensor, depth: torch.Tensor | None = None):
         """Start states (qpos, qvel) in the trap at the foot of open ladders ``env_ids``: the default pose on the
@@ -522,11 +520,10 @@ class LadderEnv(LeggedEnv):
                 bad = env_ids[~fits].tolist()
                 raise ValueError(f"no trap start clears the rungs and platform of worlds {bad}")
         near = self.terrain.ladder.params.take(env_ids).rung1_near_x()
-        base_x, base_z, foot_z = self._trap_base(near, torch.as_tensor(depth, device=dev).expand(m))
+        base_x = self._trap_base_x(near, torch.as_tensor(depth, device=dev).expand(m))
         foot_x = base_x[:, None] + self.default_stance_xz[None, :, 0]
-        return self._stance_state(
-            base_x, torch.full_like(base_x, base_z), torch.zeros_like(base_x), foot_x, torch.full_like(foot_x, foot_z)
-        )
+        base_z, foot_z = torch.full_like(base_x, self.trap_base_z_m), torch.full_like(foot_x, self.trap_foot_z_m)
+        return self._stance_state(base_x, base_z, torch.zeros_like(base_x), foot_x, foot_z)
 
     def rung_knee_signs(self, env_ids: torch.Tensor) -> torch.Tensor:
         """[m, 4] +-1: which way each knee of the rung starts of worlds ``env_ids`` bends (ladder_starts.rung_knees;
