@@ -180,7 +180,7 @@ def prepare_env_cfg(env_cfg, p: Protocol) -> None:
         env_cfg.domain_rand.resume_previous_state_prob = 0.0
     if hasattr(env_cfg, "ladder_starts"):
         s = env_cfg.ladder_starts
-        s.prob, s.open_prob, s.rung_progress = 0.0, 0.0, None  # the protocol's ladders, not training's
+        s.prob, s.open_prob, s.rung_progress, s.trap_progress = 0.0, 0.0, None, None  # the protocol's ladders
         if p.rung_starts is not None:  # every agent on the rungs, whatever the angle
             s.open_prob, s.rung_hold, s.rung_max_theta_deg = 1.0, p.rung_starts, 90.0
         s.trap_prob = 1.0 if p.trap_starts else 0.0

@@ -129,6 +129,13 @@ class LadderStartSection:
     trap_prob: float = 0.0
     trap_depth_m: tuple[float, float] = (0.0, 0.33)
     trap_clearance_m: float = 0.01
+    # the ladders of trap starts: None, the world's own (its level's); a progress in [0, 1], a ladder of that
+    # progress whatever the world's level, as rung_progress does for rung starts (the trap_prob share of the
+    # fresh resets of ladder worlds not drawn for a rung start is then drawn with the terrain). At least
+    # ladder.risers_until_progress (trap starts need open ladders). Why: from the trap the teacher of
+    # iteration 4728 reached 31 of 114 goals on 0.5-0.9 m ladders at 20-35 deg and none of 96 on 1-3 m ones
+    # at 30-60 deg, while training's levels (~5.6 of 9) draw 1.2-2 m ladders (docs/TRAINING_LOG.md)
+    trap_progress: float | None = None
 
     def __post_init__(self):
         for name in ("prob", "open_prob", "trap_prob"):
@@ -144,12 +151,15 @@ class LadderStartSection:
             raise ValueError(f"ladder_starts.rung_hold={self.rung_hold!r}: choose one of {RUNG_HOLDS}")
         if self.rung_knees not in RUNG_KNEES:
             raise ValueError(f"ladder_starts.rung_knees={self.rung_knees!r}: choose one of {RUNG_KNEES}")
-        if self.rung_progress is not None:
-            if isinstance(self.rung_progress, bool) or not isinstance(self.rung_progress, (int, float)):
-                raise ValueError(f"ladder_starts.rung_progress={self.rung_progress!r}: must be None or a number")
-            if not 0.0 <= self.rung_progress <= 1.0:
-                raise ValueError(f"ladder_starts.rung_progress={self.rung_progress}: must be None or in [0, 1]")
-            self.rung_progress = float(self.rung_progress)
+        for name in ("rung_progress", "trap_progress"):
+            value = getattr(self, name)
+            if value is None:
+                continue
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ValueError(f"ladder_starts.{name}={value!r}: must be None or a number")
+            if not 0.0 <= value <= 1.0:
+                raise ValueError(f"ladder_starts.{name}={value}: must be None or in [0, 1]")
+            setattr(self, name, float(value))
         if self.rung_angle_curriculum and (self.rung_progress is None or self.open_prob <= 0):
             raise ValueError(
                 "ladder_starts.rung_angle_curriculum=True needs rung starts on ladders of their own progress: "
@@ -191,6 +201,16 @@ class LadderEnvCfg(LeggedEnvCfg):
     # (the feet of the standing robot) spread in height by less than flat_max_spread_m
     flat_footprint_half_m: tuple[float, float] = (0.45, 0.3)
     flat_max_spread_m: float = 0.04
+
+    def __post_init__(self):
+        s, lad = self.ladder_starts, self.terrain.ladder
+        if s.trap_prob > 0 and s.trap_progress is not None and lad.has_risers and lad.riser_fade == "narrow":
+            if s.trap_progress < lad.risers_until_progress:  # every ladder that fits boards has them: no trap
+                raise ValueError(
+                    f"ladder_starts.trap_progress={s.trap_progress} draws ladders with risers (terrain.ladder."
+                    f"risers_until_progress={lad.risers_until_progress}, riser_fade='narrow'), where no trap start "
+                    f"fits: use a trap_progress >= {lad.risers_until_progress}"
+                )
 
 
 # the observation groups the teacher acts and is valued on (the student distils from the same ones)

@@ -293,20 +293,41 @@ class LadderEnv(LeggedEnv):
         self.foot_air_time[env_ids] = 0.0
         self.imu.clear(env_ids)
 
+    def _starts_off_level(self) -> tuple[bool, bool]:
+        """Whether rung starts (ladder_starts.rung_progress) and trap starts (trap_progress) get ladders of their
+        own progress instead of their world's level: then the draw that picks a world's start kind is made with
+        its terrain (``_terrain_progress``) and kept in start_draw for ``_spawn_states``."""
+        s = self.cfg.ladder_starts
+        return s.rung_progress is not None and s.open_prob > 0, s.trap_progress is not None and s.trap_prob > 0
+
     def _terrain_progress(self, env_ids: torch.Tensor) -> torch.Tensor:
         """The ladder worlds drawn for a rung start get a ladder of ladder_starts.rung_progress (when set)
-        instead of their level's: their episodes are not scored, so their levels stay where they were."""
+        instead of their level's, those drawn for a trap start one of trap_progress (when set): their episodes
+        are not scored, so their levels stay where they were."""
         progress = super()._terrain_progress(env_ids)
         s = self.cfg.ladder_starts
-        if s.rung_progress is not None and s.open_prob > 0 and self.terrain.has_ladders:
+        rung_off, trap_off = self._starts_off_level()
+        if (rung_off or trap_off) and self.terrain.has_ladders:
             draw = torch.rand(len(env_ids), device=self.device, generator=self.gen)
             self.start_draw[env_ids] = draw
-            chosen = self.terrain.is_ladder[env_ids] & (draw < s.open_prob)
-            progress = torch.where(chosen, torch.full_like(progress, s.rung_progress), progress)
-            if self.rung_curriculum is not None:  # their angle from their rung-start level
-                angle = self.rung_curriculum.progress(env_ids)
-                self.terrain.ladder.angle_progress[env_ids] = torch.where(chosen, angle, math.nan)
+            ladder = self.terrain.is_ladder[env_ids]
+            if rung_off:
+                chosen = ladder & (draw < s.open_prob)
+                progress = torch.where(chosen, torch.full_like(progress, s.rung_progress), progress)
+                if self.rung_curriculum is not None:  # their angle from their rung-start level
+                    angle = self.rung_curriculum.progress(env_ids)
+                    self.terrain.ladder.angle_progress[env_ids] = torch.where(chosen, angle, math.nan)
+            if trap_off:
+                trap = ladder & self._trap_drawn(draw)
+                progress = torch.where(trap, torch.full_like(progress, s.trap_progress), progress)
         return progress
+
+    def _trap_drawn(self, draw: torch.Tensor) -> torch.Tensor:
+        """Which start draws (uniform in [0, 1)) pick a trap start: of those that pick no rung start (draw >=
+        open_prob), the first trap_prob share."""
+        s = self.cfg.ladder_starts
+        rest = (draw - s.open_prob) / max(1.0 - s.open_prob, 1e-9)  # the draws of no rung start, in [0, 1)
+        return (draw >= s.open_prob) & (rest < s.trap_prob)
 
     def _spawn_states(self, env_ids: torch.Tensor, yaw: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         qpos, qvel = super()._spawn_states(env_ids, yaw)
@@ -317,23 +338,27 @@ class LadderEnv(LeggedEnv):
             on_ladder = self.terrain.is_ladder[env_ids] & lad.present[env_ids]
             p = lad.params
             risers = p.risers[env_ids]
-            off_level = s.rung_progress is not None and s.open_prob > 0  # as _terrain_progress draws it
+            rung_off, trap_off = self._starts_off_level()
+            off_level = rung_off or trap_off
             if off_level:  # drawn with the terrain (_terrain_progress): below open_prob a rung start, the rest rescaled
                 draw = self.start_draw[env_ids]
             else:
                 draw = torch.rand(len(env_ids), device=self.device, generator=self.gen)
             rest_draw = (draw - s.open_prob) / max(1.0 - s.open_prob, 1e-9)  # the draws of no rung start, in [0, 1)
             on_stairs = (draw >= s.open_prob) & (rest_draw < s.prob) if off_level else draw < s.prob
-            stairs = on_ladder & risers & on_stairs
+            trap_drawn = self._trap_drawn(draw)
+            stairs = on_ladder & risers & on_stairs & ~(trap_drawn & trap_off)  # (a trap's ladder is not a staircase's)
             steep_ok = (p.theta_deg[env_ids] <= s.rung_max_theta_deg) | self.pocket_holds(env_ids)
             fits = (p.num_rungs[env_ids] >= 2) & steep_ok
             rungs = on_ladder & ~risers & fits & (draw < s.open_prob)
             # a ladder of rung_progress that takes no rung start: its episode starts before it, unscored too
-            unplaced = on_ladder & (draw < s.open_prob) & ~rungs & off_level
+            unplaced = on_ladder & (draw < s.open_prob) & ~rungs & rung_off
             depth = None
-            if s.trap_prob > 0:  # open ladders of the world's level, where a trap start fits
+            if s.trap_prob > 0:  # open ladders (of the world's level, or of trap_progress) where a trap start fits
                 depth, fits_trap = self.trap_placements(env_ids)
-                traps = on_ladder & ~risers & fits_trap & (draw >= s.open_prob) & (rest_draw < s.trap_prob)
+                traps = on_ladder & ~risers & fits_trap & trap_drawn
+            # a ladder of trap_progress that takes no trap start (risers, or no room): started before it, unscored
+            trap_unplaced = on_ladder & trap_drawn & ~traps & trap_off
             self.rung_knees_flipped[env_ids] = False  # (rung_starts sets its own)
             kinds = (stairs, rungs, traps)
             counts = torch.stack([k.sum() for k in kinds]).tolist()  # one host wait for every kind of start
@@ -343,7 +368,7 @@ class LadderEnv(LeggedEnv):
                 if count:
                     rows = torch.argsort((~chosen).byte(), stable=True)[:count]  # chosen's positions, in order
                     qpos[rows], qvel[rows] = start(env_ids[rows], *(a[rows] for a in extra))
-            pick = stairs | rungs | unplaced | traps
+            pick = stairs | rungs | unplaced | traps | trap_unplaced
         self.started_on_ladder[env_ids] = pick
         self.started_on_stairs[env_ids], self.started_on_rungs[env_ids] = stairs, rungs
         self.started_in_trap[env_ids], self.started_unplaced[env_ids] = traps, unplaced

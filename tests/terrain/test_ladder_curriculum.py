@@ -626,6 +626,53 @@ def test_trap_starts_are_drawn_on_open_ladder_worlds_and_logged_apart(staircase_
     assert not env.started_on_ladder.any() and not env.started_in_trap.any()
 
 
+def test_trap_progress_gives_the_trap_starts_ladders_of_their_own_and_keeps_the_levels(staircase_env):
+    """ladder_starts.trap_progress: the worlds drawn for a trap start get a ladder of that progress whatever their
+    level (here 0.4 on level-9 worlds: up to 39 deg, where level 9 draws 47.5-90), the others their level's;
+    the trap episodes, and those whose ladder left no room (started before it), move no level."""
+    env = staircase_env
+    cur, s, ranges = env.terrain.curriculum, env.cfg.ladder_starts, env.cfg.terrain.ladder
+    saved, saved_levels = (s.prob, s.trap_prob, s.trap_progress), cur.level.clone()
+    s.prob, s.trap_prob, s.trap_progress = 0.0, 0.5, 0.4
+    top = cur.num_levels - 1
+    cur.level[:] = top
+    lerp = lambda lo_hi, p: lo_hi[0] + (lo_hi[1] - lo_hi[0]) * p
+    ids = torch.arange(8)
+    try:
+        env.reset_idx(ids)
+        p = env.terrain.ladder.params
+        drawn = env._trap_drawn(env.start_draw)
+        assert drawn.any() and (~drawn).any(), env.start_draw  # (seeded)
+        assert (p.theta_deg[drawn] <= lerp(ranges.theta_deg, 0.4) + 1e-4).all(), p.theta_deg
+        assert (p.length_m[drawn] <= lerp(ranges.length_m, 0.4) + 1e-4).all(), p.length_m
+        level_theta = lerp(ranges.theta_deg, 1.0 - ranges.theta_draw_span)  # the lowest angle of the top level
+        assert (p.theta_deg[~drawn] >= level_theta - 1e-4).all(), p.theta_deg
+        assert not p.risers.any()
+        assert torch.equal(env.started_on_ladder, drawn)  # in the trap, or started before a ladder without room
+        assert env.started_in_trap.any() and not (env.started_in_trap & ~drawn).any()
+        assert not env.started_unplaced.any()  # (the rung starts' flag: it demotes their angle levels)
+        env.episode_steps[:] = env.episode_length_buf[:] = 100
+        env.goal_reached_ever[:] = False
+        env.max_base_z[:] = env.start_base_z  # nothing climbed: the scored episodes are demoted
+        env._end_episodes(ids)
+        assert torch.equal(cur.level, torch.where(drawn, top, top - 1)), (cur.level, drawn)
+    finally:
+        s.prob, s.trap_prob, s.trap_progress = saved
+        cur.level[:] = saved_levels
+        env.reset_idx(ids)
+
+
+def test_trap_progress_must_draw_open_ladders():
+    from legged_ladder.utils.config import revalidate
+
+    cfg = LadderEnvCfg()
+    cfg.ladder_starts.trap_prob, cfg.ladder_starts.trap_progress = 0.3, 0.2
+    with pytest.raises(ValueError, match=r"trap_progress=0.2 draws ladders with risers .* use a trap_progress >= 0.4"):
+        revalidate(cfg)
+    with pytest.raises(ValueError, match=r"ladder_starts.trap_progress=1.5: must be None or in \[0, 1\]"):
+        type(cfg.ladder_starts)(trap_progress=1.5)
+
+
 def test_trap_and_start_shares_are_checked():
     with pytest.raises(ValueError, match=r"ladder_starts.trap_prob=1.5: must be a share in \[0, 1\]"):
         LadderEnvCfg().ladder_starts.__class__(trap_prob=1.5)
