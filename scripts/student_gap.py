@@ -83,12 +83,20 @@ class GapPolicy:
         return {p: {"action_mse": round(m, 4), "step_share": round(s, 3)} for p, m, s in zip(PHASES, mean, share)}
 
 
-def load_student_and_teacher(env, train_cfg, path: Path):
-    """The student's inference policy and the frozen teacher its checkpoint carries. ``evaluate.py``'s
+def load_student_and_teacher(env, train_cfg, path: Path, teacher_path: Path | None = None):
+    """The student's inference policy and its frozen teacher: the one its checkpoint carries, or the actor of
+    the teacher checkpoint ``teacher_path`` (weights only: the protocol's worlds stay its own). ``evaluate.py``'s
     weights-only load restores the student alone and leaves the teacher random, so the teacher is loaded
-    from the checkpoint's ``teacher_state_dict`` here."""
+    here."""
     device = str(env.device)
     runner = evaluate.load_runner(env, train_cfg, path)
+    if teacher_path is not None:
+        loaded = read_checkpoint(teacher_path, device)
+        if "actor_state_dict" not in loaded:
+            raise SystemExit(f"--teacher {teacher_path}: holds no teacher actor (keys {sorted(loaded)})")
+        runner.check_observation_size(loaded, teacher_path)
+        runner.alg.load({"actor_state_dict": loaded["actor_state_dict"]}, {"teacher": True}, strict=True)
+        return runner.get_inference_policy(device=device), runner.alg.teacher.eval()
     loaded = read_checkpoint(path, device)
     if "teacher_state_dict" not in loaded:
         raise SystemExit(f"{path}: holds no teacher (keys {sorted(loaded)}); pass a student checkpoint")
@@ -100,6 +108,11 @@ def parse_args(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--handover_s", type=float, nargs="*", default=[], help="teacher takes over after these seconds")
     p.add_argument("--task", default="ladder_student")
+    p.add_argument(
+        "--teacher",
+        metavar="FILE",
+        help="a teacher checkpoint to label and take over with instead of the one the student's checkpoint carries",
+    )
     p.add_argument("--json", metavar="FILE", help="write the results here")
     own, rest = p.parse_known_args(argv)
     args = evaluate.parse_args(["--task", own.task, *rest])
@@ -111,8 +124,12 @@ def main(argv=None) -> dict:
     protocol = evaluate.protocol_from_args(args)
     _, train_cfg = cli.task_cfgs(args)
     path = cli.policy_path(args, train_cfg)
-    env, (student, teacher) = evaluate.protocol_env(args.task, path, protocol, args, load_student_and_teacher)
-    report = {"policy": str(path), "noise_free": protocol.noise_free, "runs": []}
+    teacher_path = Path(own.teacher) if own.teacher else None
+    if teacher_path is not None and not teacher_path.is_file():
+        raise SystemExit(f"--teacher {teacher_path}: no such file")
+    load = lambda env, cfg, p: load_student_and_teacher(env, cfg, p, teacher_path)  # noqa: E731
+    env, (student, teacher) = evaluate.protocol_env(args.task, path, protocol, args, load)
+    report = {"policy": str(path), "teacher": str(teacher_path or path), "noise_free": protocol.noise_free, "runs": []}
     for handover in [None, *own.handover_s]:
         steps = None if handover is None else round(handover / env.dt)
         policy = GapPolicy(env, student, teacher, steps)

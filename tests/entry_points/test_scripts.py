@@ -710,3 +710,28 @@ def test_student_gap_acts_with_the_checkpoints_own_teacher_and_hands_over(load_s
     obs = made[1].env.get_observations()
     made[1].t = made[1].handover_step  # past the handover the teacher acts
     assert torch.equal(made[1](obs), made[1].teacher(obs))
+
+
+def test_student_gap_takes_another_teacher(load_script, monkeypatch):
+    """student_gap.py --teacher FILE: that teacher checkpoint's actor labels and takes over (weights only),
+    not the one the student's checkpoint carries; a missing file is an error naming it."""
+    from pathlib import Path
+
+    from rsl_rl_ext.runners import read_checkpoint
+
+    module = load_script("student_gap")
+    root = Path(legged_ladder.__file__).resolve().parents[1] / "resources/policies"
+    policy, teacher = root / "ladder_student/latest.pt", root / "ladder_teacher/latest.pt"
+    real, made = module.GapPolicy, []
+    monkeypatch.setattr(module, "GapPolicy", lambda *a: made.append(real(*a)) or made[-1])
+    args = ["--policy", str(policy), "--device", "cpu", "--thetas", "30", "--radii", "2.5", "--ladders", "1"]
+    args += ["--num_envs", "2", "--time_limit", "0.1", "--noise_free"]
+    report = module.main([*args, "--teacher", str(teacher)])
+    assert report["teacher"] == str(teacher) and report["runs"][0]["agents"] == 2
+    given = read_checkpoint(teacher, "cpu")["actor_state_dict"]
+    carried = read_checkpoint(policy, "cpu")["teacher_state_dict"]
+    weights = made[0].teacher.state_dict()
+    assert sorted(weights) == sorted(given) and all(torch.equal(v, given[k]) for k, v in weights.items())
+    assert any(not torch.equal(v, carried[k]) for k, v in weights.items())  # (the committed teacher moved on)
+    with pytest.raises(SystemExit, match="--teacher nowhere.pt: no such file"):
+        module.main([*args, "--teacher", "nowhere.pt"])
