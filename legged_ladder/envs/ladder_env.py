@@ -172,7 +172,7 @@ class LadderEnv(LeggedEnv):
         self.started_in_trap = torch.zeros(n, dtype=torch.bool, device=dev)  # of them, a trap start
         # of them, drawn for a rung start on a ladder of rung_progress that takes none: started before it
         self.started_unplaced = torch.zeros(n, dtype=torch.bool, device=dev)
-        self.start_draw = torch.ones(n, device=dev)  # with rung_progress: the draw that picks a rung start
+        self.start_draw = torch.ones(n, device=dev)  # with rung/trap_progress: the draw that picks a start kind
         self.rung_curriculum = self._make_rung_curriculum()
         self.violation_steps = torch.zeros(n, len(COST_NAMES), device=dev)  # this episode's steps with cost > 0
 
@@ -339,15 +339,21 @@ class LadderEnv(LeggedEnv):
             p = lad.params
             risers = p.risers[env_ids]
             rung_off, trap_off = self._starts_off_level()
-            off_level = rung_off or trap_off
-            if off_level:  # drawn with the terrain (_terrain_progress): below open_prob a rung start, the rest rescaled
+            if rung_off or trap_off:  # drawn with the terrain (_terrain_progress): below open_prob a rung start
                 draw = self.start_draw[env_ids]
             else:
                 draw = torch.rand(len(env_ids), device=self.device, generator=self.gen)
             rest_draw = (draw - s.open_prob) / max(1.0 - s.open_prob, 1e-9)  # the draws of no rung start, in [0, 1)
-            on_stairs = (draw >= s.open_prob) & (rest_draw < s.prob) if off_level else draw < s.prob
             trap_drawn = self._trap_drawn(draw)
-            stairs = on_ladder & risers & on_stairs & ~(trap_drawn & trap_off)  # (a trap's ladder is not a staircase's)
+            if trap_off:  # the trap draws took open ladders: the riser ladders of the others draw their staircases anew
+                stair_draw = torch.rand(len(env_ids), device=self.device, generator=self.gen)
+                rung_drawn = (draw < s.open_prob) & rung_off  # (ladders of rung_progress: no staircase either)
+                on_stairs = (stair_draw < s.prob) & ~trap_drawn & ~rung_drawn
+            elif rung_off:  # below open_prob ladders of rung_progress; staircases from the rest
+                on_stairs = (draw >= s.open_prob) & (rest_draw < s.prob)
+            else:  # rung and trap starts need open ladders, staircases riser ones: the same draws serve all
+                on_stairs = draw < s.prob
+            stairs = on_ladder & risers & on_stairs
             steep_ok = (p.theta_deg[env_ids] <= s.rung_max_theta_deg) | self.pocket_holds(env_ids)
             fits = (p.num_rungs[env_ids] >= 2) & steep_ok
             rungs = on_ladder & ~risers & fits & (draw < s.open_prob)

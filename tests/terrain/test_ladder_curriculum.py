@@ -656,7 +656,26 @@ def test_trap_progress_gives_the_trap_starts_ladders_of_their_own_and_keeps_the_
         env.max_base_z[:] = env.start_base_z  # nothing climbed: the scored episodes are demoted
         env._end_episodes(ids)
         assert torch.equal(cur.level, torch.where(drawn, top, top - 1)), (cur.level, drawn)
+        # the riser ladders of the worlds not drawn for a trap keep their staircase starts, with prob = trap_prob
+        # as well (the same slice of the draw would give none)
+        s.prob = 0.5
+        candidates = staircases = 0
+        for _ in range(4):
+            cur.level[:] = 0  # riser ladders, where not drawn for a trap
+            env.reset_idx(ids)
+            drawn, risers = env._trap_drawn(env.start_draw), env.terrain.ladder.params.risers
+            assert not risers[drawn].any() and not (env.started_on_stairs & ~(risers & ~drawn)).any()
+            candidates += int((risers & ~drawn).sum())
+            staircases += int(env.started_on_stairs.sum())
+        assert 0 < staircases < candidates, (staircases, candidates)
+        # a trap ladder that leaves no room: the episode starts before it, unscored, not in the trap
+        env.trap_placements = lambda w: (torch.zeros(len(w)), torch.zeros(len(w), dtype=torch.bool))
+        env.reset_idx(ids)
+        drawn = env._trap_drawn(env.start_draw)
+        assert drawn.any() and not env.started_in_trap.any() and not env.started_unplaced.any()
+        assert torch.equal(env.started_on_ladder & drawn, drawn)
     finally:
+        env.__dict__.pop("trap_placements", None)
         s.prob, s.trap_prob, s.trap_progress = saved
         cur.level[:] = saved_levels
         env.reset_idx(ids)
