@@ -44,12 +44,14 @@ class GapPolicy:
         self.t = 0
         self.gap = torch.zeros(len(PHASES), device=env.device)
         self.count = torch.zeros(len(PHASES), device=env.device)
+        self.handover_state: dict[str, torch.Tensor] | None = None  # each agent's state where the teacher took over
 
     def _measure_ladders(self) -> None:
         """Rung 1 and the start heights of the protocol's worlds (run_protocol fixes and resets them first)."""
         lad = self.env.terrain.ladder
         rung1, _ = lad.bottom_rung_w()
         self.rung1_x = rung1[:, 0] - lad.params.rung_major_m
+        self.rung1_bottom_z = rung1[:, 2] - lad.params.rung_minor_m
         self.first_rung_z = lad.params.first_rung_top_z()
         self.start_z = self.env.robot.base_pos[:, 2].clone()
 
@@ -59,9 +61,29 @@ class GapPolicy:
         near = base[:, 0] > self.rung1_x - FOOT_ZONE_M
         return torch.where(risen, 2, torch.where(near, 1, 0))
 
+    def state(self) -> dict[str, torch.Tensor]:
+        """Where each agent stands relative to rung 1's near edge [m]: the base, the deeper front foot (x) and
+        the higher front sole (above the floor), whether a front foot is under rung 1 (evaluation's predicate),
+        and the base's planar speed [m/s]."""
+        env = self.env
+        feet = env.sim.xpos[:, env.foot_ids]
+        sole_z = feet[..., 2] - env.sole_offset_m
+        return {
+            "base_past_rung1_m": env.robot.base_pos[:, 0] - self.rung1_x,
+            "front_foot_past_rung1_m": feet[:, :2, 0].max(-1).values - self.rung1_x,
+            "front_sole_up_m": sole_z[:, :2].max(-1).values,
+            "front_foot_under_rung1": evaluation.front_feet_under_rung(
+                feet[..., 0], sole_z, self.rung1_x, self.rung1_bottom_z
+            ).float(),
+            "base_speed_m_s": env.sim.qvel[:, :2].norm(dim=-1),
+            "in_first_episode": (env.episode_steps == self.t).float(),  # 0: it ended (and restarted) before
+        }
+
     def __call__(self, obs) -> torch.Tensor:
         if self.t == 0:
             self._measure_ladders()
+        if self.t == self.handover_step:
+            self.handover_state = {k: v.cpu() for k, v in self.state().items()}
         a_student = self.student(obs)
         a_teacher = self.teacher(obs)
         err = (a_student - a_teacher).pow(2).mean(-1)
@@ -81,6 +103,24 @@ class GapPolicy:
         mean = (self.gap / self.count.clamp(min=1)).tolist()
         share = (self.count / self.count.sum().clamp(min=1)).tolist()
         return {p: {"action_mse": round(m, 4), "step_share": round(s, 3)} for p, m, s in zip(PHASES, mean, share)}
+
+
+def state_by_outcome(state: dict[str, torch.Tensor], outcome: torch.Tensor) -> dict:
+    """The agents' states at the handover (``GapPolicy.state``), by whether the teacher then reached the goal:
+    medians, and for the under-rung-1 flag the share; agents whose episode ended before the handover (a goal
+    reached by the student) are counted apart."""
+    won = outcome == evaluation.OUTCOMES.index("success")
+    first = state["in_first_episode"] > 0
+    summary = {"ended_before_handover": int((~first).sum())}
+    for who, mask in (("success", won & first), ("failure", ~won & first)):
+        row = {"agents": int(mask.sum())}
+        for name, v in state.items():
+            if name == "in_first_episode":
+                continue
+            stat = v[mask].float().mean() if name == "front_foot_under_rung1" else v[mask].median()
+            row[name] = round(float(stat), 3) if mask.any() else None
+        summary[who] = row
+    return summary
 
 
 def load_student_and_teacher(env, train_cfg, path: Path, teacher_path: Path | None = None):
@@ -148,6 +188,8 @@ def main(argv=None) -> dict:
             "stalled_share": round(float(results["stalled_share"].mean()), 3),
             "wall_s": round(time.time() - start, 1),
         }
+        if policy.handover_state is not None:
+            run["handover_state"] = state_by_outcome(policy.handover_state, outcome)
         report["runs"].append(run)
         who = "student throughout" if handover is None else f"teacher after {handover:g} s"
         print(
@@ -155,6 +197,8 @@ def main(argv=None) -> dict:
             f"front feet under rung 1 {run['front_feet_under_rung1_share']:.0%} of steps, "
             f"stalled {run['stalled_share']:.0%}"
         )
+        if "handover_state" in run:
+            print(f"  state at the handover, medians by outcome: {run['handover_state']}")
     if own.json:
         Path(own.json).write_text(json.dumps(report, indent=2))
     return report

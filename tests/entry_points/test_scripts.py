@@ -706,6 +706,11 @@ def test_student_gap_acts_with_the_checkpoints_own_teacher_and_hands_over(load_s
         assert run["agents"] == 2 and gap.count.sum().item() == 2 * steps
         assert sum(p["step_share"] for p in run["gap_by_phase"].values()) == pytest.approx(1.0, abs=2e-3)
     assert [r["handover_s"] for r in report["runs"]] == [None, 0.1]
+    state = report["runs"][1]["handover_state"]  # where the agents stood at the handover: 0.1 s in, before rung 1
+    assert state["ended_before_handover"] == 0 and state["success"]["agents"] + state["failure"]["agents"] == 2
+    stood = [row for row in (state["success"], state["failure"]) if row["agents"]]
+    assert all(-2.0 < row["base_past_rung1_m"] < -0.5 and row["front_foot_under_rung1"] == 0.0 for row in stood)
+    assert "handover_state" not in report["runs"][0]
     assert json.loads((tmp_path / "gap.json").read_text()) == report
     obs = made[1].env.get_observations()
     made[1].t = made[1].handover_step  # past the handover the teacher acts
