@@ -246,6 +246,7 @@ def run_protocol(env, policy, p: Protocol, progress: bool = True, on_step=None) 
     ladders, cell, ladder_idx = sample_protocol_ladders(p, dev)
     env.terrain.fix_ladders(ladders)
     env.reset_worlds(torch.arange(n, device=dev))
+    reset_ended(policy, torch.ones(n, dtype=torch.bool, device=dev))  # a recurrent policy forgets any earlier run
     obs = env.get_observations()
     lad = env.terrain.ladder
     first_rung = lad.params.first_rung_top_z()
@@ -504,6 +505,7 @@ def run_perturbation(env, policy, q: Perturbation, progress: bool = True) -> tor
     )
     env.terrain.fix_ladders(stack_params([lad] * n, dev))
     env.reset_worlds(torch.arange(n, device=dev))
+    reset_ended(policy, torch.ones(n, dtype=torch.bool, device=dev))  # a recurrent policy forgets any earlier run
     obs = env.get_observations()
     foot_f, base_f = torch.tensor(q.foot_force_n, device=dev), torch.tensor(q.base_force_n, device=dev)
     rows, steps = [], int(math.ceil(q.duration_s / env.dt))

@@ -170,7 +170,13 @@ def main(argv=None) -> dict:
     load = lambda env, cfg, p: load_student_and_teacher(env, cfg, p, teacher_path)  # noqa: E731
     env, (student, teacher) = evaluate.protocol_env(args.task, path, protocol, args, load)
     report = {"policy": str(path), "teacher": str(teacher_path or path), "noise_free": protocol.noise_free, "runs": []}
+    # every run starts from the same random state (spawn yaw, joint offsets, the terrain's draws), so that the runs
+    # differ by the handover alone: with the generators running on, 64 agents gave 27 and 37 goals for one handover
+    generators = [env.gen, env.terrain.gen]
+    states = [g.get_state() for g in generators]
     for handover in [None, *own.handover_s]:
+        for g, state in zip(generators, states):
+            g.set_state(state)
         steps = None if handover is None else round(handover / env.dt)
         policy = GapPolicy(env, student, teacher, steps)
         start = time.time()

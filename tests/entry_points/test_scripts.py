@@ -731,8 +731,10 @@ def test_student_gap_takes_another_teacher(load_script, monkeypatch):
     monkeypatch.setattr(module, "GapPolicy", lambda *a: made.append(real(*a)) or made[-1])
     args = ["--policy", str(policy), "--device", "cpu", "--thetas", "30", "--radii", "2.5", "--ladders", "1"]
     args += ["--num_envs", "2", "--time_limit", "0.1", "--noise_free"]
-    report = module.main([*args, "--teacher", str(teacher)])
+    report = module.main([*args, "--teacher", str(teacher), "--handover_s", "0.2"])  # (after the time limit)
     assert report["teacher"] == str(teacher) and report["runs"][0]["agents"] == 2
+    first, again = report["runs"]  # the same rollout twice: each run starts from the same random state
+    assert first["gap_by_phase"] == again["gap_by_phase"] and first["outcomes"] == again["outcomes"]
     given = read_checkpoint(teacher, "cpu")["actor_state_dict"]
     carried = read_checkpoint(policy, "cpu")["teacher_state_dict"]
     weights = made[0].teacher.state_dict()
