@@ -135,7 +135,10 @@ def load_student_and_teacher(env, train_cfg, path: Path, teacher_path: Path | No
         if "actor_state_dict" not in loaded:
             raise SystemExit(f"--teacher {teacher_path}: holds no teacher actor (keys {sorted(loaded)})")
         runner.check_observation_size(loaded, teacher_path)
-        runner.alg.load({"actor_state_dict": loaded["actor_state_dict"]}, {"teacher": True}, strict=True)
+        try:
+            runner.alg.load({"actor_state_dict": loaded["actor_state_dict"]}, {"teacher": True}, strict=True)
+        except RuntimeError as e:  # another architecture than the student's task builds its teacher with
+            raise SystemExit(f"--teacher {teacher_path}: its actor does not fit this task's teacher: {e}") from e
         return runner.get_inference_policy(device=device), runner.alg.teacher.eval()
     loaded = read_checkpoint(path, device)
     if "teacher_state_dict" not in loaded:

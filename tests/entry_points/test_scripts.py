@@ -742,3 +742,5 @@ def test_student_gap_takes_another_teacher(load_script, monkeypatch):
     assert any(not torch.equal(v, carried[k]) for k, v in weights.items())  # (the committed teacher moved on)
     with pytest.raises(SystemExit, match="--teacher nowhere.pt: no such file"):
         module.main([*args, "--teacher", "nowhere.pt"])
+    with pytest.raises(SystemExit, match="ladder_student/latest.pt: holds no teacher actor"):
+        module.main([*args, "--teacher", str(policy)])  # a student checkpoint
