@@ -717,7 +717,7 @@ def test_student_gap_acts_with_the_checkpoints_own_teacher_and_hands_over(load_s
     assert torch.equal(made[1](obs), made[1].teacher(obs))
 
 
-def test_student_gap_takes_another_teacher(load_script, monkeypatch):
+def test_student_gap_takes_another_teacher(load_script, monkeypatch, tmp_path):
     """student_gap.py --teacher FILE: that teacher checkpoint's actor labels and takes over (weights only),
     not the one the student's checkpoint carries; a missing file is an error naming it."""
     from pathlib import Path
@@ -726,7 +726,11 @@ def test_student_gap_takes_another_teacher(load_script, monkeypatch):
 
     module = load_script("student_gap")
     root = Path(legged_ladder.__file__).resolve().parents[1] / "resources/policies"
-    policy, teacher = root / "ladder_student/latest.pt", root / "ladder_teacher/latest.pt"
+    policy, teacher = root / "ladder_student/latest.pt", tmp_path / "teacher.pt"
+    other = read_checkpoint(root / "ladder_teacher/latest.pt", "cpu")  # a teacher unlike the carried one, surely
+    name = next(k for k in other["actor_state_dict"] if k.endswith("bias"))
+    other["actor_state_dict"][name] = other["actor_state_dict"][name] + 1.0
+    torch.save(other, teacher)
     real, made = module.GapPolicy, []
     monkeypatch.setattr(module, "GapPolicy", lambda *a: made.append(real(*a)) or made[-1])
     args = ["--policy", str(policy), "--device", "cpu", "--thetas", "30", "--radii", "2.5", "--ladders", "1"]
@@ -739,7 +743,7 @@ def test_student_gap_takes_another_teacher(load_script, monkeypatch):
     carried = read_checkpoint(policy, "cpu")["teacher_state_dict"]
     weights = made[0].teacher.state_dict()
     assert sorted(weights) == sorted(given) and all(torch.equal(v, given[k]) for k, v in weights.items())
-    assert any(not torch.equal(v, carried[k]) for k, v in weights.items())  # (the committed teacher moved on)
+    assert not torch.equal(weights[name], carried[name])
     with pytest.raises(SystemExit, match="--teacher nowhere.pt: no such file"):
         module.main([*args, "--teacher", "nowhere.pt"])
     with pytest.raises(SystemExit, match="ladder_student/latest.pt: holds no teacher actor"):
