@@ -50,7 +50,7 @@ class GapPolicy:
         """Rung 1 and the start heights of the protocol's worlds (run_protocol fixes and resets them first)."""
         lad = self.env.terrain.ladder
         rung1, _ = lad.bottom_rung_w()
-        self.rung1_x = rung1[:, 0] - lad.params.rung_major_m
+        self.rung1_x = lad.params.rung1_near_x()
         self.rung1_bottom_z = rung1[:, 2] - lad.params.rung_minor_m
         self.first_rung_z = lad.params.first_rung_top_z()
         self.start_z = self.env.robot.base_pos[:, 2].clone()

@@ -322,12 +322,15 @@ class LadderEnv(LeggedEnv):
                 progress = torch.where(trap, torch.full_like(progress, s.trap_progress), progress)
         return progress
 
+    def _rest_draw(self, draw: torch.Tensor) -> torch.Tensor:
+        """The start draws (uniform in [0, 1)) of no rung start (draw >= open_prob) rescaled to [0, 1)."""
+        open_prob = self.cfg.ladder_starts.open_prob
+        return (draw - open_prob) / max(1.0 - open_prob, 1e-9)
+
     def _trap_drawn(self, draw: torch.Tensor) -> torch.Tensor:
-        """Which start draws (uniform in [0, 1)) pick a trap start: of those that pick no rung start (draw >=
-        open_prob), the first trap_prob share."""
+        """Which start draws pick a trap start: of those that pick no rung start, the first trap_prob share."""
         s = self.cfg.ladder_starts
-        rest = (draw - s.open_prob) / max(1.0 - s.open_prob, 1e-9)  # the draws of no rung start, in [0, 1)
-        return (draw >= s.open_prob) & (rest < s.trap_prob)
+        return (draw >= s.open_prob) & (self._rest_draw(draw) < s.trap_prob)
 
     def _spawn_states(self, env_ids: torch.Tensor, yaw: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         qpos, qvel = super()._spawn_states(env_ids, yaw)
@@ -343,14 +346,13 @@ class LadderEnv(LeggedEnv):
                 draw = self.start_draw[env_ids]
             else:
                 draw = torch.rand(len(env_ids), device=self.device, generator=self.gen)
-            rest_draw = (draw - s.open_prob) / max(1.0 - s.open_prob, 1e-9)  # the draws of no rung start, in [0, 1)
             trap_drawn = self._trap_drawn(draw)
             if trap_off:  # the trap draws took open ladders: the riser ladders of the others draw their staircases anew
                 stair_draw = torch.rand(len(env_ids), device=self.device, generator=self.gen)
                 rung_drawn = (draw < s.open_prob) & rung_off  # (ladders of rung_progress: no staircase either)
                 on_stairs = (stair_draw < s.prob) & ~trap_drawn & ~rung_drawn
             elif rung_off:  # below open_prob ladders of rung_progress; staircases from the rest
-                on_stairs = (draw >= s.open_prob) & (rest_draw < s.prob)
+                on_stairs = (draw >= s.open_prob) & (self._rest_draw(draw) < s.prob)
             else:  # rung and trap starts need open ladders, staircases riser ones: the same draws serve all
                 on_stairs = draw < s.prob
             stairs = on_ladder & risers & on_stairs
