@@ -131,7 +131,7 @@ class LadderRanges:
     """Training ladders by curriculum progress p in [0, 1] (0 easiest): angle and length are drawn from
     [easy, lerp(easy, hard, p)] (or from the top of that range: theta_draw_span, length_draw_span), the spacing
     from [lo, lerp(spacing_easy_max_m, hi, p)], the rung's major semi-axis is lerp(easy, hard, p) (a cylinder
-    at p = 1).
+    at p = 1; sooner with rung_shrink_until_progress).
 
     The easy end is ours (the paper trains on 1-3 m, 60-90 deg ladders but gives no curriculum): at p = 0 a
     5 deg, 0.4 m ladder has one rung (its top 5 cm up, legged_gym's first stair) and a 3.5 cm platform;
@@ -171,6 +171,12 @@ class LadderRanges:
     riser_fade: str = "narrow"
     theta_draw_span: float = 0.5
     length_draw_span: float = 0.5
+    # the rungs reach their hard size (rung_major_m[1]) by this progress: the major semi-axis is
+    # lerp(easy, hard, min(1, p / this)). 1 (default) spreads the shrink over the whole curriculum, as the
+    # paper reads; then a rung fits the hook's 2.75 cm pocket only at p > 0.95 (level 9 of 10, 90 deg), so
+    # the 50-80 deg ladders of levels 5-8 can be climbed only on the soles. 0.5 (ours, not yet trained
+    # with): 2.5 cm cylinders from level 5 (up to 52 deg) on, hookable before the ladders get steep.
+    rung_shrink_until_progress: float = 1.0
 
     def __post_init__(self):
         for name in ("theta_deg", "length_m", "rung_major_m", "width_m", "spacing_m", "foot_x_m"):
@@ -185,6 +191,11 @@ class LadderRanges:
         for name in ("theta_draw_span", "length_draw_span"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"ladder.{name}={getattr(self, name)} must lie in [0, 1]")
+        if not 0.0 < self.rung_shrink_until_progress <= 1.0:
+            raise ValueError(
+                f"ladder.rung_shrink_until_progress={self.rung_shrink_until_progress} must lie in (0, 1] "
+                "(the progress by which the rungs reach their hard size)"
+            )
         check_ladder_fits(max(self.length_m), min(self.spacing_m), self.max_rungs, f"ladder.length_m={self.length_m}")
         if min(self.length_m) <= max(self.spacing_m):
             raise ValueError(
@@ -364,7 +375,7 @@ def sample_ladders(
         theta_deg=theta,
         width_m=lerp(ranges.width_m, u()),
         spacing_m=spacing,
-        rung_major_m=lerp(ranges.rung_major_m, p),
+        rung_major_m=lerp(ranges.rung_major_m, (p / ranges.rung_shrink_until_progress).clamp(max=1.0)),
         rung_minor_m=torch.full((m,), ranges.rung_minor_m, device=dev),
         platform_gap_m=gap_lo + (MAX_PLATFORM_GAP_M - gap_lo) * u(),
         foot_x_m=lerp(ranges.foot_x_m, u()),

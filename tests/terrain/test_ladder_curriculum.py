@@ -69,6 +69,25 @@ def test_a_narrow_draw_span_puts_the_worlds_on_their_levels_hardest_ladders(quan
     assert torch.equal(getattr(b, other), getattr(wide, other))  # only this quantity's draw changes
 
 
+@pytest.mark.parametrize("p", [0.25, 0.5, 5 / 9, 0.8])
+def test_rungs_can_reach_their_hard_size_before_the_end_of_the_curriculum(p):
+    """rung_shrink_until_progress=0.5: the major semi-axis is lerp(easy, hard, min(1, p / 0.5)), so the
+    rungs are 2.5 cm cylinders (they fit the hook's pocket) from level 5 of 0-9 on; the default keeps
+    lerp(easy, hard, p), and no other draw of the ladders changes."""
+    assert LadderRanges().rung_shrink_until_progress == 1.0
+    r = LadderRanges(rung_shrink_until_progress=0.5)
+    b, paper = _sample(p, ranges=r), _sample(p)
+    (easy, hard), lerp = r.rung_major_m, lambda q: easy + (hard - easy) * q
+    torch.testing.assert_close(paper.rung_major_m, torch.full((4000,), lerp(p)))
+    torch.testing.assert_close(b.rung_major_m, torch.full((4000,), lerp(min(1.0, p / 0.5))))
+    if p >= 0.5:
+        assert torch.allclose(b.rung_major_m, b.rung_minor_m)  # a cylinder of the hard size
+    for name in ("theta_deg", "length_m", "spacing_m", "width_m", "risers"):
+        assert torch.equal(getattr(b, name), getattr(paper, name))
+    with pytest.raises(ValueError, match=r"rung_shrink_until_progress=0.0 must lie in \(0, 1\]"):
+        LadderRanges(rung_shrink_until_progress=0.0)
+
+
 def test_risers_can_be_switched_off():
     r = LadderRanges(risers_until_progress=0.0)
     assert not r.has_risers and not _sample(0.0, ranges=r).risers.any()
