@@ -32,6 +32,7 @@ from legged_ladder.terrain.ladder import (
     LadderBatch,
     LadderRanges,
     check_ladder_fits,
+    front_feet_under_rung,
     min_platform_clearance_m,
     num_rungs,
 )
@@ -207,14 +208,6 @@ def classify(success: torch.Tensor, terminated: torch.Tensor, rose: torch.Tensor
     return torch.where(success, torch.zeros_like(out), out)
 
 
-def front_feet_under_rung(
-    foot_x: torch.Tensor, sole_z: torch.Tensor, near_x: torch.Tensor, bottom_z: torch.Tensor
-) -> torch.Tensor:
-    """[N] a front foot (LF, RF: the first two of [N, 4]) is past the rung's near edge and its sole below the
-    rung's underside: the stance in which the shank catches under the rung (docs/CLIMBING_ANALYSIS.md)."""
-    return ((foot_x[:, :2] > near_x[:, None]) & (sole_z[:, :2] < bottom_z[:, None])).any(-1)
-
-
 class HoldStartTargets:
     """A scripted policy for diagnosing start states (``evaluate.py --hold_start``): each agent holds the joint
     targets of the state its episode started in, so that the rollout shows what the PD alone makes of a start
@@ -254,9 +247,8 @@ def run_protocol(env, policy, p: Protocol, progress: bool = True, on_step=None) 
     plat_top = lad.params.top()[:, 2]
     start_z = env.robot.base_pos[:, 2].clone()
     started_in_trap = env.started_in_trap.clone()
-    rung1, _ = lad.bottom_rung_w()  # the trap at the foot (docs/CLIMBING_ANALYSIS.md): front feet under rung 1
-    rung1_near_x = lad.params.rung1_near_x()
-    rung1_bottom_z = rung1[:, 2] - lad.params.rung_minor_m
+    # the trap at the foot (docs/CLIMBING_ANALYSIS.md): front feet under rung 1
+    rung1_near_x, rung1_bottom_z = lad.params.rung1_near_x(), lad.params.rung1_bottom_z()
     under_steps = torch.zeros(n, device=dev)
     stalled_steps = torch.zeros(n, device=dev)
     window = max(1, round(STALL_WINDOW_S / env.dt))

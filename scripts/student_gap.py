@@ -49,9 +49,7 @@ class GapPolicy:
     def _measure_ladders(self) -> None:
         """Rung 1 and the start heights of the protocol's worlds (run_protocol fixes and resets them first)."""
         lad = self.env.terrain.ladder
-        rung1, _ = lad.bottom_rung_w()
         self.rung1_x = lad.params.rung1_near_x()
-        self.rung1_bottom_z = rung1[:, 2] - lad.params.rung_minor_m
         self.first_rung_z = lad.params.first_rung_top_z()
         self.start_z = self.env.robot.base_pos[:, 2].clone()
 
@@ -63,7 +61,7 @@ class GapPolicy:
 
     def state(self) -> dict[str, torch.Tensor]:
         """Where each agent stands relative to rung 1's near edge [m]: the base, the deeper front foot (x) and
-        the higher front sole (above the floor), whether a front foot is under rung 1 (evaluation's predicate),
+        the higher front sole (above the floor), whether a front foot is under rung 1 (LadderEnv.front_feet_in_trap),
         and the base's planar speed [m/s]."""
         env = self.env
         feet = env.sim.xpos[:, env.foot_ids]
@@ -72,9 +70,7 @@ class GapPolicy:
             "base_past_rung1_m": env.robot.base_pos[:, 0] - self.rung1_x,
             "front_foot_past_rung1_m": feet[:, :2, 0].max(-1).values - self.rung1_x,
             "front_sole_up_m": sole_z[:, :2].max(-1).values,
-            "front_foot_under_rung1": evaluation.front_feet_under_rung(
-                feet[..., 0], sole_z, self.rung1_x, self.rung1_bottom_z
-            ).float(),
+            "front_foot_under_rung1": env.front_feet_in_trap().float(),
             "base_speed_m_s": env.sim.qvel[:, :2].norm(dim=-1),
             "in_first_episode": (env.episode_steps == self.t).float(),  # 0: it ended (and restarted) before
         }

@@ -30,6 +30,7 @@ from legged_ladder.robots import anymal_d
 from legged_ladder.robots.leg_ik import SagittalLegIK
 from legged_ladder.terrain.curriculum import TerrainCurriculum
 from legged_ladder.terrain.height_scan import HeightScanner
+from legged_ladder.terrain.ladder import front_feet_under_rung
 from legged_ladder.utils.math import quat_from_yaw_pitch, quat_rotate_inverse
 
 
@@ -91,6 +92,15 @@ class LadderEnv(LeggedEnv):
         self.sole_offset_m = self._sole_offset_m()
         self.hook_pocket = self._hook_pocket()
         self.trap_profile = self._trap_profile()
+
+    def front_feet_in_trap(self, env_ids: torch.Tensor | None = None) -> torch.Tensor:
+        """[m] whether a front foot is under rung 1 now (``front_feet_under_rung``: the trap at the foot); only
+        meaningful on ladder worlds."""
+        ids = slice(None) if env_ids is None else env_ids
+        lad = self.terrain.ladder.params
+        feet = self.sim.xpos[ids][:, self.foot_ids]
+        near_x, bottom_z = lad.rung1_near_x()[ids], lad.rung1_bottom_z()[ids]
+        return front_feet_under_rung(feet[..., 0], feet[..., 2] - self.sole_offset_m, near_x, bottom_z)
 
     def _sole_offset_m(self) -> float:
         """How far the lowest point of the foot geoms lies below the foot centre in the default stance (a
@@ -243,8 +253,15 @@ class LadderEnv(LeggedEnv):
         trapped = self.cfg.ladder_starts.trap_prob > 0
         if trapped:  # the trap starts, last
             masks.append(self.started_in_trap[env_ids])
-        groups = torch.stack(masks).float()  # [3-6, m]
-        on_ladder, started, *counts = groups.sum(-1).tolist()
+        # the full climbs (from the paper's start) and those of them that end in the trap at the foot
+        full = masks[0] & self._from_the_start(env_ids)
+        ends = [full, full & self.front_feet_in_trap(env_ids)]
+        groups = torch.stack(masks + ends).float()  # [5-8, m]
+        *_, full_count, trapped_count = sums = groups.sum(-1).tolist()
+        if full_count:  # is the trap at the foot what the frontier fails on?
+            log["Metrics/ended_in_trap_ladder"] = trapped_count / full_count
+        groups = groups[: len(masks)]
+        on_ladder, started, *counts = sums[: len(masks)]
         reached = groups[1:] @ self.goal_reached_ever[env_ids].float()
         if on_ladder:  # do the soft joint ranges bind the climbing stances?
             for name, r in zip(COST_NAMES, groups[0] @ share / on_ladder):

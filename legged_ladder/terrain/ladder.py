@@ -340,6 +340,18 @@ class LadderBatch:
     def first_rung_top_z(self) -> torch.Tensor:
         return self.spacing_m * torch.sin(torch.deg2rad(self.theta_deg)) + self.rung_minor_m
 
+    def rung1_bottom_z(self) -> torch.Tensor:
+        """z of rung 1's underside: a front sole below it and past rung1_near_x is in the trap at the foot."""
+        return self.spacing_m * torch.sin(torch.deg2rad(self.theta_deg)) - self.rung_minor_m
+
+
+def front_feet_under_rung(
+    foot_x: torch.Tensor, sole_z: torch.Tensor, near_x: torch.Tensor, bottom_z: torch.Tensor
+) -> torch.Tensor:
+    """[N] a front foot (LF, RF: the first two of [N, 4]) is past the rung's near edge and its sole below the
+    rung's underside: the stance in which the shank catches under the rung (docs/CLIMBING_ANALYSIS.md)."""
+    return ((foot_x[:, :2] > near_x[:, None]) & (sole_z[:, :2] < bottom_z[:, None])).any(-1)
+
 
 def sample_ladders(
     ranges: LadderRanges, progress: torch.Tensor, gen: torch.Generator, angle_progress: torch.Tensor | None = None

@@ -9,6 +9,7 @@ import torch
 
 from legged_ladder import evaluate, evaluation
 from legged_ladder.evaluation import Protocol
+from legged_ladder.terrain.ladder import front_feet_under_rung
 
 
 def test_protocol_ladders_lie_in_the_paper_ranges_with_cylindrical_rungs():
@@ -394,7 +395,7 @@ def test_front_feet_under_the_first_rung():
         ]
     )  # hind feet past: not counted
     sole_z = torch.tensor([[0.0] * 4, [0.0] * 4, [0.3, 0.3, 0.0, 0.0], [0.0] * 4])
-    assert evaluation.front_feet_under_rung(foot_x, sole_z, near_x, bottom_z).tolist() == [False, True, False, False]
+    assert front_feet_under_rung(foot_x, sole_z, near_x, bottom_z).tolist() == [False, True, False, False]
 
 
 def test_climbing_speed_in_meters_and_body_lengths():

@@ -519,21 +519,12 @@ def test_flipped_knees_hang_rung_starts_that_the_standing_knees_drop(open_ladder
         LadderStartSection(rung_knees="bent")
 
 
-def _front_feet_under_rung1(env):
-    from legged_ladder.evaluation import front_feet_under_rung
-
-    lad = env.terrain.ladder
-    rung1, _ = lad.bottom_rung_w()
-    feet = env.sim.xpos[:, env.foot_ids]
-    sole_z = feet[..., 2] - env.sole_offset_m
-    return front_feet_under_rung(feet[..., 0], sole_z, lad.params.rung1_near_x(), rung1[:, 2] - lad.params.rung_minor_m)
-
-
 def test_trap_starts_stand_under_rung_1_clear_of_the_ladder(open_ladder_env):
-    """Trap starts on the 30-90 deg ladders: at spawn no contact, the front feet under rung 1 (evaluation's
-    predicate) at a depth within ladder_starts.trap_depth_m and the soles just above the floor; held at the
-    standing targets for 1.5 s they stand on four feet without tipping, the front feet still under the rung.
-    The clearance check is what keeps them clear: a depth it refuses does touch the ladder at spawn."""
+    """Trap starts on the 30-90 deg ladders: at spawn no contact, the front feet under rung 1
+    (LadderEnv.front_feet_in_trap) at a depth within ladder_starts.trap_depth_m and the soles just above the
+    floor; held at the standing targets for 1.5 s they stand on four feet without tipping, the front feet
+    still under the rung. The clearance check is what keeps them clear: a depth it refuses does touch the
+    ladder at spawn."""
     env, ids = open_ladder_env, torch.arange(8)
     s = env.cfg.ladder_starts
     depth, fits = env.trap_placements(ids)
@@ -543,7 +534,7 @@ def test_trap_starts_stand_under_rung_1_clear_of_the_ladder(open_ladder_env):
     env._update_state()
     r = env.robot
     assert not (r.leg_contact.any() or r.base_contact.any() or r.foot_contact.any())
-    assert _front_feet_under_rung1(env).all()
+    assert env.front_feet_in_trap().all()
     sole_z = env.sim.xpos[:, env.foot_ids, 2] - env.sole_offset_m
     assert ((sole_z > 0) & (sole_z < 0.02)).all()
     tipped = torch.zeros(8, dtype=torch.bool)
@@ -552,7 +543,7 @@ def test_trap_starts_stand_under_rung_1_clear_of_the_ladder(open_ladder_env):
         env.sim.step()
         env._update_state()
         tipped |= env.robot.inclination > math.radians(20)
-    assert not tipped.any() and (env.robot.foot_contact.sum(-1) == 4).all() and _front_feet_under_rung1(env).all()
+    assert not tipped.any() and (env.robot.foot_contact.sum(-1) == 4).all() and env.front_feet_in_trap().all()
     # a refused depth: the feet 10 cm past the near edge of the 30 deg ladder put their shanks through rung 1
     saved = s.trap_depth_m
     try:
@@ -619,7 +610,7 @@ def test_trap_starts_are_drawn_on_open_ladder_worlds_and_logged_apart(staircase_
         assert traps.sum() >= 4 and torch.equal(env.started_in_trap, traps)
         assert torch.equal(env.started_on_ladder, traps) and not env.started_on_rungs.any()
         env._update_state()
-        assert _front_feet_under_rung1(env)[traps].all() and not _front_feet_under_rung1(env)[~traps].any()
+        assert env.front_feet_in_trap()[traps].all() and not env.front_feet_in_trap()[~traps].any()
         env.episode_steps[:] = env.episode_length_buf[:] = 100
         env.goal_reached_ever[:] = False
         first = torch.nonzero(traps)[0]
@@ -636,6 +627,14 @@ def test_trap_starts_are_drawn_on_open_ladder_worlds_and_logged_apart(staircase_
         assert log["Metrics/tipped_ladder_trap_start"].item() == 0.0
         assert "Metrics/goal_reached_ladder_rung_start" not in log
         assert (cur.level[traps] == 6).all()  # failed, but not demoted
+        assert log["Metrics/ended_in_trap_ladder"] == 0.0  # the full climbs (the others) stand before rung 1
+        # the same end states taken as full climbs (from the paper's start): the share that ends in the trap
+        env.started_on_ladder[:] = False
+        env.extras = {"log": {}}
+        env._log_episodes(torch.arange(8))
+        on_ladder = env.terrain.is_ladder
+        expected = (traps & on_ladder).sum().item() / on_ladder.sum().item()
+        assert env.extras["log"]["Metrics/ended_in_trap_ladder"] == pytest.approx(expected)
     finally:
         env.__dict__.pop("trap_placements", None)
         s.prob, s.trap_prob = saved
