@@ -35,6 +35,9 @@ MAX_PLATFORM_GAP_M = 0.15  # paper: ladders are randomly offset from the platfor
 # the paper's evaluation ladders are 1-3 m long; training logs the goal rate on ladders this long apart
 # (Metrics/goal_reached_ladder_long): the teacher of iteration 2922 climbed short ladders, not long ones
 PAPER_MIN_LENGTH_M = 1.0
+# and of those, on ladders this steep (Metrics/goal_reached_ladder_steep): the paper trains and evaluates on 60-90 deg
+# ladders, and the teacher stood below the first rung of every 1-3 m one at 60 deg up to iteration 6006
+PAPER_MIN_THETA_DEG = 60.0
 _CYL_QUAT_Y = (math.sqrt(0.5), -math.sqrt(0.5), 0.0, 0.0)  # turns a cylinder's z axis onto world y
 
 
@@ -472,8 +475,8 @@ class LadderTerrain:
     def episode_metrics(self, env_ids, reached, height_gained) -> dict[str, torch.Tensor]:
         """The mean height the base gained (m), the share that rose above the first rung's top, the goal
         rate on ladders without riser boards (open under the treads, as the paper's: the curriculum fades
-        the risers out, so this is the rate that must rise for climbing to carry over) and on open ladders
-        at least PAPER_MIN_LENGTH_M long."""
+        the risers out, so this is the rate that must rise for climbing to carry over), on open ladders
+        at least PAPER_MIN_LENGTH_M long and on those of them at PAPER_MIN_THETA_DEG or steeper."""
         first = self.params.first_rung_top_z()[env_ids]
         out = {
             "climb_height_m_ladder": height_gained.mean(),
@@ -481,8 +484,13 @@ class LadderTerrain:
         }
         open_ = ~self.params.risers[env_ids]
         long_ = open_ & (self.params.length_m[env_ids] >= PAPER_MIN_LENGTH_M)
-        masks = {"goal_reached_ladder_open": open_, "goal_reached_ladder_long": long_}
-        counts = torch.stack([m.sum() for m in masks.values()]).tolist()  # one host wait for both
+        steep = long_ & (self.params.theta_deg[env_ids] >= PAPER_MIN_THETA_DEG)
+        masks = {
+            "goal_reached_ladder_open": open_,
+            "goal_reached_ladder_long": long_,
+            "goal_reached_ladder_steep": steep,
+        }
+        counts = torch.stack([m.sum() for m in masks.values()]).tolist()  # one host wait for all
         for (name, mask), count in zip(masks.items(), counts):
             if count:
                 out[name] = (reached * mask).sum() / count

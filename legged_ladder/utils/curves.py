@@ -44,6 +44,7 @@ COLUMNS = (
     ("tipped_ladder_trap_start", "Metrics/tipped_ladder_trap_start"),
     ("goal_reached_ladder_open", "Metrics/goal_reached_ladder_open"),
     ("goal_reached_ladder_long", "Metrics/goal_reached_ladder_long"),
+    ("goal_reached_ladder_steep", "Metrics/goal_reached_ladder_steep"),  # and of them at 60 deg or steeper
     ("ended_in_trap_ladder", "Metrics/ended_in_trap_ladder"),  # full climbs that end with a front foot under rung 1
     ("loss_behavior", "Loss/behavior"),  # the student's distillation losses
     ("loss_reconstruction", "Loss/reconstruction"),

@@ -10,7 +10,7 @@ import torch
 from legged_ladder.envs import mdp
 from legged_ladder.envs.base_config import RewardScales
 from legged_ladder.envs.state import RobotState
-from legged_ladder.terrain.ladder import PAPER_MIN_LENGTH_M
+from legged_ladder.terrain.ladder import PAPER_MIN_LENGTH_M, PAPER_MIN_THETA_DEG
 from legged_ladder.utils.math import wrap_to_pi
 
 
@@ -247,6 +247,16 @@ def test_goal_reached_is_also_logged_per_world_type(teacher_env):
             env._log_episodes(torch.arange(4))
             long_rate = env.extras["log"].get("Metrics/goal_reached_ladder_long")
             assert (long_rate.item() == 1.0) if logged else long_rate is None  # world 0 has risers: not open
+        angles = env.terrain.ladder.params.theta_deg
+        saved_angles = angles.clone()
+        lengths[1] = PAPER_MIN_LENGTH_M + 0.2
+        for theta, logged in ((PAPER_MIN_THETA_DEG, True), (PAPER_MIN_THETA_DEG - 1.0, False)):
+            angles[1] = theta  # the long open ladder that was climbed: at the paper's steepest, then below
+            env.extras = {"log": {}}
+            env._log_episodes(torch.arange(4))
+            steep_rate = env.extras["log"].get("Metrics/goal_reached_ladder_steep")
+            assert (steep_rate.item() == 1.0) if logged else steep_rate is None
+        angles[:] = saved_angles
         lengths[:] = saved_lengths
         risers[:] = True
         env.extras = {"log": {}}
