@@ -98,7 +98,7 @@ class LadderEnv(LeggedEnv):
         meaningful on ladder worlds."""
         ids = slice(None) if env_ids is None else env_ids
         lad = self.terrain.ladder.params
-        feet = self.sim.xpos[ids][:, self.foot_ids]
+        feet = self.sim.xpos[:, self.foot_ids] if env_ids is None else self.sim.xpos[env_ids[:, None], self.foot_ids]
         near_x, bottom_z = lad.rung1_near_x()[ids], lad.rung1_bottom_z()[ids]
         return front_feet_under_rung(feet[..., 0], feet[..., 2] - self.sole_offset_m, near_x, bottom_z)
 
@@ -233,7 +233,9 @@ class LadderEnv(LeggedEnv):
         return super()._compute_rewards()
 
     def _log_episodes(self, env_ids: torch.Tensor) -> None:
-        """Adds Metrics/violation_<cost>: the share of the ended episodes' steps that violate each limit."""
+        """Adds Metrics/violation_<cost>: the share of the ended episodes' steps that violate each limit (and
+        on ladder worlds alone); with ladders, the staircase, rung and trap starts' goals apart and
+        Metrics/ended_in_trap_ladder, the full climbs that end with a front foot under rung 1."""
         super()._log_episodes(env_ids)
         steps = self.episode_steps[env_ids].clamp(min=1).float()[:, None]  # simulated steps (violations counted)
         share = self.violation_steps[env_ids] / steps  # [m, costs]

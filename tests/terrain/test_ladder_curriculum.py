@@ -82,10 +82,11 @@ def test_rungs_can_reach_their_hard_size_before_the_end_of_the_curriculum(p):
     torch.testing.assert_close(b.rung_major_m, torch.full((4000,), lerp(min(1.0, p / 0.5))))
     if p >= 0.5:
         assert torch.allclose(b.rung_major_m, b.rung_minor_m)  # a cylinder of the hard size
-    for name in ("theta_deg", "length_m", "spacing_m", "width_m", "risers"):
+    for name in ("theta_deg", "length_m", "spacing_m", "width_m", "risers", "riser_open", "platform_gap_m", "foot_x_m"):
         assert torch.equal(getattr(b, name), getattr(paper, name))
-    with pytest.raises(ValueError, match=r"rung_shrink_until_progress=0.0 must lie in \(0, 1\]"):
-        LadderRanges(rung_shrink_until_progress=0.0)
+    for bad in (0.0, 1.5):
+        with pytest.raises(ValueError, match=rf"rung_shrink_until_progress={bad} must lie in \(0, 1\]"):
+            LadderRanges(rung_shrink_until_progress=bad)
 
 
 def test_risers_can_be_switched_off():
