@@ -14,7 +14,9 @@ Climbing speed of a success: ladder length over the time from the first foot con
 the last foot's first landing on the platform. Two shares of each agent's time before it was resolved say
 how a failure looked: ``front_feet_under_rung1_share`` (the trap at the foot) and ``stalled_share``, the base
 within STALL_DISTANCE_M of where it was STALL_WINDOW_S before (standing still before or on the ladder: how
-the iteration-2922 teacher fails on long ladders, docs/TRAINING_LOG.md).
+the iteration-2922 teacher fails on long ladders, docs/TRAINING_LOG.md). ``climb_height_m`` is the most its
+base rose above its start, and ``violation_<limit>_share`` (one per IPO constraint, ``COST_NAMES``) the share
+of that time spent beyond the limit: do the soft joint ranges bind where a climb stops?
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ from dataclasses import dataclass
 
 import torch
 
+from legged_ladder.envs.mdp.costs import COST_NAMES
 from legged_ladder.terrain.ladder import (
     MAX_PLATFORM_GAP_M,
     PAPER_MIN_LENGTH_M,
@@ -254,6 +257,8 @@ def run_protocol(env, policy, p: Protocol, progress: bool = True, on_step=None) 
     window = max(1, round(STALL_WINDOW_S / env.dt))
     past_pos = env.robot.base_pos[None].repeat(window, 1, 1)  # ring of the last window's positions (a copy)
     alive_steps = torch.zeros(n, device=dev)
+    violated_steps = torch.zeros(n, len(COST_NAMES), device=dev)  # steps beyond each IPO limit
+    climb = torch.zeros(n, device=dev)  # the most the base rose above its start (m)
     steps = int(math.ceil(p.time_limit_s / env.dt))
     every, pushes = push_schedule(p, n, env.dt)
     pushes = pushes.to(dev)
@@ -298,6 +303,8 @@ def run_protocol(env, policy, p: Protocol, progress: bool = True, on_step=None) 
             stalled_steps += (alive & (t >= window) & (moved < STALL_DISTANCE_M)).float()
             past_pos[t % window] = env.robot.base_pos
             alive_steps += alive.float()
+            violated_steps += (alive[:, None] & (env.costs > 0)).float()  # costs of this step's state
+            climb = torch.where(alive, torch.maximum(climb, env.robot.base_pos[:, 2] - start_z), climb)
             reached = alive & env.at_goal
             time_to_goal = torch.where(reached, now, time_to_goal)
             success |= reached
@@ -327,6 +334,11 @@ def run_protocol(env, policy, p: Protocol, progress: bool = True, on_step=None) 
         "front_feet_under_rung1_share": under_steps / alive_steps.clamp(min=1),
         "stalled_share": stalled_steps / alive_steps.clamp(min=1),
         "started_in_trap": started_in_trap,
+        "climb_height_m": climb,
+        **{
+            f"violation_{name}_share": violated_steps[:, k] / alive_steps.clamp(min=1)
+            for k, name in enumerate(COST_NAMES)
+        },
         "outcome": classify(success, terminated, rose),
         "time_to_goal_s": time_to_goal,
         "climb_speed_m_s": speed,
@@ -353,6 +365,8 @@ def _speed_stats(speed: torch.Tensor) -> dict:
 
 # per-agent shares of the unresolved time, summarized per cell over its failures (why a cell is low)
 FAILURE_SHARES = ("front_feet_under_rung1_share", "stalled_share")
+# and those summarized per cell over every agent: the time beyond each IPO limit
+VIOLATION_SHARES = tuple(f"violation_{name}_share" for name in COST_NAMES)
 
 
 def summarize(results: dict[str, torch.Tensor], p: Protocol) -> dict:
@@ -374,6 +388,8 @@ def summarize(results: dict[str, torch.Tensor], p: Protocol) -> dict:
         }
         for name in FAILURE_SHARES:
             cell[f"{name}_failures"] = _mean_or_none(results[name][mask][outcome != 0]) if name in results else None
+        for name in VIOLATION_SHARES:
+            cell[name] = _mean_or_none(results[name][mask]) if name in results else None
         cells.append(cell)
     return {
         "mean_success_rate": sum(c["success_rate"] for c in cells) / len(cells),

@@ -165,11 +165,32 @@ def test_success_rule_on_scripted_rollouts(eval_env):
     assert math.isfinite(res["climb_speed_m_s"][1].item())  # its feet landed on the platform after the goal
     assert res["time_to_goal_s"][[0, 2, 3]].isnan().all()
     assert (res["front_feet_under_rung1_share"][2:] == 0).all()  # standing before the ladder
+    assert res["climb_height_m"][1].item() > 1.0  # carried up to its goal on the platform
+    assert (res["climb_height_m"][2:] < 0.05).all()
+    for name in evaluation.VIOLATION_SHARES:  # the standing stance is inside every limit
+        assert (res[name][2:] == 0).all(), name
     summary = evaluation.summarize(res, p)
     assert [c["success_rate"] for c in summary["cells"]] == [0.5, 0.0]
     assert summary["cells"][0]["failures"]["tipped_over"] == 1
     assert summary["cells"][1]["failures"]["timed_out_below_first_rung"] == 2
     assert env.terrain.ladder.fixed is None  # training's sampling is back
+
+
+def test_time_beyond_a_joint_limit_is_counted_per_agent(eval_env):
+    """Agent 0 drives its left-front hip flexion far past the soft range (+10 rad of target): it spends most
+    of the 0.4 s beyond the joint-position limit, demanding more than the drive's peak torque on the way; the
+    others stand inside every limit. The cell summary gives the agents' mean."""
+    env, p = eval_env
+    actions = torch.zeros(env.num_envs, 12)
+    actions[0, 1] = 10.0 / env.cfg.control.action_scale  # LF_HFE (JOINT_NAMES order)
+    res = evaluation.run_protocol(env, lambda obs: actions, p, progress=False)
+    position, _, torque = (res[name] for name in evaluation.VIOLATION_SHARES)
+    assert position[0] > 0.5 and torque[0] > 0
+    for name in evaluation.VIOLATION_SHARES:
+        assert (res[name][1:] == 0).all(), name
+    cell = evaluation.summarize(res, p)["cells"][0]
+    mean = position[res["cell"] == 0].mean().item()
+    assert cell["violation_joint_position_share"] == pytest.approx(mean, abs=1e-3)
 
 
 def test_standing_still_counts_as_stalled():
@@ -230,11 +251,13 @@ def test_tiny_evaluation_writes_csv_json_png(tmp_path, tiny_training):
         "front_feet_under_rung1_share",
         "stalled_share",
         "started_in_trap",
+        "climb_height_m",
+        *evaluation.VIOLATION_SHARES,
         "outcome",
         "time_to_goal_s",
         "climb_speed_m_s",
     ]
-    assert len(rows) == 5 and all(r.split(",")[10] in evaluation.OUTCOMES for r in rows[1:])
+    assert len(rows) == 5 and all(r.split(",")[14] in evaluation.OUTCOMES for r in rows[1:])
     assert all(r.split(",")[9] == "0" for r in rows[1:])  # the paper's start: no trap starts
     saved = json.loads((out / "summary.json").read_text())
     assert saved["mode"] == "noise_free" and len(saved["cells"]) == 2 and saved == {**saved, **summary}
