@@ -95,12 +95,17 @@ class RewardScales:
     collision: float = -0.1
     base_collision: float = -1.0
     termination: float = 0.0  # not in Table I; once per tip-over (x policy dt like every scale)
+    stalling: float = 0.0  # not in Table I; per step of standing still away from the goal (RewardsSection)
 
 
 @dataclass
 class RewardsSection:
     scales: RewardScales = field(default_factory=RewardScales)
     max_speed_m_s: float = 0.7  # v_over = max(0, |v_b| - 0.7)
+    # the stalling term (ours): base slower than this, farther than that from the goal (the evaluation's stall:
+    # under 5 cm in 1 s, 0.05 m/s; a climb at the paper's 0.44 m/s is well above)
+    stall_speed_m_s: float = 0.1
+    stall_goal_distance_m: float = 0.5
     only_positive_rewards: bool = False
 
 

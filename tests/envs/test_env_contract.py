@@ -55,6 +55,26 @@ def test_wrong_action_shape_is_a_clear_error(rough_env):
         rough_env.step(torch.zeros(8, 3))
 
 
+def test_stalling_marks_slow_bases_away_from_the_goal():
+    """stalling (ours): 1 where the base is slower than rewards.stall_speed_m_s (0.1 m/s) and farther than
+    stall_goal_distance_m (0.5 m) from its goal; off (scale 0) in every task unless asked for."""
+    from types import SimpleNamespace
+
+    from legged_ladder.envs.base_config import RewardsSection
+    from legged_ladder.envs.mdp.rewards import REWARDS
+
+    vel = torch.tensor([[0.0, 0.0, 0.0], [0.05, 0.0, 0.05], [0.3, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.2]])
+    env = SimpleNamespace(
+        robot=SimpleNamespace(base_lin_vel_b=vel),
+        goal_dist=torch.tensor([2.0, 2.0, 2.0, 0.3, 2.0]),
+        cfg=SimpleNamespace(rewards=RewardsSection()),
+    )
+    # standing far away, creeping (0.07 m/s), walking, standing near the goal, climbing straight up
+    assert REWARDS["stalling"](env).tolist() == [1.0, 1.0, 0.0, 0.0, 0.0]
+    for task in ("anymal_d_rough", "ladder_teacher", "ladder_student"):
+        assert get_cfgs(task)[0].rewards.scales.stalling == 0.0, task
+
+
 def test_misspelled_reward_scale_fails_at_start_up():
     env_cfg, _ = get_cfgs("anymal_d_rough")
     with pytest.raises(KeyError, match="position_trackin"):

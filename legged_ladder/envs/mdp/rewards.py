@@ -3,8 +3,8 @@
 Each function takes the env and returns the bracketed term per world; the table's coefficient is the default
 scale in ``RewardScales`` (a term runs where its scale is non-zero) and the env multiplies by the policy dt.
 The robot state is ``env.robot`` (``envs/state.py``), read after every policy step (``LeggedEnv._update_state``).
-Two terms are not in the table: ``termination`` (legged_gym's tip-over penalty, see its comment) and
-``joint_limits`` (the PPO baseline's penalty). A new reward: a function here with ``@reward`` and a scale.
+Three terms are not in the table: ``termination`` (legged_gym's tip-over penalty, see its comment),
+``stalling`` (off by default) and ``joint_limits`` (the PPO baseline's penalty). A new reward: a function here with ``@reward`` and a scale.
 """
 
 from __future__ import annotations
@@ -109,6 +109,17 @@ def termination(env) -> torch.Tensor:
     # Without a cost on falling, lunging toward the goal (position_tracking paid at once) and falling
     # out-earns standing still, and the ladder teacher settles there (docs/TRAINING_LOG.md).
     return env.tipped_buf.float()
+
+
+@reward
+def stalling(env) -> torch.Tensor:
+    # not in Table I (ours, after the stalling penalty of Rudin et al. 2022): 1 while the base moves slower than
+    # rewards.stall_speed_m_s farther than rewards.stall_goal_distance_m from the goal. Table I pays a robot that
+    # stands still before or on a ladder (Base Motion, up to 0.4 /s) and nothing takes that away, so the stuck
+    # teachers stand ~80% of their failed climbs (docs/TRAINING_LOG.md). Scale 0 (the default): off
+    r = env.cfg.rewards
+    slow = env.robot.base_lin_vel_b.norm(dim=-1) < r.stall_speed_m_s
+    return (slow & (env.goal_dist > r.stall_goal_distance_m)).float()
 
 
 @reward
