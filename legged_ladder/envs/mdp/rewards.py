@@ -4,7 +4,8 @@ Each function takes the env and returns the bracketed term per world; the table'
 scale in ``RewardScales`` (a term runs where its scale is non-zero) and the env multiplies by the policy dt.
 The robot state is ``env.robot`` (``envs/state.py``), read after every policy step (``LeggedEnv._update_state``).
 Three terms are not in the table: ``termination`` (legged_gym's tip-over penalty, see its comment),
-``stalling`` (off by default) and ``joint_limits`` (the PPO baseline's penalty). A new reward: a function here with ``@reward`` and a scale.
+``stalling`` (off by default) and ``joint_limits`` (the PPO baseline's penalty). A new reward: a function here
+with ``@reward`` and a scale.
 """
 
 from __future__ import annotations
