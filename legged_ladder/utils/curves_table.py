@@ -30,6 +30,7 @@ DEFAULT_COLUMNS = (
     "goal_reached_ladder_rung_start",
     "above_first_rung_ladder",
     "tipped_ladder",
+    "stalling_reward",  # (rewards.scales.stalling runs only; "-" elsewhere)
     "noise_std",
     "steps_per_s",
 )
