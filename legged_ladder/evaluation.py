@@ -14,7 +14,9 @@ Climbing speed of a success: ladder length over the time from the first foot con
 the last foot's first landing on the platform. Two shares of each agent's time before it was resolved say
 how a failure looked: ``front_feet_under_rung1_share`` (the trap at the foot) and ``stalled_share``, the base
 within STALL_DISTANCE_M of where it was STALL_WINDOW_S before (standing still before or on the ladder: how
-the iteration-2922 teacher fails on long ladders, docs/TRAINING_LOG.md). ``climb_height_m`` is the most its
+the iteration-2922 teacher fails on long ladders, docs/TRAINING_LOG.md); ``front_foot_up_share`` and
+``hind_foot_up_share``, a front (hind) foot in contact higher than FLOOR_CLEARANCE_M above the floor (on a rung or
+the platform): which step of the climb a failure never made. ``climb_height_m`` is the most its
 base rose above its start, and ``violation_<limit>_share`` (one per IPO constraint, ``COST_NAMES``) the share
 of that time spent beyond the limit: do the soft joint ranges bind where a climb stops?
 """
@@ -29,6 +31,7 @@ from dataclasses import dataclass
 import torch
 
 from legged_ladder.envs.mdp.costs import COST_NAMES
+from legged_ladder.robots.anymal_d import LEGS
 from legged_ladder.terrain.ladder import (
     MAX_PLATFORM_GAP_M,
     PAPER_MIN_LENGTH_M,
@@ -253,6 +256,8 @@ def run_protocol(env, policy, p: Protocol, progress: bool = True, on_step=None) 
     # the trap at the foot (docs/CLIMBING_ANALYSIS.md): front feet under rung 1
     rung1_near_x, rung1_bottom_z = lad.params.rung1_near_x(), lad.params.rung1_bottom_z()
     under_steps = torch.zeros(n, device=dev)
+    front = torch.tensor([leg[1] == "F" for leg in LEGS], device=dev)
+    up_steps = torch.zeros(n, 2, device=dev)  # steps with a front, a hind foot on the ladder or the platform
     stalled_steps = torch.zeros(n, device=dev)
     window = max(1, round(STALL_WINDOW_S / env.dt))
     past_pos = env.robot.base_pos[None].repeat(window, 1, 1)  # ring of the last window's positions (a copy)
@@ -298,6 +303,7 @@ def run_protocol(env, policy, p: Protocol, progress: bool = True, on_step=None) 
             foot_on = torch.where(watch[:, None] & landed & foot_on.isnan(), now, foot_on)
             on_platform = foot_on.amax(-1)  # the last foot's first landing (NaN until all four landed)
             rose |= alive & (env.robot.base_pos[:, 2] - start_z >= first_rung)
+            up_steps += (alive[:, None] & torch.stack([up[:, front].any(-1), up[:, ~front].any(-1)], -1)).float()
             under_steps += (alive & front_feet_under_rung(feet[..., 0], sole_z, rung1_near_x, rung1_bottom_z)).float()
             moved = (env.robot.base_pos - past_pos[t % window]).norm(dim=-1)
             stalled_steps += (alive & (t >= window) & (moved < STALL_DISTANCE_M)).float()
@@ -333,6 +339,8 @@ def run_protocol(env, policy, p: Protocol, progress: bool = True, on_step=None) 
         "spacing_m": ladders.spacing_m,
         "front_feet_under_rung1_share": under_steps / alive_steps.clamp(min=1),
         "stalled_share": stalled_steps / alive_steps.clamp(min=1),
+        "front_foot_up_share": up_steps[:, 0] / alive_steps.clamp(min=1),
+        "hind_foot_up_share": up_steps[:, 1] / alive_steps.clamp(min=1),
         "started_in_trap": started_in_trap,
         "climb_height_m": climb,
         **{
@@ -364,7 +372,7 @@ def _speed_stats(speed: torch.Tensor) -> dict:
 
 
 # per-agent shares of the unresolved time, summarized per cell over its failures (why a cell is low)
-FAILURE_SHARES = ("front_feet_under_rung1_share", "stalled_share")
+FAILURE_SHARES = ("front_feet_under_rung1_share", "stalled_share", "front_foot_up_share", "hind_foot_up_share")
 # and those summarized per cell over every agent: the time beyond each IPO limit
 VIOLATION_SHARES = tuple(f"violation_{name}_share" for name in COST_NAMES)
 

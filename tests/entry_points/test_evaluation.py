@@ -90,6 +90,13 @@ def test_rung_starts_protocol_puts_every_agent_on_its_rungs():
     env.reset_worlds(torch.arange(4))
     assert env.started_on_rungs.all() and env.pocket_holds(torch.arange(4)).all()
     assert (env.robot.base_pos[:, 2] > env.terrain.ladder.params.first_rung_top_z() + 0.3).all()
+    # held at their start targets for 0.4 s, the hind hooks stay on their rungs: a hind foot up from the step it
+    # lands (they spawn 5 mm above; measured 90-95% of the steps)
+    short = Protocol(
+        thetas_deg=(70.0, 90.0), radii_cm=(2.5,), ladders_per_cell=2, num_envs=4, rung_starts="pocket", time_limit_s=0.4
+    )
+    res = evaluation.run_protocol(env, evaluation.HoldStartTargets(env), short, progress=False)
+    assert (res["hind_foot_up_share"] > 0.8).all(), res["hind_foot_up_share"]
     with pytest.raises(ValueError, match="rung_starts='hook' must be one of"):
         Protocol(rung_starts="hook")
     with pytest.raises(ValueError, match="rung_starts need 2 rungs or more: ladders of 0.5 m"):
@@ -167,6 +174,7 @@ def test_success_rule_on_scripted_rollouts(eval_env):
     assert (res["front_feet_under_rung1_share"][2:] == 0).all()  # standing before the ladder
     assert res["climb_height_m"][1].item() > 1.0  # carried up to its goal on the platform
     assert (res["climb_height_m"][2:] < 0.05).all()
+    assert (res["front_foot_up_share"][2:] == 0).all() and (res["hind_foot_up_share"][2:] == 0).all()  # on the floor
     for name in evaluation.VIOLATION_SHARES:  # the standing stance is inside every limit
         assert (res[name][2:] == 0).all(), name
     summary = evaluation.summarize(res, p)
@@ -250,6 +258,8 @@ def test_tiny_evaluation_writes_csv_json_png(tmp_path, tiny_training):
         "spacing_m",
         "front_feet_under_rung1_share",
         "stalled_share",
+        "front_foot_up_share",
+        "hind_foot_up_share",
         "started_in_trap",
         "climb_height_m",
         *evaluation.VIOLATION_SHARES,
@@ -257,8 +267,8 @@ def test_tiny_evaluation_writes_csv_json_png(tmp_path, tiny_training):
         "time_to_goal_s",
         "climb_speed_m_s",
     ]
-    assert len(rows) == 5 and all(r.split(",")[14] in evaluation.OUTCOMES for r in rows[1:])
-    assert all(r.split(",")[9] == "0" for r in rows[1:])  # the paper's start: no trap starts
+    assert len(rows) == 5 and all(r.split(",")[16] in evaluation.OUTCOMES for r in rows[1:])
+    assert all(r.split(",")[11] == "0" for r in rows[1:])  # the paper's start: no trap starts
     saved = json.loads((out / "summary.json").read_text())
     assert saved["mode"] == "noise_free" and len(saved["cells"]) == 2 and saved == {**saved, **summary}
     assert 0.0 <= saved["mean_success_rate"] <= 1.0 and math.isfinite(saved["wall_time_s"])
