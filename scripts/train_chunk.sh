@@ -26,6 +26,9 @@ ROOT=${LEGGED_LADDER_LOG_ROOT:-logs}
 mkdir -p "$OUT"
 start_mark=$(mktemp)
 echo "chunk start $(date -u +%FT%TZ)"
+# the card in the chunk's own log, so that each stretch of curves names the GPU it ran on
+gpu=$(nvidia-smi --query-gpu=name --format=csv,noheader 2>/dev/null | head -1 || true)
+echo "gpu: ${gpu:-none}"
 if [ -f "$KERNELS" ]; then
   mkdir -p ~/.cache/warp && tar xzf "$KERNELS" -C ~/.cache/warp && echo "warp kernel cache restored from $KERNELS"
 fi

@@ -598,6 +598,7 @@ def test_train_chunk_script_resumes_its_newest_checkpoint_and_hands_over(log_roo
         done = subprocess.run(cmd, cwd=repo, env=env, capture_output=True, text=True, timeout=600)
         assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
         assert torch.load(out / "slim.pt", weights_only=False)["iter"] == expected_iter
+        assert re.search(r"^gpu: \S", done.stdout, re.M), done.stdout[:500]  # the card, or "none"
         assert (out / "config.json").is_file() and list(out.glob("events.out.tfevents.*"))
     first_run = json.loads((out / "config.json").read_text())["resumed_from"]
     assert first_run.startswith(str(log_root)) and first_run.endswith("slim.pt")  # the run's last good save
