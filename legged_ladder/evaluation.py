@@ -11,7 +11,7 @@ both. Same seed, same ladders and pushes.
 Failures: ``tipped_over`` (terminated without having risen above the first rung), ``fell_off_ladder``
 (terminated after rising above it), ``timed_out_below_first_rung`` and ``timed_out_on_ladder``.
 Climbing speed of a success: ladder length over the time from the first foot contact above the floor to
-the last foot's first landing on the platform. Two shares of each agent's time before it was resolved say
+the last foot's first landing on the platform. Shares of each agent's time before it was resolved say
 how a failure looked: ``front_feet_under_rung1_share`` (the trap at the foot) and ``stalled_share``, the base
 within STALL_DISTANCE_M of where it was STALL_WINDOW_S before (standing still before or on the ladder: how
 the iteration-2922 teacher fails on long ladders, docs/TRAINING_LOG.md); ``front_foot_up_share`` and
@@ -31,7 +31,6 @@ from dataclasses import dataclass
 import torch
 
 from legged_ladder.envs.mdp.costs import COST_NAMES
-from legged_ladder.robots.anymal_d import LEGS
 from legged_ladder.terrain.ladder import (
     MAX_PLATFORM_GAP_M,
     PAPER_MIN_LENGTH_M,
@@ -256,7 +255,7 @@ def run_protocol(env, policy, p: Protocol, progress: bool = True, on_step=None) 
     # the trap at the foot (docs/CLIMBING_ANALYSIS.md): front feet under rung 1
     rung1_near_x, rung1_bottom_z = lad.params.rung1_near_x(), lad.params.rung1_bottom_z()
     under_steps = torch.zeros(n, device=dev)
-    front = torch.tensor([leg[1] == "F" for leg in LEGS], device=dev)
+    front = env.front_legs  # [4] LEGS order, as the feet of env.foot_ids
     up_steps = torch.zeros(n, 2, device=dev)  # steps with a front, a hind foot on the ladder or the platform
     stalled_steps = torch.zeros(n, device=dev)
     window = max(1, round(STALL_WINDOW_S / env.dt))
@@ -329,6 +328,7 @@ def run_protocol(env, policy, p: Protocol, progress: bool = True, on_step=None) 
     speed = torch.where(
         success & (climb_time > 0), ladders.length_m / climb_time, torch.full_like(climb_time, math.nan)
     )
+    alive_n = alive_steps.clamp(min=1)  # the shares' denominator: each agent's unresolved steps
     out = {
         "cell": cell,
         "ladder": ladder_idx,
@@ -337,16 +337,13 @@ def run_protocol(env, policy, p: Protocol, progress: bool = True, on_step=None) 
         "length_m": ladders.length_m,
         "width_m": ladders.width_m,
         "spacing_m": ladders.spacing_m,
-        "front_feet_under_rung1_share": under_steps / alive_steps.clamp(min=1),
-        "stalled_share": stalled_steps / alive_steps.clamp(min=1),
-        "front_foot_up_share": up_steps[:, 0] / alive_steps.clamp(min=1),
-        "hind_foot_up_share": up_steps[:, 1] / alive_steps.clamp(min=1),
+        "front_feet_under_rung1_share": under_steps / alive_n,
+        "stalled_share": stalled_steps / alive_n,
+        "front_foot_up_share": up_steps[:, 0] / alive_n,
+        "hind_foot_up_share": up_steps[:, 1] / alive_n,
         "started_in_trap": started_in_trap,
         "climb_height_m": climb,
-        **{
-            f"violation_{name}_share": violated_steps[:, k] / alive_steps.clamp(min=1)
-            for k, name in enumerate(COST_NAMES)
-        },
+        **{f"violation_{name}_share": violated_steps[:, k] / alive_n for k, name in enumerate(COST_NAMES)},
         "outcome": classify(success, terminated, rose),
         "time_to_goal_s": time_to_goal,
         "climb_speed_m_s": speed,
