@@ -134,7 +134,8 @@ class LadderRanges:
     """Training ladders by curriculum progress p in [0, 1] (0 easiest): angle and length are drawn from
     [easy, lerp(easy, hard, p)] (or from the top of that range: theta_draw_span, length_draw_span), the spacing
     from [lo, lerp(spacing_easy_max_m, hi, p)], the rung's major semi-axis is lerp(easy, hard, p /
-    rung_shrink_until_progress), a cylinder from that progress on (0.5: level 5).
+    rung_shrink_until_progress), a cylinder from that progress on (0.5: level 5); the length's progress is p /
+    length_grow_until_progress (1: p), capped at 1.
 
     The easy end is ours (the paper trains on 1-3 m, 60-90 deg ladders but gives no curriculum): at p = 0 a
     5 deg, 0.4 m ladder has one rung (its top 5 cm up, legged_gym's first stair) and a 3.5 cm platform;
@@ -182,6 +183,13 @@ class LadderRanges:
     # steep; in 745 iterations with it the goals on 1-3 m ladders at 45 deg went from 6/32 to 12/32
     # (docs/TRAINING_LOG.md)
     rung_shrink_until_progress: float = 0.5
+    # the lengths reach their hard end (length_m[1]) by this progress: the length is drawn at progress
+    # min(1, p / this) instead of p. 1 (the default, the paper's "longer, steeper" on one scale) keeps every
+    # ladder of the committed teacher's levels at most ~2 m long (level 5.7 of 9: up to 2.04 m); at iteration
+    # 8220 it reached 14 of 18 goals on 1-2.11 m ladders at 45 deg and none of 14 on 2.36-2.91 m ones, from
+    # the start, the trap and rung starts alike (docs/TRAINING_LOG.md). Below 1 (ours, a candidate) long
+    # ladders come before steep ones
+    length_grow_until_progress: float = 1.0
 
     def __post_init__(self):
         for name in ("theta_deg", "length_m", "rung_major_m", "width_m", "spacing_m", "foot_x_m"):
@@ -200,6 +208,11 @@ class LadderRanges:
             raise ValueError(
                 f"ladder.rung_shrink_until_progress={self.rung_shrink_until_progress} must lie in (0, 1] "
                 "(the progress by which the rungs reach their hard size)"
+            )
+        if not 0.0 < self.length_grow_until_progress <= 1.0:
+            raise ValueError(
+                f"ladder.length_grow_until_progress={self.length_grow_until_progress} must lie in (0, 1] "
+                "(the progress by which the lengths reach their hard end)"
             )
         check_ladder_fits(max(self.length_m), min(self.spacing_m), self.max_rungs, f"ladder.length_m={self.length_m}")
         if min(self.length_m) <= max(self.spacing_m):
@@ -375,7 +388,8 @@ def sample_ladders(
     upper = lambda span, p=p: p * (span * u() + (1.0 - span))  # progress drawn from the top span of [0, p]
     p_angle = p if angle_progress is None else torch.where(angle_progress.isnan(), p, angle_progress.clamp(0, 1))
     theta = lerp(ranges.theta_deg, upper(ranges.theta_draw_span, p_angle))  # span 1: p * u exactly
-    length = lerp(ranges.length_m, upper(ranges.length_draw_span))
+    p_length = (p / ranges.length_grow_until_progress).clamp(max=1.0)
+    length = lerp(ranges.length_m, upper(ranges.length_draw_span, p_length))
     spacing_hi = lerp((ranges.spacing_easy_max_m, ranges.spacing_m[1]), p)
     spacing = ranges.spacing_m[0] + (spacing_hi - ranges.spacing_m[0]) * u()
     gap_lo = min_platform_clearance_m(theta, ranges.clearance_at_90_m)

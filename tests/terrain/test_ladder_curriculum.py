@@ -89,6 +89,28 @@ def test_rungs_can_reach_their_hard_size_before_the_end_of_the_curriculum(p):
             LadderRanges(rung_shrink_until_progress=bad)
 
 
+@pytest.mark.parametrize("p", [0.2, 0.35, 0.63, 0.9])
+def test_lengths_can_reach_their_hard_end_before_the_angles(p):
+    """length_grow_until_progress=0.7: the length is drawn at progress min(1, p / 0.7), so 3 m ladders come
+    from level 6.3 of 0-9 on while the angle stays on p; 1 (the default) is the paper's one scale, and the
+    angles, spacings and rungs do not change."""
+    assert LadderRanges().length_grow_until_progress == 1.0
+    r = LadderRanges(length_grow_until_progress=0.7, risers_until_progress=0.0)
+    b, paper = _sample(p, ranges=r), _sample(p, ranges=LadderRanges(risers_until_progress=0.0))
+    (easy, hard), q = r.length_m, min(1.0, p / 0.7)
+    lerp = lambda x: easy + (hard - easy) * x
+    assert (b.length_m >= lerp(q * (1 - r.length_draw_span)) - 1e-4).all() and (b.length_m <= lerp(q) + 1e-4).all()
+    assert b.length_m.max() > lerp(q) - 0.05  # the range is used up to its new bound
+    assert (paper.length_m <= lerp(p) + 1e-4).all() and paper.length_m.max() > lerp(p) - 0.05
+    if p >= 0.7:
+        assert b.length_m.max() > hard - 0.05  # 3 m ladders at a level whose angles end below 90 deg
+    for name in ("theta_deg", "spacing_m", "width_m", "rung_major_m", "foot_x_m"):
+        assert torch.equal(getattr(b, name), getattr(paper, name))
+    for bad in (0.0, 1.5):
+        with pytest.raises(ValueError, match=rf"length_grow_until_progress={bad} must lie in \(0, 1\]"):
+            LadderRanges(length_grow_until_progress=bad)
+
+
 def test_risers_can_be_switched_off():
     r = LadderRanges(risers_until_progress=0.0)
     assert not r.has_risers and not _sample(0.0, ranges=r).risers.any()
