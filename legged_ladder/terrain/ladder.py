@@ -184,11 +184,11 @@ class LadderRanges:
     # (docs/TRAINING_LOG.md)
     rung_shrink_until_progress: float = 0.5
     # the lengths reach their hard end (length_m[1]) by this progress: the length is drawn at progress
-    # min(1, p / this) instead of p. 1 (the default, the paper's "longer, steeper" on one scale) keeps every
-    # ladder of the committed teacher's levels at most ~2 m long (level 5.7 of 9: up to 2.04 m); at iteration
-    # 8220 it reached 14 of 18 goals on 1-2.11 m ladders at 45 deg and none of 14 on 2.36-2.91 m ones, from
-    # the start, the trap and rung starts alike (docs/TRAINING_LOG.md). Below 1 (ours, a candidate) long
-    # ladders come before steep ones
+    # min(1, p / this) instead of p. 1 (the default, the paper's "longer, steeper" on one scale) keeps the
+    # ladders of the committed teacher's mean level (5.7 of 9) at most 2.04 m long. At 45 deg iteration 8220
+    # reached 14 of 18 goals on 1-2.11 m ladders from the start and none of 14 on 2.36-2.91 m ones, from the
+    # start, the trap or rung starts (docs/TRAINING_LOG.md). Below 1 (ours, a candidate) long ladders come
+    # before steep ones
     length_grow_until_progress: float = 1.0
 
     def __post_init__(self):
