@@ -372,10 +372,38 @@ def _speed_stats(speed: torch.Tensor) -> dict:
 FAILURE_SHARES = ("front_feet_under_rung1_share", "stalled_share", "front_foot_up_share", "hind_foot_up_share")
 # and those summarized per cell over every agent: the time beyond each IPO limit
 VIOLATION_SHARES = tuple(f"violation_{name}_share" for name in COST_NAMES)
+# each cell's success is also given per ladder length, in bins of this width (m) from the protocol's shortest
+# length rounded down: a teacher whose curriculum has not drawn long ladders yet fails on them alone
+LENGTH_BIN_M = 0.5
+
+
+def length_bins(lengths_m: tuple[float, float]) -> list[tuple[float, float]]:
+    """[(from, to)] bins of LENGTH_BIN_M that cover the protocol's length range."""
+    lo = math.floor(lengths_m[0] / LENGTH_BIN_M + 1e-9) * LENGTH_BIN_M
+    n = max(1, math.ceil((lengths_m[1] - lo) / LENGTH_BIN_M - 1e-9))
+    return [(round(lo + k * LENGTH_BIN_M, 3), round(lo + (k + 1) * LENGTH_BIN_M, 3)) for k in range(n)]
+
+
+def _by_length(success: torch.Tensor, length: torch.Tensor, p: Protocol) -> list[dict]:
+    """A cell's agents and success rate per length bin (the last bin includes its upper edge)."""
+    bins, rows = length_bins(p.lengths_m), []
+    for k, (lo, hi) in enumerate(bins):
+        last = k == len(bins) - 1
+        inside = (length >= lo) & ((length <= hi) if last else (length < hi))
+        rows.append(
+            {
+                "from_m": lo,
+                "to_m": hi,
+                "agents": int(inside.sum()),
+                "success_rate": _mean_or_none(success[inside].float()),
+            }
+        )
+    return rows
 
 
 def summarize(results: dict[str, torch.Tensor], p: Protocol) -> dict:
-    """Per-cell success rate, failure counts, climbing speed and the failures' FAILURE_SHARES, and means."""
+    """Per-cell success rate (also per LENGTH_BIN_M of ladder length), failure counts, climbing speed and the
+    failures' FAILURE_SHARES, and means."""
     cells, trap = [], results.get("started_in_trap")
     for c, (theta, radius) in enumerate(p.cells):
         mask = results["cell"] == c
@@ -391,6 +419,8 @@ def summarize(results: dict[str, torch.Tensor], p: Protocol) -> dict:
             "trap_success_rate": _mean_or_none((outcome == 0)[trap[mask]].float()) if trap is not None else None,
             "climb_speed_m_s": _speed_stats(results["climb_speed_m_s"][mask]),
         }
+        if "length_m" in results:
+            cell["success_by_length_m"] = _by_length(outcome == 0, results["length_m"][mask], p)
         for name in FAILURE_SHARES:
             cell[f"{name}_failures"] = _mean_or_none(results[name][mask][outcome != 0]) if name in results else None
         for name in VIOLATION_SHARES:

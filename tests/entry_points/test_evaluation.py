@@ -133,6 +133,26 @@ def test_trap_starts_protocol_asks_every_open_ladder_world_for_a_trap_start():
     assert cell["success_rate"] == 0.5
 
 
+def test_a_cell_gives_its_success_per_ladder_length():
+    """Bins of 0.5 m from the shortest length rounded down cover the protocol's range (the last one holds its
+    upper edge); each gives its agents and their success rate, None where a bin has no agent."""
+    assert evaluation.length_bins((1.0, 3.0)) == [(1.0, 1.5), (1.5, 2.0), (2.0, 2.5), (2.5, 3.0)]
+    assert evaluation.length_bins((0.5, 0.9)) == [(0.5, 1.0)]
+    assert evaluation.length_bins((1.2, 1.2)) == [(1.0, 1.5)]
+    res = {
+        "cell": torch.zeros(6, dtype=torch.long),
+        "outcome": torch.tensor([0, 0, 3, 0, 3, 3]),
+        "length_m": torch.tensor([1.1, 1.4, 1.6, 2.4, 3.0, 2.9]),
+        "climb_speed_m_s": torch.tensor([0.2, 0.2, math.nan, 0.2, math.nan, math.nan]),
+    }
+    (cell,) = evaluation.summarize(res, Protocol(thetas_deg=(45.0,), radii_cm=(2.5,), num_envs=6))["cells"]
+    rows = [(r["from_m"], r["to_m"], r["agents"], r["success_rate"]) for r in cell["success_by_length_m"]]
+    assert rows == [(1.0, 1.5, 2, 1.0), (1.5, 2.0, 1, 0.0), (2.0, 2.5, 1, 1.0), (2.5, 3.0, 2, 0.0)]
+    res["length_m"] = torch.tensor([1.1, 1.2, 1.3, 1.4, 1.45, 1.49])
+    (cell,) = evaluation.summarize(res, Protocol(thetas_deg=(45.0,), radii_cm=(2.5,), num_envs=6))["cells"]
+    assert [r["success_rate"] for r in cell["success_by_length_m"]] == [0.5, None, None, None]
+
+
 @pytest.fixture(scope="module")
 def eval_env():
     """A ladder_teacher env prepared for a 2-cell protocol with 2 agents per cell."""
