@@ -77,6 +77,13 @@ def parse_args(argv=None) -> argparse.Namespace:
         "(LadderEnv.rung_starts) with this hold (ladder_starts.rung_hold), to measure rung-to-rung climbing",
     )
     p.add_argument(
+        "--rung_where",
+        type=float,
+        metavar="F",
+        help="with --rung_starts: the hind feet's rung, 0 (rung 1) to 1 (the highest that leaves the front feet "
+        "a rung; ladder_starts.rung_where), to tell a long climb from the last rungs (default: uniform)",
+    )
+    p.add_argument(
         "--trap_starts",
         action="store_true",
         help="diagnostics, not the paper's start: every agent whose ladder leaves room starts in the trap at the "
@@ -129,6 +136,7 @@ def protocol_from_args(a: argparse.Namespace) -> evaluation.Protocol:
         risers=a.risers is not None,
         riser_open=a.risers or 0.0,
         rung_starts=a.rung_starts,
+        rung_where=a.rung_where,
         trap_starts=a.trap_starts,
     )
 

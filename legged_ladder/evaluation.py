@@ -69,6 +69,9 @@ class Protocol:
     # not the paper's: every agent starts mid-climb (LadderEnv.rung_starts) with this rung hold ("sole" or
     # "pocket", ladder_starts.rung_hold) instead of before the ladder; None: the paper's start
     rung_starts: str | None = None
+    # with rung_starts: the hind feet's rung, as ladder_starts.rung_where (0: rung 1, 1: the highest that leaves
+    # the front feet a rung); None: uniform
+    rung_where: float | None = None
     # not the paper's: every agent whose ladder leaves room starts in the trap at the foot (LadderEnv.trap_starts:
     # standing, the front feet under rung 1), to measure whether a policy gets out; the others start before it
     trap_starts: bool = False
@@ -102,6 +105,8 @@ class Protocol:
                 errors.append("rung_starts start on open ladders: not with risers")
             if num_rungs(self.lengths_m[0], self.spacings_m[1]) < 2:
                 errors.append(f"rung_starts need 2 rungs or more: ladders of {self.lengths_m[0]} m hold fewer")
+        if self.rung_where is not None and (self.rung_starts is None or not 0.0 <= self.rung_where <= 1.0):
+            errors.append(f"rung_where={self.rung_where} must lie in [0, 1], and only with rung_starts")
         if self.trap_starts and (self.risers or self.rung_starts is not None):
             errors.append("trap_starts start under rung 1 of open ladders: not with risers or rung_starts")
         if not 0.0 <= self.riser_open < 1.0 or (self.riser_open and not self.risers):
@@ -120,7 +125,10 @@ class Protocol:
         base = "noise_free" if self.noise_free else "protocol"
         if self.trap_starts:
             return f"{base}_trap_starts"
-        return base if self.rung_starts is None else f"{base}_rung_starts_{self.rung_starts}"
+        if self.rung_starts is None:
+            return base
+        at = "" if self.rung_where is None else f"_at{self.rung_where:g}"
+        return f"{base}_rung_starts_{self.rung_starts}{at}"
 
     @property
     def num_cells(self) -> int:
@@ -189,6 +197,7 @@ def prepare_env_cfg(env_cfg, p: Protocol) -> None:
         s.prob, s.open_prob, s.rung_progress, s.trap_progress = 0.0, 0.0, None, None  # the protocol's ladders
         if p.rung_starts is not None:  # every agent on the rungs, whatever the angle
             s.open_prob, s.rung_hold, s.rung_max_theta_deg = 1.0, p.rung_starts, 90.0
+            s.rung_where = p.rung_where
         s.trap_prob = 1.0 if p.trap_starts else 0.0
     env_cfg.noise.add_noise = env_cfg.noise.add_noise and not p.noise_free  # the teacher's is off
     if p.noise_free and hasattr(env_cfg, "student_noise"):  # the student's own observation noise

@@ -117,6 +117,12 @@ class LadderStartSection:
     # at 30 deg to the platform. The levels start at each world's ladder level (also when resuming a
     # checkpoint saved without them)
     rung_angle_curriculum: bool = False
+    # which rung a rung start's hind feet take: None, uniform from rung 1 to the highest that leaves the front
+    # feet a rung (a reverse curriculum over the whole climb); a number in [0, 1], that fraction of the way
+    # (0: rung 1, 1: the highest). Evaluations use it to tell climbing a long stretch of rungs (from rung 1)
+    # from finishing a climb near the platform: at 45 deg on 2.2-3 m ladders iteration 8220 reached no goal
+    # from rung 1 and 1 of 32 from the highest rung, on 1-2 m ladders 18 and 22 (docs/TRAINING_LOG.md)
+    rung_where: float | None = None
     # trap starts (ours, LadderEnv.trap_starts): this share of the fresh resets of the open ladder worlds (no
     # risers) not drawn for a rung start begins in the trap at the foot (docs/CLIMBING_ANALYSIS.md section 2):
     # standing on the floor in the default pose, the front feet's centres trap_depth_m past rung 1's near edge
@@ -151,7 +157,7 @@ class LadderStartSection:
             raise ValueError(f"ladder_starts.rung_hold={self.rung_hold!r}: choose one of {RUNG_HOLDS}")
         if self.rung_knees not in RUNG_KNEES:
             raise ValueError(f"ladder_starts.rung_knees={self.rung_knees!r}: choose one of {RUNG_KNEES}")
-        for name in ("rung_progress", "trap_progress"):
+        for name in ("rung_progress", "trap_progress", "rung_where"):
             value = getattr(self, name)
             if value is None:
                 continue

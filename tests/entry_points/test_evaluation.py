@@ -133,6 +133,44 @@ def test_trap_starts_protocol_asks_every_open_ladder_world_for_a_trap_start():
     assert cell["success_rate"] == 0.5
 
 
+def test_rung_where_starts_every_agent_on_the_same_share_of_its_ladder():
+    """--rung_where: 0 puts the hind feet on rung 1, 1 on the highest rung that leaves the front feet one (the
+    base higher up the same ladders); the output folder names it; bad values are named."""
+    from legged_ladder.utils.registry import get_cfgs, make_env
+
+    low = Protocol(
+        thetas_deg=(45.0,), radii_cm=(2.5,), ladders_per_cell=2, num_envs=2, rung_starts="pocket", rung_where=0.0
+    )
+    assert low.mode == "protocol_rung_starts_pocket_at0"
+    cfg, _ = get_cfgs("ladder_teacher")
+    evaluation.prepare_env_cfg(cfg, low)
+    assert cfg.ladder_starts.rung_where == 0.0
+    env = make_env("ladder_teacher", cfg, device="cpu")
+    ladders, _, _ = evaluation.sample_protocol_ladders(low, "cpu")
+    env.terrain.fix_ladders(ladders)
+    ids, lad = torch.arange(2), env.terrain.ladder
+    hind_z = {}
+    for where in (0.0, 1.0):
+        env.cfg.ladder_starts.rung_where = where
+        env.reset_worlds(ids)
+        assert env.started_on_rungs.all()
+        hind_z[where] = env.sim.xpos[:, env.foot_ids][:, 2:, 2].mean(-1)  # LEGS order: the hind feet last
+    rungs_z = lad.params.rung_centers(lad.max_rungs)[..., 2]  # [2, R]
+    first, n = rungs_z[:, 0], lad.params.num_rungs
+    assert (n >= 5).all()  # the protocol's 1-3 m ladders: 3 rungs or more between the two
+    assert ((hind_z[0.0] - first).abs() < 0.08).all()  # on rung 1 (its sole a few cm above the axis)
+    gap = (env.stance_span_m / lad.params.spacing_m).round().long().clamp(min=1)
+    top_hind = rungs_z[torch.arange(2), n - 1 - gap]
+    assert ((hind_z[1.0] - top_hind).abs() < 0.08).all()  # on the highest rung that leaves the front feet one
+    from legged_ladder.envs.ladder_config import LadderStartSection
+
+    with pytest.raises(ValueError, match=r"ladder_starts.rung_where=2.0: must be None or in \[0, 1\]"):
+        LadderStartSection(rung_where=2.0)
+    for bad in ({"rung_where": 1.5, "rung_starts": "pocket"}, {"rung_where": 0.5}):
+        with pytest.raises(ValueError, match="rung_where=.* must lie in \\[0, 1\\], and only with rung_starts"):
+            Protocol(**bad)
+
+
 def test_a_cell_gives_its_success_per_ladder_length():
     """Bins of 0.5 m from the shortest length rounded down cover the protocol's range (the last one holds its
     upper edge); each gives its agents and their success rate, None where a bin has no agent."""
