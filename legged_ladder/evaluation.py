@@ -105,7 +105,12 @@ class Protocol:
                 errors.append("rung_starts start on open ladders: not with risers")
             if num_rungs(self.lengths_m[0], self.spacings_m[1]) < 2:
                 errors.append(f"rung_starts need 2 rungs or more: ladders of {self.lengths_m[0]} m hold fewer")
-        if self.rung_where is not None and (self.rung_starts is None or not 0.0 <= self.rung_where <= 1.0):
+        if self.rung_where is not None and (
+            self.rung_starts is None
+            or isinstance(self.rung_where, bool)
+            or not isinstance(self.rung_where, (int, float))
+            or not 0.0 <= self.rung_where <= 1.0
+        ):
             errors.append(f"rung_where={self.rung_where} must lie in [0, 1], and only with rung_starts")
         if self.trap_starts and (self.risers or self.rung_starts is not None):
             errors.append("trap_starts start under rung 1 of open ladders: not with risers or rung_starts")
@@ -197,7 +202,7 @@ def prepare_env_cfg(env_cfg, p: Protocol) -> None:
         s.prob, s.open_prob, s.rung_progress, s.trap_progress = 0.0, 0.0, None, None  # the protocol's ladders
         if p.rung_starts is not None:  # every agent on the rungs, whatever the angle
             s.open_prob, s.rung_hold, s.rung_max_theta_deg = 1.0, p.rung_starts, 90.0
-            s.rung_where = p.rung_where
+            s.rung_where = None if p.rung_where is None else float(p.rung_where)
         s.trap_prob = 1.0 if p.trap_starts else 0.0
     env_cfg.noise.add_noise = env_cfg.noise.add_noise and not p.noise_free  # the teacher's is off
     if p.noise_free and hasattr(env_cfg, "student_noise"):  # the student's own observation noise
@@ -429,7 +434,7 @@ def summarize(results: dict[str, torch.Tensor], p: Protocol) -> dict:
             "climb_speed_m_s": _speed_stats(results["climb_speed_m_s"][mask]),
         }
         if "length_m" in results:
-            cell["success_by_length_m"] = _by_length(outcome == 0, results["length_m"][mask], p)
+            cell["success_by_length"] = _by_length(outcome == 0, results["length_m"][mask], p)
         for name in FAILURE_SHARES:
             cell[f"{name}_failures"] = _mean_or_none(results[name][mask][outcome != 0]) if name in results else None
         for name in VIOLATION_SHARES:

@@ -118,10 +118,9 @@ class LadderStartSection:
     # checkpoint saved without them)
     rung_angle_curriculum: bool = False
     # which rung a rung start's hind feet take: None, uniform from rung 1 to the highest that leaves the front
-    # feet a rung (a reverse curriculum over the whole climb); a number in [0, 1], that fraction of the way
-    # (0: rung 1, 1: the highest). Evaluations use it to tell climbing a long stretch of rungs (from rung 1)
-    # from finishing a climb near the platform: at 45 deg on 2.2-3 m ladders iteration 8220 reached no goal
-    # from rung 1 and 1 of 32 from the highest rung, on 1-2 m ladders 18 and 22 (docs/TRAINING_LOG.md)
+    # feet a rung (starts spread over the whole climb); a number in [0, 1], that fraction of the way (0: rung 1,
+    # 1: the highest). Evaluations use it (evaluate.py --rung_where) to tell climbing a long stretch of rungs
+    # (from rung 1) from finishing a climb near the platform (docs/TRAINING_LOG.md, iteration 8220)
     rung_where: float | None = None
     # trap starts (ours, LadderEnv.trap_starts): this share of the fresh resets of the open ladder worlds (no
     # risers) not drawn for a rung start begins in the trap at the foot (docs/CLIMBING_ANALYSIS.md section 2):

@@ -466,10 +466,10 @@ class LadderEnv(LeggedEnv):
     def rung_starts(self, env_ids: torch.Tensor, where: torch.Tensor | None = None):
         """Start states (qpos, qvel) in a mid-climb stance on open ladders ``env_ids`` (2 rungs or more):
         hind feet on a rung, front feet ``gap`` rungs higher (the rung spacing nearest the default stance's
-        front-hind foot distance, at most the rungs above); ``where`` in [0, 1] (default uniform) picks the
-        hind rung from the first to the highest that leaves the front feet a rung. Each sole sits
-        ``foot_clearance_m`` above its rung's top (a hook drops onto it; default ``where``:
-        ladder_starts.rung_where, if set), the base pitched
+        front-hind foot distance, at most the rungs above); ``where`` in [0, 1] (default:
+        ladder_starts.rung_where, else uniform) picks the hind rung from the first to the highest that leaves
+        the front feet a rung. Each sole sits ``foot_clearance_m`` above its rung's top (a hook drops onto
+        it), the base pitched
         ``rung_pitch_fraction`` of the slope between the footholds (sagittal leg IK), the knees bent as
         ``rung_knees`` says."""
         s, m, dev = self.cfg.ladder_starts, len(env_ids), self.device
@@ -480,7 +480,7 @@ class LadderEnv(LeggedEnv):
         stance = self.default_stance_xz
         gap = torch.minimum((self.stance_span_m / sub.spacing_m).round().clamp(min=1).long(), n - 1)  # hind to front
         if where is None and s.rung_where is not None:
-            where = torch.tensor(s.rung_where)
+            where = torch.full((m,), s.rung_where, device=dev)
         u = torch.rand(m, device=dev, generator=self.gen) if where is None else where.to(dev).expand(m)
         hind = (u * (n - gap)).floor().long().clamp(max=n - 1 - gap)  # 0-based rungs; front = hind + gap < n
         axes = sub.rung_centers(self.terrain.ladder.max_rungs)[..., [0, 2]]  # [m, R, 2] rung axes (x, z)

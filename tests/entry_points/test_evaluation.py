@@ -166,7 +166,11 @@ def test_rung_where_starts_every_agent_on_the_same_share_of_its_ladder():
 
     with pytest.raises(ValueError, match=r"ladder_starts.rung_where=2.0: must be None or in \[0, 1\]"):
         LadderStartSection(rung_where=2.0)
-    for bad in ({"rung_where": 1.5, "rung_starts": "pocket"}, {"rung_where": 0.5}):
+    for bad in (
+        {"rung_where": 1.5, "rung_starts": "pocket"},
+        {"rung_where": True, "rung_starts": "pocket"},
+        {"rung_where": 0.5},
+    ):
         with pytest.raises(ValueError, match="rung_where=.* must lie in \\[0, 1\\], and only with rung_starts"):
             Protocol(**bad)
 
@@ -180,15 +184,16 @@ def test_a_cell_gives_its_success_per_ladder_length():
     res = {
         "cell": torch.zeros(6, dtype=torch.long),
         "outcome": torch.tensor([0, 0, 3, 0, 3, 3]),
-        "length_m": torch.tensor([1.1, 1.4, 1.6, 2.4, 3.0, 2.9]),
+        "length_m": torch.tensor([1.1, 1.4, 1.5, 2.4, 3.0, 2.9]),  # 1.5: an inner edge, in the upper bin
         "climb_speed_m_s": torch.tensor([0.2, 0.2, math.nan, 0.2, math.nan, math.nan]),
     }
     (cell,) = evaluation.summarize(res, Protocol(thetas_deg=(45.0,), radii_cm=(2.5,), num_envs=6))["cells"]
-    rows = [(r["from_m"], r["to_m"], r["agents"], r["success_rate"]) for r in cell["success_by_length_m"]]
+    rows = [(r["from_m"], r["to_m"], r["agents"], r["success_rate"]) for r in cell["success_by_length"]]
+    assert sum(r["agents"] for r in cell["success_by_length"]) == 6
     assert rows == [(1.0, 1.5, 2, 1.0), (1.5, 2.0, 1, 0.0), (2.0, 2.5, 1, 1.0), (2.5, 3.0, 2, 0.0)]
     res["length_m"] = torch.tensor([1.1, 1.2, 1.3, 1.4, 1.45, 1.49])
     (cell,) = evaluation.summarize(res, Protocol(thetas_deg=(45.0,), radii_cm=(2.5,), num_envs=6))["cells"]
-    assert [r["success_rate"] for r in cell["success_by_length_m"]] == [0.5, None, None, None]
+    assert [r["success_rate"] for r in cell["success_by_length"]] == [0.5, None, None, None]
 
 
 @pytest.fixture(scope="module")
