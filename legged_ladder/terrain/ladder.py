@@ -188,7 +188,7 @@ class LadderRanges:
     # ladders of the committed teacher's mean level (5.7 of 9) at most 2.04 m long. At 45 deg iteration 8220
     # reached 14 of 18 goals on 1-2.11 m ladders from the start and none of 14 on 2.36-2.91 m ones, from the
     # start, the trap or rung starts (docs/TRAINING_LOG.md). Below 1 (ours, a candidate) long ladders come
-    # before steep ones
+    # before steep ones; on the riser levels that leaves fewer ladders short enough for boards (riser_rungs)
     length_grow_until_progress: float = 1.0
 
     def __post_init__(self):
