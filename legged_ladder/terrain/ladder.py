@@ -185,7 +185,7 @@ class LadderRanges:
     rung_shrink_until_progress: float = 0.5
     # the lengths reach their hard end (length_m[1]) by this progress: the length is drawn at progress
     # min(1, p / this) instead of p. 1 (the default, the paper's "longer, steeper" on one scale) keeps the
-    # ladders of the committed teacher's mean level (5.7 of 9) at most 2.04 m long. At 45 deg iteration 8220
+    # ladders of iteration 8220's mean level (5.7 of 9) at most 2.04 m long. At 45 deg that teacher
     # reached 14 of 18 goals on 1-2.11 m ladders from the start and none of 14 on 2.36-2.91 m ones, from the
     # start, the trap or rung starts (docs/TRAINING_LOG.md). Below 1 (ours, a candidate) long ladders come
     # before steep ones; on the riser levels that leaves fewer ladders short enough for boards (riser_rungs)
