@@ -1,0 +1,126 @@
+"""Goals per cell of ``evaluate.py`` results as markdown tables: how two checkpoints are compared cell by cell
+(the tables of docs/TRAINING_LOG.md) without opening each ``summary.json``.
+
+    python -m legged_ladder.utils.eval_table eval_a eval_b          # evaluate.py --out folders: one table
+    python -m legged_ladder.utils.eval_table judge/8852 judge/8220  # scripts/judge_teacher.sh suites: a table
+                                                                    # per evaluation, a row per suite
+    python -m legged_ladder.utils.eval_table judge/8852 --failures  # with each cell's failure counts
+
+A cell prints as goals/agents (``success_rate`` x ``agents`` of ``summary.json``), with ``--failures`` followed by
+the counts of its failure kinds that are not 0 (below1: timed out below the first rung, on: timed out on the
+ladder, tip: tipped over, fell: fell off the ladder). Columns are the union of the rows' cells ("-" where a row
+lacks one), named by angle and rung radius.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+SUMMARY = "summary.json"
+FAILURE_SHORT = {
+    "timed_out_below_first_rung": "below1",
+    "timed_out_on_ladder": "on",
+    "tipped_over": "tip",
+    "fell_off_ladder": "fell",
+}
+
+
+def read_summary(folder: str | Path) -> dict:
+    path = Path(folder) / SUMMARY
+    if not path.is_file():
+        raise FileNotFoundError(f"{folder}: no {SUMMARY} (an evaluate.py --out folder, or a suite of them)")
+    return json.loads(path.read_text())
+
+
+def is_suite(folder: str | Path) -> bool:
+    """A folder without its own summary.json whose subfolders hold evaluate.py results (judge_teacher.sh)."""
+    folder = Path(folder)
+    return not (folder / SUMMARY).is_file() and any((sub / SUMMARY).is_file() for sub in folder.glob("*/"))
+
+
+def cell_key(cell: dict) -> tuple[float, float]:
+    return float(cell["theta_deg"]), float(cell["radius_cm"])
+
+
+def cell_text(cell: dict, failures: bool = False) -> str:
+    goals = round(cell["success_rate"] * cell["agents"])
+    text = f"{goals}/{cell['agents']}"
+    if failures:
+        counts = cell.get("failures", {})
+        order = [k for k in FAILURE_SHORT if k in counts] + [k for k in counts if k not in FAILURE_SHORT]
+        kinds = [f"{FAILURE_SHORT.get(k, k)} {counts[k]}" for k in order if counts[k]]
+        if kinds:
+            text += " (" + ", ".join(kinds) + ")"
+    return text
+
+
+def flags_of(summary: dict) -> str:
+    """The evaluate.py command of a summary without its checkpoint and output folder: what the rows share."""
+    words, out, skip = summary.get("command", "").split(), [], False
+    for word in words:
+        if skip:
+            skip = False
+        elif word in ("--policy", "--out"):
+            skip = True
+        else:
+            out.append(word)
+    return " ".join(out)
+
+
+def markdown(rows: list[tuple[str, dict]], failures: bool = False) -> str:
+    """One table: a row per (label, summary), a column per (angle, radius) cell of any of them."""
+    keys: list[tuple[float, float]] = []
+    for _, summary in rows:
+        for cell in summary["cells"]:
+            if cell_key(cell) not in keys:
+                keys.append(cell_key(cell))
+    keys.sort()
+    head = "| | " + " | ".join(f"{t:g} deg, {r:g} cm" for t, r in keys) + " |"
+    rule = "|---" * (len(keys) + 1) + "|"
+    body = []
+    for label, summary in rows:
+        by_key = {cell_key(c): c for c in summary["cells"]}
+        texts = [cell_text(by_key[k], failures) if k in by_key else "-" for k in keys]
+        body.append(f"| {label} | " + " | ".join(texts) + " |")
+    return "\n".join([head, rule, *body])
+
+
+def tables(paths: list[str | Path], failures: bool = False) -> str:
+    """Plain result folders make one table (a row each); suites make a table per evaluation they hold, in the
+    order of the first suite that has it, with a row per suite."""
+    if not paths:
+        raise ValueError("give at least one evaluate.py --out folder or judge_teacher.sh suite")
+    suites = [Path(p) for p in paths if is_suite(p)]
+    plain = [Path(p) for p in paths if not is_suite(p)]
+    if suites and plain:
+        raise ValueError(f"mix of suites {[str(s) for s in suites]} and result folders {[str(p) for p in plain]}")
+    if plain:
+        return markdown([(str(p), read_summary(p)) for p in plain], failures)
+    names: list[str] = []
+    for suite in suites:
+        for sub in sorted(suite.glob("*/")):
+            if (sub / SUMMARY).is_file() and sub.name not in names:
+                names.append(sub.name)
+    out = []
+    for name in names:
+        rows = [(str(s), read_summary(s / name)) for s in suites if (s / name / SUMMARY).is_file()]
+        command = flags_of(rows[0][1])
+        out.append(f"{name} (`{command}`)\n\n" + markdown(rows, failures))
+    return "\n\n".join(out)
+
+
+def main(argv=None) -> None:
+    p = argparse.ArgumentParser(description="Goals per cell of evaluate.py results (markdown tables)")
+    p.add_argument("paths", nargs="+", help="evaluate.py --out folders, or suites of them (scripts/judge_teacher.sh)")
+    p.add_argument("--failures", action="store_true", help="add each cell's failure counts")
+    a = p.parse_args(argv)
+    try:
+        print(tables(a.paths, a.failures))
+    except (FileNotFoundError, ValueError, KeyError) as e:
+        p.error(str(e))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,113 @@
+"""utils.eval_table (goals per cell of evaluate.py results) and scripts/judge_teacher.sh (the judging suite)."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from legged_ladder.utils import eval_table
+
+REPO = Path(__file__).resolve().parents[2]
+JUDGE = REPO / "scripts" / "judge_teacher.sh"
+
+
+def write_summary(folder: Path, cells, command="evaluate.py --task ladder_teacher --policy P.pt --thetas 30 --out X"):
+    """A summary.json as evaluate.py writes it, reduced to what the table reads: cells (angle, radius, agents,
+    success rate, failures) and the command."""
+    folder.mkdir(parents=True)
+    summary = {"command": command, "checkpoint": "P.pt", "cells": []}
+    for theta, radius, agents, goals, fails in cells:
+        summary["cells"].append(
+            {
+                "theta_deg": theta,
+                "radius_cm": radius,
+                "agents": agents,
+                "success_rate": goals / agents,
+                "failures": dict(
+                    zip(("tipped_over", "fell_off_ladder", "timed_out_below_first_rung", "timed_out_on_ladder"), fails)
+                ),
+            }
+        )
+    (folder / "summary.json").write_text(json.dumps(summary))
+    return folder
+
+
+def test_result_folders_make_one_table_over_the_union_of_their_cells(tmp_path):
+    a = write_summary(tmp_path / "a", [(45.0, 2.5, 32, 19, (0, 0, 11, 2)), (30.0, 2.5, 32, 27, (0, 0, 2, 3))])
+    b = write_summary(tmp_path / "b", [(60.0, 2.5, 32, 1, (1, 0, 24, 6))])
+    lines = eval_table.tables([a, b]).splitlines()
+    assert lines[0] == "| | 30 deg, 2.5 cm | 45 deg, 2.5 cm | 60 deg, 2.5 cm |"
+    assert lines[2] == f"| {a} | 27/32 | 19/32 | - |"
+    assert lines[3] == f"| {b} | - | - | 1/32 |"
+    # failures in a fixed order, kinds with no agent left out
+    with_failures = eval_table.tables([b], failures=True).splitlines()[2]
+    assert with_failures == f"| {b} | 1/32 (below1 24, on 6, tip 1) |"
+
+
+def test_suites_make_a_table_per_evaluation_with_a_row_per_suite(tmp_path):
+    new, old = tmp_path / "judge" / "new", tmp_path / "judge" / "old"
+    write_summary(new / "start", [(45.0, 2.5, 32, 19, (0, 0, 11, 2))], "evaluate.py --policy N.pt --thetas 45 --out O")
+    write_summary(new / "trap", [(45.0, 2.5, 32, 16, (0, 0, 15, 1))])
+    write_summary(old / "start", [(45.0, 2.5, 32, 14, (0, 0, 15, 3))])
+    assert eval_table.is_suite(new) and not eval_table.is_suite(new / "start")
+    title_start, start, title_trap, trap = eval_table.tables([new, old]).split("\n\n")
+    # the shared flags head each table: no checkpoint, no output folder
+    assert title_start == "start (`evaluate.py --thetas 45`)" and title_trap.startswith("trap (`")
+    assert f"| {new} | 19/32 |" in start and f"| {old} | 14/32 |" in start
+    assert f"| {new} | 16/32 |" in trap and str(old) not in trap  # the old suite has no trap evaluation
+
+
+def test_bad_paths_are_refused_by_name(tmp_path, capsys):
+    with pytest.raises(FileNotFoundError, match="missing: no summary.json"):
+        eval_table.tables([tmp_path / "missing"])
+    suite = tmp_path / "suite"
+    write_summary(suite / "start", [(45.0, 2.5, 32, 19, (0, 0, 11, 2))])
+    plain = write_summary(tmp_path / "plain", [(45.0, 2.5, 32, 19, (0, 0, 11, 2))])
+    with pytest.raises(ValueError, match="mix of suites"):
+        eval_table.tables([suite, plain])
+    with pytest.raises(SystemExit):
+        eval_table.main([str(tmp_path / "missing")])
+    assert "no summary.json" in capsys.readouterr().err
+
+
+FAKE_EVALUATE = """
+import json, sys
+from pathlib import Path
+args = sys.argv[1:]
+out = Path(args[args.index("--out") + 1])
+thetas = []
+for a in args[args.index("--thetas") + 1:]:
+    if a.startswith("--"):
+        break
+    thetas.append(float(a))
+cells = [{"theta_deg": t, "radius_cm": 2.5, "agents": 32, "success_rate": 0.5, "failures": {}} for t in thetas]
+out.mkdir(parents=True)
+(out / "summary.json").write_text(json.dumps({"command": " ".join(args), "cells": cells}))
+"""
+
+
+def test_judge_teacher_runs_its_suite_resumes_and_refuses_a_missing_checkpoint(tmp_path):
+    """The suite's nine evaluations run (here by a stand-in evaluator that writes a summary.json), the table
+    follows, and a second call keeps every finished evaluation; a missing checkpoint stops it by name."""
+    fake = tmp_path / "fake_evaluate.py"
+    fake.write_text(FAKE_EVALUATE)
+    ckpt = tmp_path / "teacher.pt"
+    ckpt.write_bytes(b"not read by the stand-in")
+    env = {**os.environ, "EVALUATE": f"{sys.executable} {fake}"}
+    out = tmp_path / "judge"
+    done = subprocess.run(["bash", str(JUDGE), str(ckpt), str(out)], env=env, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    names = ["start", "trap", "rung", "frontier_start", "frontier_trap", "short", "short_steep", "rung_steep", "steep"]
+    assert sorted(p.parent.name for p in out.glob("*/summary.json")) == sorted(names)
+    steep = json.loads((out / "steep" / "summary.json").read_text())["command"]
+    assert f"--policy {ckpt}" in steep and "--noise_free" in steep and "--thetas 70 90" in steep
+    assert "steep (`" in done.stdout and "| 16/32 | 16/32 |" in done.stdout  # 70 and 90 deg, 50% of 32
+
+    again = subprocess.run(["bash", str(JUDGE), str(ckpt), str(out)], env=env, capture_output=True, text=True)
+    assert again.returncode == 0 and again.stdout.count("kept ") == len(names)
+
+    missing = subprocess.run(["bash", str(JUDGE), str(tmp_path / "nope.pt"), str(out)], capture_output=True, text=True)
+    assert missing.returncode == 2 and "no checkpoint at" in missing.stderr and "nope.pt" in missing.stderr
