@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The CPU evaluations by which a ladder teacher checkpoint is judged against the committed one (README Status,
 # docs/TRAINING_LOG.md): noise-free, 2.5 cm cylinders, 16 ladders a cell, 32 agents a cell, into one folder per
-# evaluation under OUT, then the goals per cell (legged_ladder.utils.eval_table). About 16 minutes on 2 cores.
+# evaluation under OUT, then the goals per cell (legged_ladder.utils.eval_table). About 14 minutes on 2 cores.
 #
 #   bash scripts/judge_teacher.sh logs/ladder_teacher/<run>/slim.pt judge/new
 #   bash scripts/judge_teacher.sh resources/policies/ladder_teacher/latest.pt judge/committed
