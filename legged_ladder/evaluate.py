@@ -166,7 +166,11 @@ def write_results(results: dict, summary: dict, p: evaluation.Protocol, out: Pat
             row += [evaluation.OUTCOMES[int(results["outcome"][i])]]
             row += ["" if results[c][i].isnan() else f"{float(results[c][i]):.4g}" for c in cols[-2:]]
             w.writerow(row)
-    (out / "summary.json").write_text(json.dumps({**meta, **summary}, indent=2))
+    # written whole or not at all (a temporary file renamed): scripts/judge_teacher.sh counts a folder with a
+    # summary.json as a finished evaluation
+    tmp = out / "summary.json.tmp"
+    tmp.write_text(json.dumps({**meta, **summary}, indent=2))
+    os.replace(tmp, out / "summary.json")
     mode = p.mode.replace("_", " ")
     evaluation.heatmap(
         summary,

@@ -19,6 +19,7 @@ import json
 from pathlib import Path
 
 SUMMARY = "summary.json"
+CELL_KEYS = ("theta_deg", "radius_cm", "agents", "success_rate")  # what the table reads of a cell
 FAILURE_SHORT = {
     "timed_out_below_first_rung": "below1",
     "timed_out_on_ladder": "on",
@@ -31,7 +32,18 @@ def read_summary(folder: str | Path) -> dict:
     path = Path(folder) / SUMMARY
     if not path.is_file():
         raise FileNotFoundError(f"{folder}: no {SUMMARY} (an evaluate.py --out folder, or a suite of them)")
-    return json.loads(path.read_text())
+    try:
+        summary = json.loads(path.read_text())
+    except json.JSONDecodeError as e:
+        raise ValueError(f"{path}: not JSON ({e})") from None
+    cells = summary.get("cells") if isinstance(summary, dict) else None
+    if not isinstance(cells, list):
+        raise ValueError(f"{path}: no list of cells (not an evaluate.py summary)")
+    for cell in cells:
+        missing = [k for k in CELL_KEYS if k not in cell]
+        if missing:
+            raise ValueError(f"{path}: a cell lacks {missing} (has {sorted(cell)})")
+    return summary
 
 
 def is_suite(folder: str | Path) -> bool:
@@ -88,8 +100,8 @@ def markdown(rows: list[tuple[str, dict]], failures: bool = False) -> str:
 
 
 def tables(paths: list[str | Path], failures: bool = False) -> str:
-    """Plain result folders make one table (a row each); suites make a table per evaluation they hold, in the
-    order of the first suite that has it, with a row per suite."""
+    """Plain result folders make one table (a row each); suites make a table per evaluation any of them holds,
+    in alphabetical order, with a row per suite that holds it."""
     if not paths:
         raise ValueError("give at least one evaluate.py --out folder or judge_teacher.sh suite")
     suites = [Path(p) for p in paths if is_suite(p)]
@@ -106,8 +118,11 @@ def tables(paths: list[str | Path], failures: bool = False) -> str:
     out = []
     for name in names:
         rows = [(str(s), read_summary(s / name)) for s in suites if (s / name / SUMMARY).is_file()]
-        command = flags_of(rows[0][1])
-        out.append(f"{name} (`{command}`)\n\n" + markdown(rows, failures))
+        flags = {label: flags_of(summary) for label, summary in rows}
+        title = f"{name} (`{flags[rows[0][0]]}`)"
+        if len(set(flags.values())) > 1:  # rows not of the same evaluation: say how each ran
+            title += "; flags differ: " + "; ".join(f"{label}: `{f}`" for label, f in flags.items())
+        out.append(title + "\n\n" + markdown(rows, failures))
     return "\n\n".join(out)
 
 
@@ -118,7 +133,7 @@ def main(argv=None) -> None:
     a = p.parse_args(argv)
     try:
         print(tables(a.paths, a.failures))
-    except (FileNotFoundError, ValueError, KeyError) as e:
+    except (FileNotFoundError, ValueError) as e:
         p.error(str(e))
 
 

@@ -51,7 +51,7 @@ def test_suites_make_a_table_per_evaluation_with_a_row_per_suite(tmp_path):
     new, old = tmp_path / "judge" / "new", tmp_path / "judge" / "old"
     write_summary(new / "start", [(45.0, 2.5, 32, 19, (0, 0, 11, 2))], "evaluate.py --policy N.pt --thetas 45 --out O")
     write_summary(new / "trap", [(45.0, 2.5, 32, 16, (0, 0, 15, 1))])
-    write_summary(old / "start", [(45.0, 2.5, 32, 14, (0, 0, 15, 3))])
+    write_summary(old / "start", [(45.0, 2.5, 32, 14, (0, 0, 15, 3))], "evaluate.py --policy M.pt --thetas 45 --out P")
     assert eval_table.is_suite(new) and not eval_table.is_suite(new / "start")
     title_start, start, title_trap, trap = eval_table.tables([new, old]).split("\n\n")
     # the shared flags head each table: no checkpoint, no output folder
@@ -71,6 +71,21 @@ def test_bad_paths_are_refused_by_name(tmp_path, capsys):
     with pytest.raises(SystemExit):
         eval_table.main([str(tmp_path / "missing")])
     assert "no summary.json" in capsys.readouterr().err
+    broken = tmp_path / "broken"
+    broken.mkdir()
+    (broken / "summary.json").write_text("{")
+    with pytest.raises(ValueError, match="broken/summary.json: not JSON"):
+        eval_table.tables([broken])
+    (broken / "summary.json").write_text(json.dumps({"cells": [{"theta_deg": 45, "agents": 32}]}))
+    with pytest.raises(ValueError, match=r"a cell lacks \['radius_cm', 'success_rate'\]"):
+        eval_table.tables([broken])
+
+
+def test_suites_whose_rows_ran_differently_say_so(tmp_path):
+    write_summary(tmp_path / "a" / "start", [(45.0, 2.5, 32, 19, (0, 0, 11, 2))], "evaluate.py --thetas 45")
+    write_summary(tmp_path / "b" / "start", [(45.0, 2.5, 32, 14, (0, 0, 15, 3))], "evaluate.py --thetas 45 --seed 2")
+    title = eval_table.tables([tmp_path / "a", tmp_path / "b"]).split("\n\n")[0]
+    assert "flags differ" in title and "`evaluate.py --thetas 45 --seed 2`" in title
 
 
 FAKE_EVALUATE = """
@@ -78,6 +93,8 @@ import json, sys
 from pathlib import Path
 args = sys.argv[1:]
 out = Path(args[args.index("--out") + 1])
+if "--trap_starts" in args and "FAIL_TRAP" in str(out.parent):
+    sys.exit("stand-in evaluator: failing on purpose")
 thetas = []
 for a in args[args.index("--thetas") + 1:]:
     if a.startswith("--"):
@@ -85,29 +102,71 @@ for a in args[args.index("--thetas") + 1:]:
     thetas.append(float(a))
 cells = [{"theta_deg": t, "radius_cm": 2.5, "agents": 32, "success_rate": 0.5, "failures": {}} for t in thetas]
 out.mkdir(parents=True)
-(out / "summary.json").write_text(json.dumps({"command": " ".join(args), "cells": cells}))
+ckpt = args[args.index("--policy") + 1]
+(out / "summary.json").write_text(json.dumps({"command": " ".join(args), "checkpoint": ckpt, "cells": cells}))
 """
 
 
-def test_judge_teacher_runs_its_suite_resumes_and_refuses_a_missing_checkpoint(tmp_path):
-    """The suite's nine evaluations run (here by a stand-in evaluator that writes a summary.json), the table
-    follows, and a second call keeps every finished evaluation; a missing checkpoint stops it by name."""
+def judge(ckpt, out, env=None):
+    return subprocess.run(["bash", str(JUDGE), str(ckpt), str(out)], env=env, capture_output=True, text=True)
+
+
+@pytest.fixture
+def stand_in(tmp_path):
+    """An environment whose evaluator is a stand-in that writes a summary.json (50% of 32 agents a cell), and a
+    checkpoint file in a folder with a space in its name."""
     fake = tmp_path / "fake_evaluate.py"
     fake.write_text(FAKE_EVALUATE)
-    ckpt = tmp_path / "teacher.pt"
+    ckpt = tmp_path / "my runs" / "teacher.pt"
+    ckpt.parent.mkdir()
     ckpt.write_bytes(b"not read by the stand-in")
-    env = {**os.environ, "EVALUATE": f"{sys.executable} {fake}"}
-    out = tmp_path / "judge"
-    done = subprocess.run(["bash", str(JUDGE), str(ckpt), str(out)], env=env, capture_output=True, text=True)
+    return {**os.environ, "EVALUATE": f"{sys.executable} {fake}", "PYTHON": sys.executable}, ckpt
+
+
+NAMES = ["start", "trap", "rung", "frontier_start", "frontier_trap", "short", "short_steep", "rung_steep", "steep"]
+
+
+def test_judge_teacher_runs_its_suite_and_resumes(stand_in, tmp_path):
+    """The nine evaluations run (paths with spaces intact), the tables follow, and a second call keeps every
+    finished evaluation of the same checkpoint and refuses a folder of another."""
+    env, ckpt = stand_in
+    out = tmp_path / "judge out"
+    done = judge(ckpt, out, env)
     assert done.returncode == 0, done.stderr
-    names = ["start", "trap", "rung", "frontier_start", "frontier_trap", "short", "short_steep", "rung_steep", "steep"]
-    assert sorted(p.parent.name for p in out.glob("*/summary.json")) == sorted(names)
-    steep = json.loads((out / "steep" / "summary.json").read_text())["command"]
-    assert f"--policy {ckpt}" in steep and "--noise_free" in steep and "--thetas 70 90" in steep
-    assert "steep (`" in done.stdout and "| 16/32 | 16/32 |" in done.stdout  # 70 and 90 deg, 50% of 32
+    assert sorted(p.parent.name for p in out.glob("*/summary.json")) == sorted(NAMES)
+    steep = json.loads((out / "steep" / "summary.json").read_text())
+    assert steep["checkpoint"] == str(ckpt)
+    assert "--noise_free" in steep["command"] and "--thetas 70 90" in steep["command"]
+    parts = done.stdout.split("\n\n")
+    at = next(i for i, part in enumerate(parts) if part.startswith("steep (`"))
+    assert parts[at + 1].splitlines()[2] == f"| {out} | 16/32 | 16/32 |"  # 70 and 90 deg, 50% of 32
 
-    again = subprocess.run(["bash", str(JUDGE), str(ckpt), str(out)], env=env, capture_output=True, text=True)
-    assert again.returncode == 0 and again.stdout.count("kept ") == len(names)
+    again = judge(ckpt, out, env)
+    assert again.returncode == 0 and again.stdout.count("kept ") == len(NAMES)
+    fresh = tmp_path / "fresh"
+    dry = subprocess.run(
+        ["bash", str(JUDGE), str(ckpt), str(fresh)], env={**env, "DRY_RUN": "1"}, capture_output=True, text=True
+    )
+    assert [line.split(":")[0] for line in dry.stdout.splitlines()] == NAMES and not fresh.exists()
 
-    missing = subprocess.run(["bash", str(JUDGE), str(tmp_path / "nope.pt"), str(out)], capture_output=True, text=True)
+    other = tmp_path / "other.pt"
+    other.write_bytes(b"another teacher")
+    refused = judge(other, out, env)
+    assert refused.returncode == 2 and f"is of checkpoint '{ckpt}', not {other}" in refused.stderr
+
+
+def test_judge_teacher_finishes_the_others_when_one_fails(stand_in, tmp_path):
+    env, ckpt = stand_in
+    out = tmp_path / "FAIL_TRAP"  # the stand-in fails the two trap-start evaluations here
+    done = judge(ckpt, out, env)
+    assert done.returncode == 1
+    assert "judge_teacher.sh: trap failed, see" in done.stderr and "frontier_trap failed" in done.stderr
+    finished = sorted(p.parent.name for p in out.glob("*/summary.json"))
+    assert finished == sorted(n for n in NAMES if "trap" not in n)
+    titles = [part.split(" (`")[0] for part in done.stdout.strip().split("\n\n")[::2]]
+    assert titles == finished  # a table for each that finished, in alphabetical order
+
+
+def test_judge_teacher_refuses_a_missing_checkpoint(tmp_path):
+    missing = judge(tmp_path / "nope.pt", tmp_path / "out")
     assert missing.returncode == 2 and "no checkpoint at" in missing.stderr and "nope.pt" in missing.stderr
