@@ -20,7 +20,7 @@ from pathlib import Path
 
 SUMMARY = "summary.json"
 CELL_KEYS = ("theta_deg", "radius_cm", "agents", "success_rate")  # what the table reads of a cell
-FAILURE_SHORT = {
+FAILURE_SHORT = {  # evaluation.FAILURES (not imported: torch, the envs) by short names
     "timed_out_below_first_rung": "below1",
     "timed_out_on_ladder": "on",
     "tipped_over": "tip",

@@ -170,3 +170,11 @@ def test_judge_teacher_finishes_the_others_when_one_fails(stand_in, tmp_path):
 def test_judge_teacher_refuses_a_missing_checkpoint(tmp_path):
     missing = judge(tmp_path / "nope.pt", tmp_path / "out")
     assert missing.returncode == 2 and "no checkpoint at" in missing.stderr and "nope.pt" in missing.stderr
+
+
+def test_the_short_failure_names_cover_the_protocols_failure_kinds():
+    """eval_table keeps evaluation's failure kinds under short names without importing it (torch, the envs):
+    a kind added there must get a short name here."""
+    from legged_ladder import evaluation
+
+    assert set(eval_table.FAILURE_SHORT) == set(evaluation.FAILURES)
