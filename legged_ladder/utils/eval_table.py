@@ -83,12 +83,7 @@ def flags_of(summary: dict) -> str:
 
 def markdown(rows: list[tuple[str, dict]], failures: bool = False) -> str:
     """One table: a row per (label, summary), a column per (angle, radius) cell of any of them."""
-    keys: list[tuple[float, float]] = []
-    for _, summary in rows:
-        for cell in summary["cells"]:
-            if cell_key(cell) not in keys:
-                keys.append(cell_key(cell))
-    keys.sort()
+    keys = sorted({cell_key(cell) for _, summary in rows for cell in summary["cells"]})
     head = "| | " + " | ".join(f"{t:g} deg, {r:g} cm" for t, r in keys) + " |"
     rule = "|---" * (len(keys) + 1) + "|"
     body = []
@@ -104,17 +99,14 @@ def tables(paths: list[str | Path], failures: bool = False) -> str:
     in alphabetical order, with a row per suite that holds it."""
     if not paths:
         raise ValueError("give at least one evaluate.py --out folder or judge_teacher.sh suite")
-    suites = [Path(p) for p in paths if is_suite(p)]
-    plain = [Path(p) for p in paths if not is_suite(p)]
+    kinds = [(Path(p), is_suite(p)) for p in paths]
+    suites = [p for p, suite in kinds if suite]
+    plain = [p for p, suite in kinds if not suite]
     if suites and plain:
         raise ValueError(f"mix of suites {[str(s) for s in suites]} and result folders {[str(p) for p in plain]}")
     if plain:
         return markdown([(str(p), read_summary(p)) for p in plain], failures)
-    names: list[str] = []
-    for suite in suites:
-        for sub in sorted(suite.glob("*/")):
-            if (sub / SUMMARY).is_file() and sub.name not in names:
-                names.append(sub.name)
+    names = sorted({sub.name for suite in suites for sub in suite.glob("*/") if (sub / SUMMARY).is_file()})
     out = []
     for name in names:
         rows = [(str(s), read_summary(s / name)) for s in suites if (s / name / SUMMARY).is_file()]
