@@ -12,6 +12,11 @@ Two measurements on the evaluation protocol's ladders (``legged_ladder/evaluate.
     OMP_NUM_THREADS=1 python scripts/student_gap.py --policy resources/policies/ladder_student/latest.pt \\
         --device cpu --radii 2.5 --ladders 8 --lengths 0.5 0.9 --num_envs 64 --thetas 20 25 30 35 \\
         --noise_free --handover_s 0 6 12
+
+``--bank FILE`` also saves, at each handover time of the student's own run, the states of the agents still in
+their first episode and not yet risen by the first rung's height, with their ladders: a start bank
+(``legged_ladder/envs/start_bank.py``) for training a teacher from where the student stalls
+(``ladder_starts.bank_file=FILE ladder_starts.bank_prob=P``).
 """
 
 from __future__ import annotations
@@ -27,6 +32,7 @@ import torch
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from legged_ladder import evaluate, evaluation  # noqa: E402
+from legged_ladder.envs.start_bank import StartBank  # noqa: E402
 from legged_ladder.utils import cli  # noqa: E402
 from rsl_rl_ext.runners import read_checkpoint  # noqa: E402
 
@@ -38,9 +44,11 @@ class GapPolicy:
     """The student acts (or, from ``handover_step`` on, the teacher); both act on every step, and the squared
     action difference is summed per phase of each agent's position."""
 
-    def __init__(self, env, student, teacher, handover_step: int | None):
+    def __init__(self, env, student, teacher, handover_step: int | None, record_steps: tuple[int, ...] = ()):
         self.env, self.student, self.teacher = env, student, teacher
         self.handover_step = handover_step
+        self.record_steps = set(record_steps)  # steps at which the stalled agents' states go into a start bank
+        self.banks: list[StartBank] = []
         self.t = 0
         self.gap = torch.zeros(len(PHASES), device=env.device)
         self.count = torch.zeros(len(PHASES), device=env.device)
@@ -80,6 +88,8 @@ class GapPolicy:
             self._measure_ladders()
         if self.t == self.handover_step:
             self.handover_state = {k: v.cpu() for k, v in self.state().items()}
+        if self.t in self.record_steps:
+            self._record()
         a_student = self.student(obs)
         a_teacher = self.teacher(obs)
         err = (a_student - a_teacher).pow(2).mean(-1)
@@ -90,6 +100,14 @@ class GapPolicy:
         if self.handover_step is not None and self.t > self.handover_step:
             return a_teacher
         return a_student
+
+    def _record(self) -> None:
+        """The states of the agents in their first episode that have not risen by the first rung's height."""
+        env = self.env
+        below = (self.phase() < 2) & (env.episode_steps == self.t) & ~env.goal_reached_ever
+        rows = below.nonzero().flatten()
+        if len(rows):
+            self.banks.append(StartBank.record(env, rows, time_s=round(self.t * env.dt, 3)))
 
     def reset(self, dones: torch.Tensor) -> None:
         evaluation.reset_ended(self.student, dones)
@@ -153,6 +171,11 @@ def parse_args(argv=None):
         help="a teacher checkpoint to label and take over with instead of the one the student's checkpoint carries",
     )
     p.add_argument("--json", metavar="FILE", help="write the results here")
+    p.add_argument(
+        "--bank",
+        metavar="FILE",
+        help="save the student's states at the handover times (agents below the first rung) as a start bank",
+    )
     own, rest = p.parse_known_args(argv)
     args = evaluate.parse_args(["--task", own.task, *rest])
     return own, args
@@ -163,6 +186,8 @@ def main(argv=None) -> dict:
     protocol = evaluate.protocol_from_args(args)
     _, train_cfg = cli.task_cfgs(args)
     path = cli.policy_path(args, train_cfg)
+    if own.bank and not own.handover_s:
+        raise SystemExit("--bank FILE records the student's states at the --handover_s times: give at least one")
     teacher_path = Path(own.teacher) if own.teacher else None
     if teacher_path is not None and not teacher_path.is_file():
         raise SystemExit(f"--teacher {teacher_path}: no such file")
@@ -177,7 +202,8 @@ def main(argv=None) -> dict:
         for g, state in zip(generators, states):
             g.set_state(state)
         steps = None if handover is None else round(handover / env.dt)
-        policy = GapPolicy(env, student, teacher, steps)
+        record = tuple(round(h / env.dt) for h in own.handover_s) if own.bank and handover is None else ()
+        policy = GapPolicy(env, student, teacher, steps, record)
         start = time.time()
         results = evaluation.run_protocol(env, policy, protocol, progress=False)
         outcome = results["outcome"]
@@ -196,6 +222,13 @@ def main(argv=None) -> dict:
         if policy.handover_state is not None:
             run["handover_state"] = state_by_outcome(policy.handover_state, outcome)
         report["runs"].append(run)
+        if record:
+            if not policy.banks:
+                raise SystemExit(f"--bank {own.bank}: no agent stood below the first rung at {own.handover_s} s")
+            bank = StartBank.cat(policy.banks, policy=str(path), task=args.task, handover_s=list(own.handover_s))
+            bank.save(own.bank)
+            report["bank"] = {"file": own.bank, "states": len(bank)}
+            print(f"start bank: {len(bank)} states at {own.handover_s} s -> {own.bank}")
         who = "student throughout" if handover is None else f"teacher after {handover:g} s"
         print(
             f"{who}: {goals}/{len(outcome)} goals, outcomes {run['outcomes']}, gap {run['gap_by_phase']}, "

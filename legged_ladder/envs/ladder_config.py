@@ -141,9 +141,16 @@ class LadderStartSection:
     # iteration 4728 reached 31 of 114 goals on 0.5-0.9 m ladders at 20-35 deg and none of 96 on 1-3 m ones
     # at 30-60 deg, while training's levels (~5.6 of 9) draw 1.2-2 m ladders (docs/TRAINING_LOG.md)
     trap_progress: float | None = None
+    # bank starts (ours, #20; envs/start_bank.py): this share of the fresh resets of every ladder world starts
+    # from a state of the bank file (scripts/student_gap.py --bank: where the student stood, on its evaluation
+    # ladders), the world taking that state's ladder. Why: the student stalls 2-3 s into its climb in states
+    # that no teacher from 4682 to 8852 leaves when handed the robot there (README "Status"). Drawn before
+    # the other kinds of start, unscored, logged apart (Metrics/*_ladder_bank_start). 0: none
+    bank_prob: float = 0.0
+    bank_file: str | None = None
 
     def __post_init__(self):
-        for name in ("prob", "open_prob", "trap_prob"):
+        for name in ("prob", "open_prob", "trap_prob", "bank_prob"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"ladder_starts.{name}={getattr(self, name)}: must be a share in [0, 1]")
         lo, hi = self.trap_depth_m
@@ -165,6 +172,11 @@ class LadderStartSection:
             if not 0.0 <= value <= 1.0:
                 raise ValueError(f"ladder_starts.{name}={value}: must be None or in [0, 1]")
             setattr(self, name, float(value))
+        if self.bank_prob > 0 and not self.bank_file:
+            raise ValueError(
+                f"ladder_starts.bank_prob={self.bank_prob} needs ladder_starts.bank_file (a start bank: "
+                "scripts/student_gap.py --bank FILE records one)"
+            )
         if self.rung_angle_curriculum and (self.rung_progress is None or self.open_prob <= 0):
             raise ValueError(
                 "ladder_starts.rung_angle_curriculum=True needs rung starts on ladders of their own progress: "

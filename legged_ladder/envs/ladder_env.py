@@ -26,6 +26,7 @@ from legged_ladder.envs.components import EpisodeSnapshot, ImuHistory
 from legged_ladder.envs.ladder_config import RUNG_KNEE_FLIPS
 from legged_ladder.envs.legged_env import LeggedEnv
 from legged_ladder.envs.mdp.costs import COST_NAMES, constraint_costs
+from legged_ladder.envs.start_bank import StartBank
 from legged_ladder.robots import anymal_d
 from legged_ladder.robots.leg_ik import SagittalLegIK
 from legged_ladder.terrain.curriculum import TerrainCurriculum
@@ -183,6 +184,14 @@ class LadderEnv(LeggedEnv):
         # of them, drawn for a rung start on a ladder of rung_progress that takes none: started before it
         self.started_unplaced = torch.zeros(n, dtype=torch.bool, device=dev)
         self.start_draw = torch.ones(n, device=dev)  # with rung/trap_progress: the draw that picks a start kind
+        # of them, a bank start (ladder_starts.bank_prob), and the base height its recorded episode began at
+        self.started_from_bank = torch.zeros(n, dtype=torch.bool, device=dev)
+        self.bank_start_z = torch.zeros(n, device=dev)
+        self.start_bank = None
+        s = self.cfg.ladder_starts
+        if s.bank_prob > 0 and self.terrain.has_ladders:
+            self.start_bank = StartBank.load(s.bank_file, dev, self.sim.nq, self.sim.nv)
+            self.terrain.ladder.bank_ladders = self.start_bank.ladders
         self.rung_curriculum = self._make_rung_curriculum()
         self.violation_steps = torch.zeros(n, len(COST_NAMES), device=dev)  # this episode's steps with cost > 0
 
@@ -253,8 +262,11 @@ class LadderEnv(LeggedEnv):
             flipped = self.rung_knees_flipped[env_ids]
             masks += [rung_started & ~flipped, rung_started & flipped]
         trapped = self.cfg.ladder_starts.trap_prob > 0
-        if trapped:  # the trap starts, last
+        if trapped:  # the trap starts
             masks.append(self.started_in_trap[env_ids])
+        banks = self.start_bank is not None
+        if banks:  # the bank starts, last
+            masks.append(self.started_from_bank[env_ids])
         # the full climbs (from the paper's start) and those of them that end in the trap at the foot
         full = masks[0] & self._from_the_start(env_ids)
         ends = [full, full & self.front_feet_in_trap(env_ids)]
@@ -270,12 +282,12 @@ class LadderEnv(LeggedEnv):
                 log[f"Metrics/violation_{name}_ladder"] = r
         if started:  # the staircase starts, apart from the full climbs (and from the rung starts)
             log["Metrics/goal_reached_ladder_start"] = reached[0] / started
-        if self.cfg.ladder_starts.open_prob > 0 or trapped:
+        if self.cfg.ladder_starts.open_prob > 0 or trapped or banks:
             # the rung starts alone (and by knees, if mixed) and the trap starts: goals, and how they climb
             # before any goal comes: the most the base rose (m), the tip-over share
             outcome = torch.stack([self.height_gained(env_ids), self.tipped_buf[env_ids].float()], 1)  # [m, 2]
             names = ["rung_start"] + (["rung_start_stance_knees", "rung_start_flipped_knees"] if mixed else [])
-            names += ["trap_start"] if trapped else []
+            names += (["trap_start"] if trapped else []) + (["bank_start"] if banks else [])
             sums = groups[2:] @ outcome  # [groups, 2]: each start group's summed climb and tip-overs
             for name, count, goals, (climb, tipped) in zip(names, counts, reached[1:], sums):
                 if count:
@@ -288,6 +300,9 @@ class LadderEnv(LeggedEnv):
     def _start_episodes(self, env_ids, qpos, qvel) -> None:
         super()._start_episodes(env_ids, qpos, qvel)
         self.violation_steps[env_ids] = 0.0
+        if self.start_bank is not None:  # a bank start's climb counts from where its recorded episode began
+            banked = self.started_from_bank[env_ids]
+            self.start_base_z[env_ids] = torch.where(banked, self.bank_start_z[env_ids], self.start_base_z[env_ids])
 
     # -------------------------------------------------------------------------------- resets
     def reset_idx(self, env_ids: torch.Tensor) -> None:
@@ -339,6 +354,13 @@ class LadderEnv(LeggedEnv):
             if trap_off:
                 trap = ladder & self._trap_drawn(draw)
                 progress = torch.where(trap, torch.full_like(progress, s.trap_progress), progress)
+        if self.start_bank is not None:  # bank starts: the bank row whose ladder (and state) the world takes
+            m = len(env_ids)
+            banked = self.terrain.is_ladder[env_ids] & (
+                torch.rand(m, device=self.device, generator=self.gen) < s.bank_prob
+            )
+            row = torch.randint(len(self.start_bank), (m,), device=self.device, generator=self.gen)
+            self.terrain.ladder.bank_pick[env_ids] = torch.where(banked, row, -1)
         return progress
 
     def _rest_draw(self, draw: torch.Tensor) -> torch.Tensor:
@@ -355,9 +377,14 @@ class LadderEnv(LeggedEnv):
         qpos, qvel = super()._spawn_states(env_ids, yaw)
         pick = stairs = rungs = traps = unplaced = torch.zeros(len(env_ids), dtype=torch.bool, device=self.device)
         s = self.cfg.ladder_starts
-        if (s.prob > 0 or s.open_prob > 0 or s.trap_prob > 0) and self.terrain.has_ladders:
+        banked = pick
+        if (s.prob > 0 or s.open_prob > 0 or s.trap_prob > 0 or s.bank_prob > 0) and self.terrain.has_ladders:
             lad = self.terrain.ladder
             on_ladder = self.terrain.is_ladder[env_ids] & lad.present[env_ids]
+            if self.start_bank is not None:  # drawn with the terrain (_terrain_progress); no other start for them
+                bank_row = lad.bank_pick[env_ids]
+                banked = on_ladder & (bank_row >= 0)
+                on_ladder = on_ladder & ~banked
             p = lad.params
             risers = p.risers[env_ids]
             rung_off, trap_off = self._starts_off_level()
@@ -395,8 +422,15 @@ class LadderEnv(LeggedEnv):
                 if count:
                     rows = torch.argsort((~chosen).byte(), stable=True)[:count]  # chosen's positions, in order
                     qpos[rows], qvel[rows] = start(env_ids[rows], *(a[rows] for a in extra))
-            pick = stairs | rungs | unplaced | traps | trap_unplaced
+            if self.start_bank is not None:
+                row = bank_row.clamp(min=0)
+                qpos = torch.where(banked[:, None], self.start_bank.qpos[row], qpos)
+                qvel = torch.where(banked[:, None], self.start_bank.qvel[row], qvel)
+                self.bank_start_z[env_ids] = self.start_bank.start_base_z[row]
+                lad.bank_pick[env_ids] = -1
+            pick = stairs | rungs | unplaced | traps | trap_unplaced | banked
         self.started_on_ladder[env_ids] = pick
+        self.started_from_bank[env_ids] = banked
         self.started_on_stairs[env_ids], self.started_on_rungs[env_ids] = stairs, rungs
         self.started_in_trap[env_ids], self.started_unplaced[env_ids] = traps, unplaced
         return qpos, qvel

@@ -460,6 +460,10 @@ class LadderTerrain:
         # the progress at which each world's next ladder draws its angle ([n], NaN: its progress; None: every
         # world's); made and set by the env for the rung starts' angle curriculum (rung_angle_curriculum)
         self.angle_progress: torch.Tensor | None = None
+        # ladders of a start bank (ladder_starts.bank_file, envs/start_bank.py) and, per world, the bank row its
+        # next ladder comes from (-1: none); set by the env for its bank starts
+        self.bank_ladders: LadderBatch | None = None
+        self.bank_pick = torch.full((n,), -1, dtype=torch.long, device=dev)
         self.params = LadderBatch(
             z(), z(), z(), z(), z(), z(), z(), z(), torch.zeros(n, dtype=torch.bool, device=dev), z()
         )
@@ -473,6 +477,11 @@ class LadderTerrain:
             batch = sample_ladders(cfg.ladder, progress, self.gen, angle)
         else:
             batch = self.fixed.take(env_ids)
+        if self.bank_ladders is not None:  # a bank start's world takes its state's ladder (no host wait)
+            pick = self.bank_pick[env_ids]
+            banked, chosen = pick >= 0, self.bank_ladders.take(pick.clamp(min=0))
+            fields = LadderBatch.__dataclass_fields__
+            batch = LadderBatch(**{k: torch.where(banked, getattr(chosen, k), getattr(batch, k)) for k in fields})
         self.place(env_ids, batch)
         plat = batch.platform_top_point(cfg.ladder_goal_past_edge_m)
         plat[:, 2] += goals.pos_w[rows, 2]  # the goal's base height above the platform top

@@ -747,7 +747,7 @@ def test_student_gap_acts_with_the_checkpoints_own_teacher_and_hands_over(load_s
     monkeypatch.setattr(module, "GapPolicy", lambda *a: made.append(real(*a)) or made[-1])
     args = ["--policy", str(policy), "--device", "cpu", "--thetas", "30", "--radii", "2.5", "--ladders", "1"]
     args += ["--num_envs", "2", "--time_limit", "0.2", "--noise_free", "--handover_s", "0.1"]
-    report = module.main([*args, "--json", str(tmp_path / "gap.json")])
+    report = module.main([*args, "--json", str(tmp_path / "gap.json"), "--bank", str(tmp_path / "bank.pt")])
     saved = read_checkpoint(policy, "cpu")["teacher_state_dict"]
     weights = made[0].teacher.state_dict()
     assert sorted(weights) == sorted(saved) and all(torch.equal(v, saved[k]) for k, v in weights.items())
@@ -762,6 +762,16 @@ def test_student_gap_acts_with_the_checkpoints_own_teacher_and_hands_over(load_s
     assert all(-2.0 < row["base_past_rung1_m"] < -0.5 and row["front_foot_under_rung1"] == 0.0 for row in stood)
     assert "handover_state" not in report["runs"][0]
     assert json.loads((tmp_path / "gap.json").read_text()) == report
+    # --bank: both agents' states at the handover (below rung 1), on their 30 deg evaluation ladders
+    from legged_ladder.envs.start_bank import StartBank
+
+    env = made[0].env
+    bank = StartBank.load(tmp_path / "bank.pt", "cpu", env.sim.nq, env.sim.nv)
+    assert report["bank"]["states"] == len(bank) == 2 and bank.meta["handover_s"] == [0.1]
+    assert torch.allclose(bank.ladders.theta_deg, torch.full((2,), 30.0))
+    assert (bank.qpos[:, 0] < bank.ladders.foot_x_m).all()  # before the ladder's foot, 0.1 s in
+    with pytest.raises(SystemExit, match="--handover_s"):
+        module.main([*args[:-2], "--bank", str(tmp_path / "none.pt")])
     obs = made[1].env.get_observations()
     made[1].t = made[1].handover_step  # past the handover the teacher acts
     assert torch.equal(made[1](obs), made[1].teacher(obs))
