@@ -86,13 +86,12 @@ def test_a_bank_start_takes_the_recorded_state_and_its_ladder(teacher_env):
     assert not env.started_from_bank.any()
 
 
-def test_training_starts_from_a_bank_file(tiny_training, tmp_path):
-    """train.py with ladder_starts.bank_file / bank_prob loads the bank (one iteration); a missing file is an
-    error that names it."""
+@pytest.mark.parametrize("task", ["ladder_teacher", "ladder_student"])
+def test_training_starts_from_a_bank_file(task, tiny_training, tmp_path):
+    """train.py with ladder_starts.bank_file / bank_prob loads the bank (one iteration), for the teacher and for
+    the student's distillation; a missing file is an error that names it."""
     path = tmp_path / "bank.pt"
     _bank(4).save(path)
-    tiny_training("ladder_teacher", f"ladder_starts.bank_file={path}", "ladder_starts.bank_prob=0.5")
+    tiny_training(task, f"ladder_starts.bank_file={path}", "ladder_starts.bank_prob=0.5")
     with pytest.raises(FileNotFoundError, match="nowhere.pt"):
-        tiny_training(
-            "ladder_teacher", f"ladder_starts.bank_file={tmp_path / 'nowhere.pt'}", "ladder_starts.bank_prob=0.5"
-        )
+        tiny_training(task, f"ladder_starts.bank_file={tmp_path / 'nowhere.pt'}", "ladder_starts.bank_prob=0.5")
