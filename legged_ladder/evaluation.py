@@ -204,6 +204,7 @@ def prepare_env_cfg(env_cfg, p: Protocol) -> None:
             s.open_prob, s.rung_hold, s.rung_max_theta_deg = 1.0, p.rung_starts, 90.0
             s.rung_where = None if p.rung_where is None else float(p.rung_where)
         s.trap_prob = 1.0 if p.trap_starts else 0.0
+        s.bank_prob = 0.0  # no start bank either: each agent on its cell's ladder
     env_cfg.noise.add_noise = env_cfg.noise.add_noise and not p.noise_free  # the teacher's is off
     if p.noise_free and hasattr(env_cfg, "student_noise"):  # the student's own observation noise
         env_cfg.student_noise.noise_level = 0.0

@@ -112,10 +112,10 @@ def test_trap_starts_protocol_asks_every_open_ladder_world_for_a_trap_start():
     p = Protocol(thetas_deg=(30.0,), radii_cm=(2.5,), ladders_per_cell=2, num_envs=2, trap_starts=True, noise_free=True)
     assert p.mode == "noise_free_trap_starts"
     cfg, _ = get_cfgs("ladder_teacher")
-    cfg.ladder_starts.prob = cfg.ladder_starts.open_prob = 0.3
+    cfg.ladder_starts.prob = cfg.ladder_starts.open_prob = cfg.ladder_starts.bank_prob = 0.3
     evaluation.prepare_env_cfg(cfg, p)
     s = cfg.ladder_starts
-    assert (s.trap_prob, s.prob, s.open_prob) == (1.0, 0.0, 0.0)
+    assert (s.trap_prob, s.prob, s.open_prob, s.bank_prob) == (1.0, 0.0, 0.0, 0.0)
     evaluation.prepare_env_cfg(cfg, Protocol())
     assert cfg.ladder_starts.trap_prob == 0.0  # a training config's trap starts do not carry into the protocol
     for bad in ({"risers": True}, {"rung_starts": "pocket", "lengths_m": (1.0, 3.0)}):
