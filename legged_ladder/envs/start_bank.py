@@ -100,9 +100,10 @@ class StartBank:
         k = qpos.shape[0]
         if k == 0:
             raise ValueError(f"{what}: holds no state")
-        sizes = {name: t.shape for name, t in data["ladders"].items()} | {"qvel": qvel.shape[:1]}
-        sizes["start_base_z"] = data["start_base_z"].shape
-        if any(s != (k,) for name, s in sizes.items() if name != "qvel") or sizes["qvel"] != (k,):
-            raise ValueError(f"{what}: its fields disagree on the number of states ({k} in qpos): {sizes}")
+        shapes = {"qvel": tuple(qvel.shape[:1]), "start_base_z": tuple(data["start_base_z"].shape)}
+        shapes |= {f"ladders.{name}": tuple(t.shape) for name, t in data["ladders"].items()}
+        wrong = {name: shape for name, shape in shapes.items() if shape != (k,)}
+        if wrong:
+            raise ValueError(f"{what}: {k} states in qpos, but shapes {wrong} (one value per state expected)")
         bank = cls(qpos, qvel, data["start_base_z"], LadderBatch(**data["ladders"]), data.get("meta", {}))
         return bank.to(device)

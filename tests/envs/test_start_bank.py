@@ -37,6 +37,11 @@ def test_a_bank_saves_and_loads_whole_and_names_what_does_not_fit(tmp_path):
     torch.save({"qpos": bank.qpos}, tmp_path / "other.pt")
     with pytest.raises(ValueError, match="not a start bank"):
         StartBank.load(tmp_path / "other.pt", "cpu", 19, 18)
+    short = _bank(3)
+    short.start_base_z = short.start_base_z[:2]
+    short.save(tmp_path / "short.pt")
+    with pytest.raises(ValueError, match=r"3 states in qpos, but shapes \{'start_base_z': \(2,\)\}"):
+        StartBank.load(tmp_path / "short.pt", "cpu", 19, 18)
     _bank(0).save(tmp_path / "empty.pt")
     with pytest.raises(ValueError, match="holds no state"):
         StartBank.load(tmp_path / "empty.pt", "cpu", 19, 18)
