@@ -60,8 +60,9 @@ class LadderStartSection:
     committed teacher used prob 0.3, and its first ladder goals came with it (docs/TRAINING_LOG.md; not ablated).
     ``open_prob`` does the same on open ladders with rung starts (``Metrics/goal_reached_ladder_rung_start``
     apart as well), ``trap_prob`` on open ladders with trap starts (the front feet under rung 1,
-    ``Metrics/goal_reached_ladder_trap_start``). prob = open_prob = trap_prob = 0: every episode starts before
-    the ladder, as in the paper."""
+    ``Metrics/goal_reached_ladder_trap_start``), ``bank_prob`` on any ladder world from the recorded states of a start
+    bank (``Metrics/goal_reached_ladder_bank_start``). prob = open_prob = trap_prob = bank_prob = 0: every episode
+    starts before the ladder, as in the paper."""
 
     prob: float = 0.3
     yaw_deg: float = 5.0  # heading +- this about the climbing direction
