@@ -375,9 +375,10 @@ class LadderEnv(LeggedEnv):
 
     def _spawn_states(self, env_ids: torch.Tensor, yaw: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         qpos, qvel = super()._spawn_states(env_ids, yaw)
-        pick = stairs = rungs = traps = unplaced = torch.zeros(len(env_ids), dtype=torch.bool, device=self.device)
+        pick = stairs = rungs = traps = unplaced = banked = torch.zeros(
+            len(env_ids), dtype=torch.bool, device=self.device
+        )
         s = self.cfg.ladder_starts
-        banked = pick
         if (s.prob > 0 or s.open_prob > 0 or s.trap_prob > 0 or s.bank_prob > 0) and self.terrain.has_ladders:
             lad = self.terrain.ladder
             on_ladder = self.terrain.is_ladder[env_ids] & lad.present[env_ids]

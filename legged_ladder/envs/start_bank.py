@@ -52,19 +52,16 @@ class StartBank:
 
     @classmethod
     def cat(cls, banks: list[StartBank], **meta) -> StartBank:
-        fields = LadderBatch.__dataclass_fields__
-        ladders = LadderBatch(**{k: torch.cat([getattr(b.ladders, k) for b in banks]) for k in fields})
         return cls(
             torch.cat([b.qpos for b in banks]),
             torch.cat([b.qvel for b in banks]),
             torch.cat([b.start_base_z for b in banks]),
-            ladders,
+            LadderBatch.cat([b.ladders for b in banks]),
             dict(meta),
         )
 
     def to(self, device) -> StartBank:
-        fields = LadderBatch.__dataclass_fields__
-        lad = LadderBatch(**{k: getattr(self.ladders, k).to(device) for k in fields})
+        lad = self.ladders.map(lambda v: v.to(device))
         return StartBank(self.qpos.to(device), self.qvel.to(device), self.start_base_z.to(device), lad, self.meta)
 
     def save(self, path: str | Path) -> None:
@@ -72,10 +69,9 @@ class StartBank:
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         cpu = self.to("cpu")
-        ladders = {k: getattr(cpu.ladders, k) for k in LadderBatch.__dataclass_fields__}
         data = {"format": FORMAT, "qpos": cpu.qpos, "qvel": cpu.qvel, "start_base_z": cpu.start_base_z}
         tmp = path.with_name(path.name + ".tmp")
-        torch.save(data | {"ladders": ladders, "meta": cpu.meta}, tmp)
+        torch.save(data | {"ladders": cpu.ladders.fields(), "meta": cpu.meta}, tmp)
         tmp.replace(path)
 
     @classmethod

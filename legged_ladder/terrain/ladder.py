@@ -313,9 +313,26 @@ class LadderBatch:
     def num_rungs(self) -> torch.Tensor:
         return num_rungs(self.length_m, self.spacing_m)
 
+    def fields(self) -> dict[str, torch.Tensor]:
+        """Each field by name, [m] each."""
+        return {k: getattr(self, k) for k in LadderBatch.__dataclass_fields__}
+
+    def map(self, fn) -> LadderBatch:
+        """The batch with ``fn`` applied to every field."""
+        return LadderBatch(**{k: fn(v) for k, v in self.fields().items()})
+
     def take(self, idx: torch.Tensor) -> LadderBatch:
         """The ladders at ``idx``."""
-        return LadderBatch(**{k: getattr(self, k)[idx] for k in LadderBatch.__dataclass_fields__})
+        return self.map(lambda v: v[idx])
+
+    def where(self, mask: torch.Tensor, other: LadderBatch) -> LadderBatch:
+        """This batch's ladders where ``mask`` [m] holds, ``other``'s elsewhere."""
+        theirs = other.fields()
+        return LadderBatch(**{k: torch.where(mask, v, theirs[k]) for k, v in self.fields().items()})
+
+    @staticmethod
+    def cat(batches: list[LadderBatch]) -> LadderBatch:
+        return LadderBatch(**{k: torch.cat([b.fields()[k] for b in batches]) for k in LadderBatch.__dataclass_fields__})
 
     def foot(self) -> torch.Tensor:
         return torch.stack([self.foot_x_m, torch.zeros_like(self.foot_x_m), torch.zeros_like(self.foot_x_m)], -1)
@@ -479,9 +496,7 @@ class LadderTerrain:
             batch = self.fixed.take(env_ids)
         if self.bank_ladders is not None:  # a bank start's world takes its state's ladder (no host wait)
             pick = self.bank_pick[env_ids]
-            banked, chosen = pick >= 0, self.bank_ladders.take(pick.clamp(min=0))
-            fields = LadderBatch.__dataclass_fields__
-            batch = LadderBatch(**{k: torch.where(banked, getattr(chosen, k), getattr(batch, k)) for k in fields})
+            batch = self.bank_ladders.take(pick.clamp(min=0)).where(pick >= 0, batch)
         self.place(env_ids, batch)
         plat = batch.platform_top_point(cfg.ladder_goal_past_edge_m)
         plat[:, 2] += goals.pos_w[rows, 2]  # the goal's base height above the platform top

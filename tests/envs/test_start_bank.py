@@ -26,9 +26,7 @@ def test_a_bank_saves_and_loads_whole_and_names_what_does_not_fit(tmp_path):
     back = StartBank.load(path, "cpu", 19, 18)
     assert len(back) == 3 and torch.equal(back.qpos, bank.qpos) and torch.equal(back.qvel, bank.qvel)
     assert torch.equal(back.start_base_z, bank.start_base_z) and back.meta == {"source": "test"}
-    assert all(
-        torch.equal(getattr(back.ladders, k), getattr(bank.ladders, k)) for k in LadderBatch.__dataclass_fields__
-    )
+    assert all(torch.equal(v, bank.ladders.fields()[k]) for k, v in back.ladders.fields().items())
     assert not list(tmp_path.glob("*.tmp"))
     with pytest.raises(ValueError, match=r"nq=20, nv=18"):
         StartBank.load(path, "cpu", 20, 18)
