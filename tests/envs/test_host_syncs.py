@@ -3,6 +3,7 @@
 import torch
 
 from legged_ladder.utils.host_syncs import HostSyncCounter
+from legged_ladder.utils.op_census import OUTSIDE, OpCensus
 
 # host waits of a step in which worlds of both types reset (staircase starts off): 11, against 64 before the
 # per-type splits read their group sizes once (measured on CPU with HostSyncCounter)
@@ -98,3 +99,36 @@ def test_a_step_whose_resets_start_in_the_trap_waits_no_more_than_one_without_th
         assert out["resets"] == 1 and out["trap_starts"] == int(prob), out
         waits[prob] = out["host_waits"]
     assert waits[1.0] <= waits[0.0], waits
+
+
+class _Toy:
+    def outer(self, x):
+        return self.inner(x) * 2  # one op here, two in inner
+
+    def inner(self, x):
+        return (x + 1).sin()
+
+
+def test_the_op_census_counts_ops_by_method_inclusive_and_exclusive_and_unwraps_after():
+    toy, x = _Toy(), torch.ones(3)
+    with OpCensus(toy=toy) as ops:
+        toy.outer(x)
+        x.cos()  # outside any watched method
+    assert (ops.inclusive["toy.outer"], ops.exclusive["toy.outer"]) == (3, 1)
+    assert (ops.inclusive["toy.inner"], ops.exclusive["toy.inner"]) == (2, 2)
+    assert ops.exclusive[OUTSIDE] == 1 and ops.total == 4
+    assert [r["method"] for r in ops.table(2)] == ["toy.outer", "toy.inner"]
+    assert "outer" not in vars(toy) and "inner" not in vars(toy)  # the class's methods again
+    with OpCensus(toy=toy) as again:  # and a second census counts afresh
+        toy.inner(x)
+    assert again.total == 2
+
+
+def test_the_reset_step_script_splits_its_ops_by_method(load_script):
+    """--by_function: the env step holds every op of the step, its resets most of them."""
+    script = load_script("reset_step_cost")
+    out = script.main(["0", "--num_envs", "4", "--by_function", "8", "domain_rand.resume_previous_state_prob=0"])
+    rows = {r["method"]: r for r in out["ops_by_function"]}
+    assert len(out["ops_by_function"]) == 8
+    assert rows["env.step"]["inclusive"] == out["dispatched_ops"]
+    assert 0 < rows["env.reset_idx"]["inclusive"] < rows["env.step"]["inclusive"]
