@@ -38,7 +38,8 @@ class OpCensus(TorchDispatchMode):
 
     def _wrap(self, label: str, obj: object) -> None:
         for name, _ in inspect.getmembers(type(obj), predicate=inspect.isfunction):
-            if name.startswith("__") or name in vars(obj):  # dunders, and attributes the instance already shadows
+            # dunders, and names the instance itself holds (its own attributes shadow the class's methods)
+            if name.startswith("__") or name in getattr(obj, "__dict__", {}):
                 continue
             method = getattr(obj, name)
             if not inspect.ismethod(method):  # a staticmethod: no instance to count it for
