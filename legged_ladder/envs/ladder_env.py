@@ -490,7 +490,8 @@ class LadderEnv(LeggedEnv):
         qpos = torch.zeros(m, self.sim.nq, device=dev)
         qpos[:, 0], qpos[:, 2] = base_x, base_z
         yaw_deg = self.cfg.ladder_starts.yaw_deg if yaw_deg is None else yaw_deg
-        amp = torch.deg2rad(torch.as_tensor(yaw_deg, dtype=torch.float32, device=dev))  # scalar or [m]
+        # a number or [m] (not torch.as_tensor of a number: on a GPU that copies from the host and waits)
+        amp = torch.deg2rad(yaw_deg) if isinstance(yaw_deg, torch.Tensor) else math.radians(yaw_deg)
         yaw = (torch.rand(m, device=dev, generator=self.gen) * 2 - 1) * amp
         qpos[:, 3:7] = quat_from_yaw_pitch(yaw, -pitch)
         joints = torch.zeros(m, 4, 3, device=dev)
@@ -518,7 +519,7 @@ class LadderEnv(LeggedEnv):
             where = torch.full((m,), s.rung_where, device=dev)
         u = torch.rand(m, device=dev, generator=self.gen) if where is None else where.to(dev).expand(m)
         hind = (u * (n - gap)).floor().long().clamp(max=n - 1 - gap)  # 0-based rungs; front = hind + gap < n
-        axes = sub.rung_centers(self.terrain.ladder.max_rungs)[..., [0, 2]]  # [m, R, 2] rung axes (x, z)
+        axes = sub.rung_centers(self.terrain.ladder.max_rungs)[..., ::2]  # [m, R, 2] rung axes (x, z)
         rows = torch.arange(m, device=dev)
         hold_front, hold_hind = axes[rows, hind + gap], axes[rows, hind]
         holds = torch.where(self.front_legs[None, :, None], hold_front[:, None], hold_hind[:, None])  # [m, 4, 2]
@@ -568,7 +569,7 @@ class LadderEnv(LeggedEnv):
         s, dev = self.cfg.ladder_starts, self.device
         sub = self.terrain.ladder.params.take(env_ids)
         slots = min(self.TRAP_RUNGS, self.terrain.ladder.max_rungs)
-        rungs = sub.rung_centers(slots)[..., [0, 2]]  # [m, R, 2]
+        rungs = sub.rung_centers(slots)[..., ::2]  # [m, R, 2]: (x, z)
         used = torch.arange(slots, device=dev)[None] < sub.num_rungs[:, None]
         rung_r = sub.rung_major_m  # (>= the minor semi-axis: the rung's section lies within it)
         ends, radii, y_max = self.trap_profile

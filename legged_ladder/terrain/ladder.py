@@ -481,6 +481,9 @@ class LadderTerrain:
         # next ladder comes from (-1: none); set by the env for its bank starts
         self.bank_ladders: LadderBatch | None = None
         self.bank_pick = torch.full((n,), -1, dtype=torch.long, device=dev)
+        # made once: a tensor from Python data on a GPU is a copy from the host that waits for the stream
+        self._parked_pos = torch.tensor([0.0, 0.0, PARKED_Z_M], device=dev)
+        self._identity_quat = torch.tensor([1.0, 0.0, 0.0, 0.0], device=dev)
         self.params = LadderBatch(
             z(), z(), z(), z(), z(), z(), z(), z(), torch.zeros(n, dtype=torch.bool, device=dev), z()
         )
@@ -561,7 +564,7 @@ class LadderTerrain:
         ex = torch.zeros(m, r, 3, device=env_ids.device)
         ex[..., 0] = offset
         rows = env_ids[:, None].expand(m, r)
-        park = lambda pos, keep: torch.where(keep[..., None], pos, pos.new_tensor([0.0, 0.0, PARKED_Z_M]))
+        park = lambda pos, keep: torch.where(keep[..., None], pos, self._parked_pos)
         stadium = offset > 1e-4  # a round rung (a = b) is cyl_a alone: a second cylinder would double its contacts
         for ids, sign, keep in ((self.cyl_a, 1.0, used), (self.cyl_b, -1.0, used & stadium)):
             cols = ids[None].expand(m, r)
@@ -603,11 +606,11 @@ class LadderTerrain:
         pos = torch.stack([front + half_x, torch.zeros_like(front), 0.5 * top], -1)
         used = lad.risers[:, None] & (idx < n) & (n <= k)  # a ladder with more rungs than slots gets none
         rows, cols = env_ids[:, None].expand(m, k), self.risers[None].expand(m, k)
-        self.geom_pos[rows, cols] = torch.where(used[..., None], pos, pos.new_tensor([0.0, 0.0, PARKED_Z_M]))
+        self.geom_pos[rows, cols] = torch.where(used[..., None], pos, self._parked_pos)
         self.geom_size[rows, cols, 0] = half_x
         self.geom_size[rows, cols, 1] = 0.5 * lad.width_m[:, None].expand(m, k)
         self.geom_size[rows, cols, 2] = (0.5 * top).clamp(min=0.005)
-        self.geom_quat[rows, cols] = pos.new_tensor([1.0, 0.0, 0.0, 0.0])
+        self.geom_quat[rows, cols] = self._identity_quat
 
     def state_vector(self) -> torch.Tensor:
         """The paper's ladder state s_l: [present, L_theta (rad), L_width, L_radius, L_space, n_rungs]

@@ -4,10 +4,16 @@ On CUDA, a host wait (the launch queue drains, the GPU then idles while Python q
 comes from reading a device value on the host: ``.item()``, ``bool(t)`` / ``if t.any():``, ``int(t)``,
 ``.tolist()``, and from ops whose output size depends on the data: ``nonzero``, boolean-mask
 indexing ``x[mask]`` and ``x[mask] = v``, ``masked_select``, ``unique``, ``repeat_interleave`` with tensor
-repeats. On the CPU device these cost nothing, so they go unseen in CPU tests; this dispatch mode names them
-by call site, so that a test on CPU can bound the syncs of an env step that runs on a GPU (``.tolist()``,
-which dispatches no op, is counted by wrapping it while the mode is on). Not seen: copies to the host
-(``.cpu()``, ``.numpy()``), which are no ops on the CPU device.
+repeats. The other way, a tensor made from Python data on the device (``torch.tensor([...], device=d)``,
+``x.new_tensor([...])``, ``torch.as_tensor(list)``, an index given as a Python list, ``x[..., [0, 2]]``) is copied
+from the host with a wait for the stream (PyTorch's ``memcpy_and_sync``): counted as "Python data to the device"
+where it has a dimension (the tensor is lifted from Python data: ``aten::lift_fresh``). Not counted: a 0-d one,
+which on the CPU device is also what storing a Python number (``x[i] = 0.0``) lifts, a store that on CUDA passes
+the number to the kernel instead; and warp's ``to_torch`` of a CPU array, a view on CUDA. On the CPU device
+these cost nothing, so they go unseen in CPU tests; this dispatch mode names them by call site, so that a test
+on CPU can bound the syncs of an env step that runs on a GPU (``.tolist()``, which dispatches no op, is counted
+by wrapping it while the mode is on). Not seen: copies to the host (``.cpu()``, ``.numpy()``), which are no
+ops on the CPU device.
 
     with HostSyncCounter() as syncs:
         env.step(actions)
@@ -17,6 +23,7 @@ which dispatches no op, is counted by wrapping it while the mode is on). Not see
 from __future__ import annotations
 
 import collections
+import os
 import traceback
 
 import torch
@@ -37,6 +44,11 @@ _DATA_DEPENDENT = {
 
 
 _THIS_FILE = __file__
+
+
+def _from_warp() -> bool:
+    """Whether warp made the tensor (its to_torch of a CPU array goes through numpy; on CUDA it is a view)."""
+    return any(f"{os.sep}warp{os.sep}" in f.filename for f in traceback.extract_stack(limit=8))
 
 
 def _is_bool_index(indices) -> bool:
@@ -86,4 +98,6 @@ class HostSyncCounter(TorchDispatchMode):
         elif name in ("aten::index", "aten::index_put", "aten::index_put_", "aten::_index_put_impl_"):
             if _is_bool_index(args[1]):
                 self._record(f"{name} (bool mask)")
+        elif name == "aten::lift_fresh" and args[0].dim() >= 1 and not _from_warp():
+            self._record("Python data to the device")
         return func(*args, **kwargs)

@@ -26,10 +26,17 @@ def test_the_counter_names_each_kind_of_host_wait_and_passes_masked_where():
     assert syncs.total == 7
     assert {"aten::index (bool mask)", "aten::nonzero", "Tensor.tolist", "aten::bincount"} <= set(syncs.by_op)
     assert all(site.endswith(".py:" + site.rsplit(":", 1)[1]) for site in syncs.by_site)
+    idx = torch.tensor([0, 2])
     with HostSyncCounter() as none:
         torch.where(mask, x, -x)
-        x[torch.tensor([0, 2])] = 1.0  # index tensors, not masks
+        x[idx] = 1.0  # index tensors, not masks
+        x[1] = 5.0  # a Python number stored: passed to the kernel on CUDA
     assert none.total == 0
+    with HostSyncCounter() as lifted:  # Python data copied to the device (a stream wait on CUDA)
+        x.new_tensor([0.0, 1.0])
+        x[[0, 2]]
+        torch.as_tensor([1, 2])
+    assert lifted.by_op["Python data to the device"] == 3 and lifted.total == 3
     assert torch.Tensor.tolist(mask.sum()) == 3  # tolist is itself again outside the counter
 
 
