@@ -297,12 +297,11 @@ class LadderEnv(LeggedEnv):
         if self.rung_curriculum is not None:
             log["Terrain/mean_level_ladder_rung_start"] = self.rung_curriculum.stats()["Terrain/mean_level_ladder"]
 
-    def _start_episodes(self, env_ids, qpos, qvel) -> None:
-        super()._start_episodes(env_ids, qpos, qvel)
+    def _start_episodes(self, env_ids, qpos, qvel, start_z=None) -> None:
+        if start_z is None and self.start_bank is not None:  # a bank start's climb counts from its recorded start
+            start_z = torch.where(self.started_from_bank[env_ids], self.bank_start_z[env_ids], qpos[:, 2])
+        super()._start_episodes(env_ids, qpos, qvel, start_z)
         self.violation_steps[env_ids] = 0.0
-        if self.start_bank is not None:  # a bank start's climb counts from where its recorded episode began
-            banked = self.started_from_bank[env_ids]
-            self.start_base_z[env_ids] = torch.where(banked, self.bank_start_z[env_ids], self.start_base_z[env_ids])
 
     # -------------------------------------------------------------------------------- resets
     def reset_idx(self, env_ids: torch.Tensor) -> None:
@@ -698,9 +697,7 @@ class LadderEnv(LeggedEnv):
         nothing."""
         qpos, qvel = self.snapshot.qpos[env_ids].clone(), self.snapshot.qvel[env_ids].clone()
         domain_rand.perturb_resumed_velocities(self, qvel)
-        start_z = self.start_base_z[env_ids].clone()
-        self._start_episodes(env_ids, qpos, qvel)
-        self.start_base_z[env_ids] = start_z
+        self._start_episodes(env_ids, qpos, qvel, start_z=self.start_base_z[env_ids])
 
     # ---------------------------------------------------------------------------- observations
     def _update_terrain_flat(self) -> None:

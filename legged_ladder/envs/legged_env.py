@@ -363,9 +363,12 @@ class LeggedEnv(VecEnv):
         """The most the base rose above its start height in the current episode of ``env_ids`` (m)."""
         return self.max_base_z[env_ids] - self.start_base_z[env_ids]
 
-    def _start_episodes(self, env_ids: torch.Tensor, qpos: torch.Tensor, qvel: torch.Tensor) -> None:
+    def _start_episodes(
+        self, env_ids: torch.Tensor, qpos: torch.Tensor, qvel: torch.Tensor, start_z: torch.Tensor | None = None
+    ) -> None:
         """Puts the worlds into their start states (staged: ``reset_idx`` applies all of a step's resets
-        at once) and clears the per-episode buffers."""
+        at once) and clears the per-episode buffers. ``start_z`` [m]: the base height their climbs count from
+        (default: the start state's)."""
         self.sim.stage_reset(env_ids, qpos, qvel)
         domain_rand.sample_external_wrenches(self, env_ids)
         self.actions[env_ids] = 0.0
@@ -377,7 +380,7 @@ class LeggedEnv(VecEnv):
         self.goal_reached_ever[env_ids] = False
         self.steps_since_goal[env_ids] = 0
         self.start_goal_dist[env_ids] = (self.goal_pos_w[env_ids, :2] - qpos[:, :2]).norm(dim=-1)
-        self.start_base_z[env_ids] = qpos[:, 2]
+        self.start_base_z[env_ids] = qpos[:, 2] if start_z is None else start_z
         self.max_base_z[env_ids] = qpos[:, 2]
         self._episode_sum_table[env_ids] = 0.0
 
