@@ -332,7 +332,7 @@ class LadderBatch:
 
     @staticmethod
     def cat(batches: list[LadderBatch]) -> LadderBatch:
-        return LadderBatch(**{k: torch.cat([b.fields()[k] for b in batches]) for k in LadderBatch.__dataclass_fields__})
+        return LadderBatch(**{k: torch.cat([getattr(b, k) for b in batches]) for k in LadderBatch.__dataclass_fields__})
 
     def foot(self) -> torch.Tensor:
         return torch.stack([self.foot_x_m, torch.zeros_like(self.foot_x_m), torch.zeros_like(self.foot_x_m)], -1)
