@@ -31,7 +31,7 @@ from legged_ladder.robots import anymal_d
 from legged_ladder.robots.leg_ik import SagittalLegIK
 from legged_ladder.terrain.curriculum import TerrainCurriculum
 from legged_ladder.terrain.height_scan import HeightScanner
-from legged_ladder.terrain.ladder import front_feet_under_rung
+from legged_ladder.terrain.ladder import climbed_too_little, front_feet_under_rung
 from legged_ladder.utils.math import quat_from_yaw_pitch, quat_rotate_inverse
 
 
@@ -674,7 +674,7 @@ class LadderEnv(LeggedEnv):
 
     def _end_episodes(self, env_ids: torch.Tensor) -> None:
         """Also scores the rung starts for their angle curriculum: a goal promotes the world's rung-start level,
-        a base that rose less than terrain.ladder_demote_below_m (and no goal) demotes it, and so does a ladder
+        a base that rose too little (``climbed_too_little``, and no goal) demotes it, and so does a ladder
         that took no rung start (sole holds beyond rung_max_theta_deg), lest a level stay where none is placed."""
         super()._end_episodes(env_ids)
         if self.rung_curriculum is None:
@@ -682,7 +682,8 @@ class LadderEnv(LeggedEnv):
         full = LeggedEnv._scored(self, env_ids)  # simulated from their start
         rung = self.started_on_rungs[env_ids] & full
         reached = rung & self.goal_reached_ever[env_ids]
-        stalled = rung & (self.height_gained(env_ids) < self.cfg.terrain.ladder_demote_below_m)
+        climb = self.goal_pos_w[env_ids, 2] - self.start_base_z[env_ids]  # from its rung to the platform
+        stalled = rung & climbed_too_little(self.cfg.terrain, self.height_gained(env_ids), climb)
         unplaced = self.started_unplaced[env_ids]  # (not the trap starts: they say nothing of the rung starts)
         self.rung_curriculum.update(env_ids, reached, stalled | (unplaced & full))
 

@@ -57,6 +57,11 @@ class TerrainSection:
     # missed the goal; ladder_promote_height_fraction=0 promotes on the goal alone
     ladder_promote_height_fraction: float = 0.6
     ladder_demote_below_m: float = 0.1
+    # ours, off by default (0): also demoted when the base rose less than this share of the climb to the goal
+    # (legged_gym demotes below half the commanded distance). Under the 0.1 m rule alone a robot that rears up
+    # on a ladder it cannot climb keeps its level, so worlds pile up on the hardest levels: at iteration 9113,
+    # 2,262 of the 6,144 ladder worlds were on the top two (80-90 deg), where no goal had been reached
+    ladder_demote_below_fraction: float = 0.0
 
 
 class TerrainType(Protocol):

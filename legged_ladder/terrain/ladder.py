@@ -384,6 +384,13 @@ class LadderBatch:
         return self.rung1_axis_z() - self.rung_minor_m
 
 
+def climbed_too_little(cfg, height_gained: torch.Tensor, climb_m: torch.Tensor) -> torch.Tensor:
+    """Whether a ladder episode demotes its curriculum level (if it missed the goal): its base rose less than
+    ``cfg.ladder_demote_below_m``, or than ``cfg.ladder_demote_below_fraction`` of ``climb_m``, the climb
+    (m) from its start to the goal. One rule for the ladder levels and the rung starts' angle levels."""
+    return height_gained < torch.clamp(cfg.ladder_demote_below_fraction * climb_m, min=cfg.ladder_demote_below_m)
+
+
 def front_feet_under_rung(
     foot_x: torch.Tensor, sole_z: torch.Tensor, near_x: torch.Tensor, bottom_z: torch.Tensor
 ) -> torch.Tensor:
@@ -511,13 +518,13 @@ class LadderTerrain:
 
     def curriculum_outcome(self, env_ids, reached, final_dist, start_dist, height_gained):
         """Promoted on the goal or on climbing ladder_promote_height_fraction of the platform height (0:
-        the goal alone), demoted when the base rose less than ladder_demote_below_m (``height_gained``, m)."""
+        the goal alone), demoted when the base rose too little (``climbed_too_little``; ``height_gained``, m)."""
         cfg = self.cfg
+        climb = self.params.top()[env_ids, 2]
         promoted = reached
         if cfg.ladder_promote_height_fraction > 0:
-            climb = self.params.top()[env_ids, 2]
             promoted = reached | (height_gained >= cfg.ladder_promote_height_fraction * climb)
-        return promoted, height_gained < cfg.ladder_demote_below_m
+        return promoted, climbed_too_little(cfg, height_gained, climb)
 
     def episode_metrics(self, env_ids, reached, height_gained) -> dict[str, torch.Tensor]:
         """The mean height the base gained (m), the share that rose above the first rung's top, the goal

@@ -224,7 +224,8 @@ def test_risers_turn_the_rungs_into_a_staircase(ladder_env, risers):
 
 def test_ladder_worlds_are_promoted_on_height_climbed(ladder_env):
     """Ladder worlds move up when the base rose by 60% of the platform height, down when it rose less
-    than 0.1 m; rough worlds keep the distance rule."""
+    than 0.1 m (or, with ladder_demote_below_fraction, than that share of the height); rough worlds keep the
+    distance rule."""
     env = ladder_env
     terrain, cur = env.terrain, env.terrain.curriculum
     saved = cur.level.clone()
@@ -250,6 +251,15 @@ def test_ladder_worlds_are_promoted_on_height_climbed(ladder_env):
     finally:
         terrain.cfg.ladder_promote_height_fraction = saved_frac
     assert cur.level[0] == 4
+    # ladder_demote_below_fraction: also demoted below that share of the platform height (0.5 x 0.866 m)
+    terrain.cfg.ladder_demote_below_fraction = 0.5
+    try:
+        terrain.end_episodes(
+            ids, reached, final, start, torch.tensor([0.4, 0.45, 0.0, 0.0]), torch.ones(4, dtype=torch.bool)
+        )
+    finally:
+        terrain.cfg.ladder_demote_below_fraction = 0.0
+    assert cur.level[:2].tolist() == [3, 2]
     cur.level[:] = saved
     env.terrain.reset(torch.arange(env.num_envs), sample_goals(env.num_envs, (1.0, 5.0), 0.55, torch.rand))
 
@@ -946,7 +956,23 @@ def test_the_rung_start_angle_curriculum_moves_on_rung_starts_alone(staircase_en
         env.max_base_z[:] = env.start_base_z
         env._end_episodes(ids)
         assert torch.equal(rungs.level, torch.where(on_rungs, 3, 4)), (rungs.level, on_rungs, traps)
+        # terrain.ladder_demote_below_fraction: a rung start whose base rose less than that share of its climb
+        # from its rung to the goal is demoted too, one that rose more keeps its level
+        s.open_prob, s.trap_prob = 1.0, 0.0
+        env.cfg.terrain.ladder_demote_below_fraction = 0.5
+        rungs.level[:] = 4
+        env.episode_steps[:] = 0
+        env.reset_idx(ids)
+        assert env.started_on_rungs.all()
+        climb = env.goal_pos_w[ids, 2] - env.start_base_z[ids]
+        assert (climb > 0.3).all(), climb
+        short = torch.arange(8) % 2 == 0
+        env.episode_steps[:] = env.episode_length_buf[:] = 100
+        env.max_base_z[:] = env.start_base_z + torch.where(short, 0.4, 0.6) * climb
+        env._end_episodes(ids)
+        assert torch.equal(rungs.level, torch.where(short, 3, 4)), (rungs.level, climb)
     finally:
+        env.cfg.terrain.ladder_demote_below_fraction = 0.0
         s.prob, s.open_prob, s.rung_hold, s.rung_progress, s.rung_angle_curriculum = saved
         s.trap_prob = 0.0
         env.rung_curriculum = lad.angle_progress = None
