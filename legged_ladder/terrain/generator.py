@@ -63,6 +63,16 @@ class TerrainSection:
     # 2,262 of the 6,144 ladder worlds were on the top two (80-90 deg), where no goal had been reached
     ladder_demote_below_fraction: float = 0.0
 
+    def __post_init__(self):
+        promote, demote = self.ladder_promote_height_fraction, self.ladder_demote_below_fraction
+        if not 0.0 <= promote <= 1.0:
+            raise ValueError(f"terrain.ladder_promote_height_fraction must be in [0, 1], got {promote}")
+        if not 0.0 <= demote < (promote if promote > 0 else 1.0):
+            raise ValueError(
+                f"terrain.ladder_demote_below_fraction must be in [0, ladder_promote_height_fraction = {promote})"
+                f" (or [0, 1) when that is 0), got {demote}"
+            )
+
 
 class TerrainType(Protocol):
     """One kind of world: its geoms (added to the spec once, parked where unused), how a world of this kind

@@ -11,6 +11,7 @@ from legged_ladder.envs.goals import sample_goals
 from legged_ladder.envs.ladder_config import LadderEnvCfg
 from legged_ladder.robots import anymal_d
 from legged_ladder.terrain.curriculum import TerrainCurriculum
+from legged_ladder.terrain.generator import TerrainSection
 from legged_ladder.terrain.height_scan import HeightScanner
 from legged_ladder.terrain.ladder import LadderParams, LadderRanges, sample_ladders, stack_params
 
@@ -262,6 +263,15 @@ def test_ladder_worlds_are_promoted_on_height_climbed(ladder_env):
     assert cur.level[:2].tolist() == [3, 2]
     cur.level[:] = saved
     env.terrain.reset(torch.arange(env.num_envs), sample_goals(env.num_envs, (1.0, 5.0), 0.55, torch.rand))
+
+
+def test_demotion_share_must_lie_below_the_promotion_share():
+    assert TerrainSection(ladder_demote_below_fraction=0.3).ladder_demote_below_fraction == 0.3
+    with pytest.raises(ValueError, match=r"ladder_demote_below_fraction must be in \[0, .* = 0.6\).*got 0.6"):
+        TerrainSection(ladder_demote_below_fraction=0.6)
+    with pytest.raises(ValueError, match=r"ladder_promote_height_fraction must be in \[0, 1\], got 1.5"):
+        TerrainSection(ladder_promote_height_fraction=1.5)
+    assert TerrainSection(ladder_promote_height_fraction=0.0, ladder_demote_below_fraction=0.8)  # goals alone promote
 
 
 def test_a_new_ladder_fraction_takes_effect_on_resume():
