@@ -1,7 +1,8 @@
 """Where the rung-start angle curriculum (ladder_starts.rung_angle_curriculum) takes a trained teacher's rung
 starts, on 64 CPU worlds: every ladder reset a pocket rung start (open_prob 1, rung_progress 1), the angle from each
 world's rung-start level (from the checkpoint's ladder levels); prints the mean rung-start level and the ended
-rung starts' goals and stalls (base rose < terrain.ladder_demote_below_m: a demotion) every 250 steps.
+rung starts' goals and stalls (the base rose too little, ``LadderEnv.climbed_too_little``: a demotion) every 250
+steps.
 
     OMP_NUM_THREADS=1 python scripts/rung_curriculum_rollout.py 2000 resources/policies/ladder_teacher/latest.pt
 """
@@ -35,7 +36,6 @@ runner = make_runner(env, train_cfg, log_dir=None)
 runner.load(policy_path, map_location="cpu")
 policy = runner.get_inference_policy(device="cpu")
 rc, ids = env.rung_curriculum, torch.arange(env.num_envs)
-demote_below_m = env.cfg.terrain.ladder_demote_below_m
 print(f"start: mean rung level {rc.level.float().mean():.2f} (the ladder levels: the checkpoint's)", flush=True)
 obs = env.get_observations()
 ended = goals = stalled = 0
@@ -43,13 +43,13 @@ with torch.inference_mode():
     for t in range(steps):
         rung, reached = env.started_on_rungs.clone(), env.goal_reached_ever.clone()
         full = LeggedEnv._scored(env, ids)  # simulated from their start, as the rung-start levels count them
-        gained = env.height_gained(ids)  # the measure a stall demotes by
+        too_little = env.climbed_too_little(ids)  # what demotes a rung start that misses the goal
         obs, _, dones, _ = env.step(policy(obs))
         reset_ended(policy, dones)
         d = dones & rung & full
         ended += int(d.sum())
         goals += int((d & reached).sum())
-        stalled += int((d & ~reached & (gained < demote_below_m)).sum())
+        stalled += int((d & ~reached & too_little).sum())
         if (t + 1) % 250 == 0:
             level, theta = rc.level.float(), env.terrain.ladder.params.theta_deg
             print(

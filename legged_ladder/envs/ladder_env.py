@@ -682,10 +682,15 @@ class LadderEnv(LeggedEnv):
         full = LeggedEnv._scored(self, env_ids)  # simulated from their start
         rung = self.started_on_rungs[env_ids] & full
         reached = rung & self.goal_reached_ever[env_ids]
-        climb = self.goal_pos_w[env_ids, 2] - self.start_base_z[env_ids]  # from its rung to the platform
-        stalled = rung & climbed_too_little(self.cfg.terrain, self.height_gained(env_ids), climb)
+        stalled = rung & self.climbed_too_little(env_ids)
         unplaced = self.started_unplaced[env_ids]  # (not the trap starts: they say nothing of the rung starts)
         self.rung_curriculum.update(env_ids, reached, stalled | (unplaced & full))
+
+    def climbed_too_little(self, env_ids: torch.Tensor) -> torch.Tensor:
+        """Whether the current episodes of ``env_ids`` rose too little for their rung-start level (it demotes
+        one that missed the goal): ``terrain.ladder.climbed_too_little`` of the climb from their start to the goal."""
+        climb = self.goal_pos_w[env_ids, 2] - self.start_base_z[env_ids]
+        return climbed_too_little(self.cfg.terrain, self.height_gained(env_ids), climb)
 
     def _scored(self, env_ids: torch.Tensor) -> torch.Tensor:
         """Episodes that started on the ladder say nothing about the full climb: not scored."""
