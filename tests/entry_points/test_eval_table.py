@@ -123,11 +123,11 @@ def stand_in(tmp_path):
     return {**os.environ, "EVALUATE": f"{sys.executable} {fake}", "PYTHON": sys.executable}, ckpt
 
 
-NAMES = ["start", "trap", "rung", "frontier_start", "frontier_trap", "short", "short_steep", "rung_steep", "steep"]
+NAMES = ["start", "trap", "rung", "frontier_start", "frontier_trap", "short", "short_steep", "rung_steep", "top", "steep"]
 
 
 def test_judge_teacher_runs_its_suite_and_resumes(stand_in, tmp_path):
-    """The nine evaluations run (paths with spaces intact), the tables follow, and a second call keeps every
+    """The ten evaluations run (paths with spaces intact), the tables follow, and a second call keeps every
     finished evaluation of the same checkpoint and refuses a folder of another."""
     env, ckpt = stand_in
     out = tmp_path / "judge out"
