@@ -123,7 +123,18 @@ def stand_in(tmp_path):
     return {**os.environ, "EVALUATE": f"{sys.executable} {fake}", "PYTHON": sys.executable}, ckpt
 
 
-NAMES = ["start", "trap", "rung", "frontier_start", "frontier_trap", "short", "short_steep", "rung_steep", "top", "steep"]
+NAMES = [
+    "start",
+    "trap",
+    "rung",
+    "frontier_start",
+    "frontier_trap",
+    "short",
+    "short_steep",
+    "rung_steep",
+    "top",
+    "steep",
+]
 
 
 def test_judge_teacher_runs_its_suite_and_resumes(stand_in, tmp_path):
