@@ -84,6 +84,12 @@ def parse_args(argv=None) -> argparse.Namespace:
         "a rung; ladder_starts.rung_where), to tell a long climb from the last rungs (default: uniform)",
     )
     p.add_argument(
+        "--dismount",
+        action="store_true",
+        help="with --rung_starts: every agent starts with its front feet on the platform and its hind feet on the "
+        "rungs below (ladder_starts.dismount_prob=1), to measure the step onto the platform apart",
+    )
+    p.add_argument(
         "--trap_starts",
         action="store_true",
         help="diagnostics, not the paper's start: every agent whose ladder leaves room starts in the trap at the "
@@ -137,6 +143,7 @@ def protocol_from_args(a: argparse.Namespace) -> evaluation.Protocol:
         riser_open=a.risers or 0.0,
         rung_starts=a.rung_starts,
         rung_where=a.rung_where,
+        dismount=a.dismount,
         trap_starts=a.trap_starts,
     )
 

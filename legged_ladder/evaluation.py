@@ -72,6 +72,9 @@ class Protocol:
     # with rung_starts: the hind feet's rung, as ladder_starts.rung_where (0: rung 1, 1: the highest that leaves
     # the front feet a rung); None: uniform
     rung_where: float | None = None
+    # with rung_starts: every agent starts with its front feet on the platform and its hind feet on the rungs
+    # below (ladder_starts.dismount_prob = 1), to measure the last step of the climb apart from the rest
+    dismount: bool = False
     # not the paper's: every agent whose ladder leaves room starts in the trap at the foot (LadderEnv.trap_starts:
     # standing, the front feet under rung 1), to measure whether a policy gets out; the others start before it
     trap_starts: bool = False
@@ -112,6 +115,8 @@ class Protocol:
             or not 0.0 <= self.rung_where <= 1.0
         ):
             errors.append(f"rung_where={self.rung_where} must lie in [0, 1], and only with rung_starts")
+        if self.dismount and (self.rung_starts is None or self.rung_where is not None):
+            errors.append("dismount starts are rung starts at the top: only with rung_starts and without rung_where")
         if self.trap_starts and (self.risers or self.rung_starts is not None):
             errors.append("trap_starts start under rung 1 of open ladders: not with risers or rung_starts")
         if not 0.0 <= self.riser_open < 1.0 or (self.riser_open and not self.risers):
@@ -132,7 +137,7 @@ class Protocol:
             return f"{base}_trap_starts"
         if self.rung_starts is None:
             return base
-        at = "" if self.rung_where is None else f"_at{self.rung_where:g}"
+        at = "_dismount" if self.dismount else "" if self.rung_where is None else f"_at{self.rung_where:g}"
         return f"{base}_rung_starts_{self.rung_starts}{at}"
 
     @property
@@ -203,6 +208,7 @@ def prepare_env_cfg(env_cfg, p: Protocol) -> None:
         if p.rung_starts is not None:  # every agent on the rungs, whatever the angle
             s.open_prob, s.rung_hold, s.rung_max_theta_deg = 1.0, p.rung_starts, 90.0
             s.rung_where = None if p.rung_where is None else float(p.rung_where)
+            s.dismount_prob = 1.0 if p.dismount else 0.0
         s.trap_prob = 1.0 if p.trap_starts else 0.0
         s.bank_prob = 0.0  # no start bank either: each agent on its cell's ladder
     env_cfg.noise.add_noise = env_cfg.noise.add_noise and not p.noise_free  # the teacher's is off

@@ -123,6 +123,20 @@ class LadderStartSection:
     # 1: the highest). Evaluations use it (evaluate.py --rung_where) to tell climbing a long stretch of rungs
     # (from rung 1) from finishing a climb near the platform (docs/TRAINING_LOG.md, iteration 8220)
     rung_where: float | None = None
+    # dismount starts (ours; docs/TRAINING_LOG.md, 2026-12-24: the failed top-outs of 52-60 deg ladders stand with
+    # the base at the platform's height and the front feet under its edge): this share of the rung starts puts
+    # the front feet on the platform's top, a draw of dismount_past_edge_m past its near edge, and the hind feet
+    # on the rung that leaves them the rung starts' front-hind spacing (gap rungs below a rung above the top):
+    # the last stretch of the climb, one step back from the goal (Florensa et al. 2017). They are rung starts
+    # (promote and demote the rung-start levels, Metrics/*_ladder_rung_start) and logged apart as well
+    # (Metrics/*_ladder_rung_start_dismount). 0: none
+    dismount_prob: float = 0.0
+    dismount_past_edge_m: tuple[float, float] = (0.05, 0.2)  # front feet's centres past the platform's edge
+    # the hind feet's rung of a dismount start, counted from the top (1: the top rung); None: a body length below
+    # the front feet, as in the other rung starts. From dismount starts at 45 / 60 deg (1-3 m, pocket, 32 each)
+    # the iteration-9325 teacher reaches 7 / 3 goals with 1, 3 / 0 with 2 and 13 / 0 with 3, tipping over in 9-27
+    # / 26-32 of them; 9113 with None 14 / 0 (docs/TRAINING_LOG.md)
+    dismount_hind_rung: int | None = None
     # trap starts (ours, LadderEnv.trap_starts): this share of the fresh resets of the open ladder worlds (no
     # risers) not drawn for a rung start begins in the trap at the foot (docs/CLIMBING_ANALYSIS.md section 2):
     # standing on the floor in the default pose, the front feet's centres trap_depth_m past rung 1's near edge
@@ -151,7 +165,7 @@ class LadderStartSection:
     bank_file: str | None = None
 
     def __post_init__(self):
-        for name in ("prob", "open_prob", "trap_prob", "bank_prob"):
+        for name in ("prob", "open_prob", "trap_prob", "bank_prob", "dismount_prob"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"ladder_starts.{name}={getattr(self, name)}: must be a share in [0, 1]")
         lo, hi = self.trap_depth_m
@@ -159,6 +173,20 @@ class LadderStartSection:
             raise ValueError(
                 f"ladder_starts.trap_depth_m={self.trap_depth_m} must be a range lo <= hi (m) and "
                 f"trap_clearance_m={self.trap_clearance_m} >= 0"
+            )
+        if self.dismount_hind_rung is not None and (
+            isinstance(self.dismount_hind_rung, bool)
+            or not isinstance(self.dismount_hind_rung, int)
+            or self.dismount_hind_rung < 1
+        ):
+            raise ValueError(
+                f"ladder_starts.dismount_hind_rung={self.dismount_hind_rung!r}: None or a rung counted from the "
+                "top, >= 1"
+            )
+        lo, hi = self.dismount_past_edge_m
+        if not 0.0 <= lo <= hi:
+            raise ValueError(
+                f"ladder_starts.dismount_past_edge_m={self.dismount_past_edge_m} must be 0 <= lo <= hi (m)"
             )
         if self.rung_hold not in RUNG_HOLDS:
             raise ValueError(f"ladder_starts.rung_hold={self.rung_hold!r}: choose one of {RUNG_HOLDS}")

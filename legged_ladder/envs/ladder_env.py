@@ -93,6 +93,9 @@ class LadderEnv(LeggedEnv):
         self.sole_offset_m = self._sole_offset_m()
         self.hook_pocket = self._hook_pocket()
         self.trap_profile = self._trap_profile()
+        shanks = [i for i in range(self.mjm.ngeom) if self.mjm.body(self.mjm.geom_bodyid[i]).name.endswith("_SHANK")]
+        collide = [i for i in shanks if self.mjm.geom_contype[i] or self.mjm.geom_conaffinity[i]]
+        self.shank_radius_m = float(max(self.mjm.geom_size[i][0] for i in collide))  # (capsules: size[0])
 
     def front_feet_in_trap(self, env_ids: torch.Tensor | None = None) -> torch.Tensor:
         """[m] whether a front foot is under rung 1 now (``front_feet_under_rung``: the trap at the foot); only
@@ -180,6 +183,7 @@ class LadderEnv(LeggedEnv):
         self.started_on_stairs = torch.zeros(n, dtype=torch.bool, device=dev)  # of them, a staircase start
         self.started_on_rungs = torch.zeros(n, dtype=torch.bool, device=dev)  # of them, a rung start
         self.rung_knees_flipped = torch.zeros(n, dtype=torch.bool, device=dev)  # of them, with all knees flipped
+        self.rung_dismount = torch.zeros(n, dtype=torch.bool, device=dev)  # of them, a dismount start
         self.started_in_trap = torch.zeros(n, dtype=torch.bool, device=dev)  # of them, a trap start
         # of them, drawn for a rung start on a ladder of rung_progress that takes none: started before it
         self.started_unplaced = torch.zeros(n, dtype=torch.bool, device=dev)
@@ -261,6 +265,9 @@ class LadderEnv(LeggedEnv):
         if mixed:  # the rung starts by their knees as well
             flipped = self.rung_knees_flipped[env_ids]
             masks += [rung_started & ~flipped, rung_started & flipped]
+        dismounts = self.cfg.ladder_starts.dismount_prob > 0
+        if dismounts:  # the rung starts with the front feet on the platform
+            masks.append(rung_started & self.rung_dismount[env_ids])
         trapped = self.cfg.ladder_starts.trap_prob > 0
         if trapped:  # the trap starts
             masks.append(self.started_in_trap[env_ids])
@@ -270,7 +277,7 @@ class LadderEnv(LeggedEnv):
         # the full climbs (from the paper's start) and those of them that end in the trap at the foot
         full = masks[0] & self._from_the_start(env_ids)
         ends = [full, full & self.front_feet_in_trap(env_ids)]
-        groups = torch.stack(masks + ends).float()  # [5-8, m]
+        groups = torch.stack(masks + ends).float()  # [5-9, m]
         *_, full_count, trapped_count = sums = groups.sum(-1).tolist()
         if full_count:  # is the trap at the foot what the frontier fails on?
             log["Metrics/ended_in_trap_ladder"] = trapped_count / full_count
@@ -287,6 +294,7 @@ class LadderEnv(LeggedEnv):
             # before any goal comes: the most the base rose (m), the tip-over share
             outcome = torch.stack([self.height_gained(env_ids), self.tipped_buf[env_ids].float()], 1)  # [m, 2]
             names = ["rung_start"] + (["rung_start_stance_knees", "rung_start_flipped_knees"] if mixed else [])
+            names += ["rung_start_dismount"] if dismounts else []
             names += (["trap_start"] if trapped else []) + (["bank_start"] if banks else [])
             sums = groups[2:] @ outcome  # [groups, 2]: each start group's summed climb and tip-overs
             for name, count, goals, (climb, tipped) in zip(names, counts, reached[1:], sums):
@@ -413,7 +421,7 @@ class LadderEnv(LeggedEnv):
                 traps = on_ladder & ~risers & fits_trap & trap_drawn
             # a ladder of trap_progress that takes no trap start (risers, or no room): started before it, unscored
             trap_unplaced = on_ladder & trap_drawn & ~traps & trap_off
-            self.rung_knees_flipped[env_ids] = False  # (rung_starts sets its own)
+            self.rung_knees_flipped[env_ids] = self.rung_dismount[env_ids] = False  # (rung_starts sets its own)
             kinds = (stairs, rungs, traps)
             counts = torch.stack([k.sum() for k in kinds]).tolist()  # one host wait for every kind of start
             starts = (self.staircase_starts, self.rung_starts, self.trap_starts)
@@ -498,13 +506,16 @@ class LadderEnv(LeggedEnv):
         qpos[:, 7:] = joints.flatten(1)
         return qpos, torch.zeros(m, self.sim.nv, device=dev)
 
-    def rung_starts(self, env_ids: torch.Tensor, where: torch.Tensor | None = None):
+    def rung_starts(self, env_ids: torch.Tensor, where: torch.Tensor | None = None, dismount=None):
         """Start states (qpos, qvel) in a mid-climb stance on open ladders ``env_ids`` (2 rungs or more):
         hind feet on a rung, front feet ``gap`` rungs higher (the rung spacing nearest the default stance's
         front-hind foot distance, at most the rungs above); ``where`` in [0, 1] (default:
         ladder_starts.rung_where, else uniform) picks the hind rung from the first to the highest that leaves
-        the front feet a rung. Each sole sits ``foot_clearance_m`` above its rung's top (a hook drops onto
-        it), the base pitched
+        the front feet a rung. A dismount start (``dismount`` [m] bool, default: drawn at
+        ladder_starts.dismount_prob, recorded in ``rung_dismount``) puts the front feet on the platform's top
+        instead and the hind feet ``gap`` rungs below the slot above the top rung (or on the
+        ladder_starts.dismount_hind_rung-th rung from the top). Each sole sits
+        ``foot_clearance_m`` above its rung's top (a hook drops onto it) or the platform, the base pitched
         ``rung_pitch_fraction`` of the slope between the footholds (sagittal leg IK), the knees bent as
         ``rung_knees`` says."""
         s, m, dev = self.cfg.ladder_starts, len(env_ids), self.device
@@ -512,15 +523,28 @@ class LadderEnv(LeggedEnv):
         n = sub.num_rungs
         if (n < 2).any():
             raise ValueError(f"rung starts need ladders of 2 rungs or more; worlds {env_ids[n < 2].tolist()} have 1")
+        if dismount is None:
+            dismount = torch.rand(m, device=dev, generator=self.gen) < s.dismount_prob if s.dismount_prob > 0 else False
+        dismounts = dismount is not False  # (a Python False: no dismount, no draws or ops for one)
+        dismount = torch.as_tensor(dismount, dtype=torch.bool, device=dev).expand(m)
+        self.rung_dismount[env_ids] = dismount
         stance = self.default_stance_xz
         gap = torch.minimum((self.stance_span_m / sub.spacing_m).round().clamp(min=1).long(), n - 1)  # hind to front
         if where is None and s.rung_where is not None:
             where = torch.full((m,), s.rung_where, device=dev)
         u = torch.rand(m, device=dev, generator=self.gen) if where is None else where.to(dev).expand(m)
         hind = (u * (n - gap)).floor().long().clamp(max=n - 1 - gap)  # 0-based rungs; front = hind + gap < n
+        # dismounts: the platform as the rung above the top one (0-based n), the hind feet gap rungs below it
+        below = gap if s.dismount_hind_rung is None else torch.full_like(gap, s.dismount_hind_rung)
+        hind = torch.where(dismount, (n - below).clamp(min=0), hind)
         axes = sub.rung_centers(self.terrain.ladder.max_rungs)[..., ::2]  # [m, R, 2] rung axes (x, z)
         rows = torch.arange(m, device=dev)
-        hold_front, hold_hind = axes[rows, hind + gap], axes[rows, hind]
+        hold_front, hold_hind = axes[rows, (hind + gap).clamp(max=axes.shape[1] - 1)], axes[rows, hind]
+        if dismounts:
+            lo, hi = s.dismount_past_edge_m
+            past = lo + (hi - lo) * torch.rand(m, device=dev, generator=self.gen)
+            on_top = torch.stack([sub.platform_edge_x() + past, sub.top()[:, 2]], -1)  # the front feet's platform spot
+            hold_front = torch.where(dismount[:, None], on_top, hold_front)
         holds = torch.where(self.front_legs[None, :, None], hold_front[:, None], hold_hind[:, None])  # [m, 4, 2]
         rise = hold_front - hold_hind
         pitch = (s.rung_pitch_fraction * torch.atan2(rise[:, 1], rise[:, 0])).clamp(
@@ -532,27 +556,57 @@ class LadderEnv(LeggedEnv):
             return foot_x.mean(-1) - (mx * c[:, 0] - mz * sn[:, 0]), foot_z.mean(-1) - (mx * sn[:, 0] + mz * c[:, 0])
 
         knees = self.rung_knee_signs(env_ids)
-        lift = sub.rung_minor_m + self.sole_offset_m + s.foot_clearance_m  # sole above the rung's top
-        foot_x, foot_z = holds[..., 0], holds[..., 1] + lift[:, None]
-        pocket = self.pocket_holds(env_ids)
-        if pocket.any():  # (a host sync: only with rung_hold="pocket")
+        on_platform = dismount[:, None] & self.front_legs[None]  # [m, 4]: soles on the platform's top
+        lift = sub.rung_minor_m[:, None] * ~on_platform + self.sole_offset_m + s.foot_clearance_m  # sole above
+        foot_x, foot_z = holds[..., 0], holds[..., 1] + lift
+        hooked = self.pocket_holds(env_ids)[:, None] & ~on_platform  # [m, 4]
+        if hooked.any():  # (a host sync: only with rung_hold="pocket")
             # the foot centre where the hook's pocket centre (fixed in the foot frame, which turns with the shank:
             # base pitch and the leg's HFE + KFE) lies on the rung axis; two IK passes settle the shank angle
             (px, pz), _ = self.hook_pocket
             hook_x, hook_z = holds[..., 0], holds[..., 1]
             for _ in range(2):
-                base_x, base_z = base_over(hook_x, hook_z)
+                base_x, base_z = base_over(torch.where(hooked, hook_x, foot_x), torch.where(hooked, hook_z, foot_z))
                 dx, dz = hook_x - base_x[:, None], hook_z - base_z[:, None]
                 hfe, kfe = self.leg_ik.inverse(torch.stack([dx * c + dz * sn, dz * c - dx * sn], -1), knee_sign=knees)
                 turn = hfe + kfe - pitch[:, None]  # foot frame -> world, about y (SagittalLegIK's convention)
                 hook_x = holds[..., 0] - (px * torch.cos(turn) + pz * torch.sin(turn))
                 hook_z = holds[..., 1] - (pz * torch.cos(turn) - px * torch.sin(turn))
-            foot_x = torch.where(pocket[:, None], hook_x, foot_x)
-            foot_z = torch.where(pocket[:, None], hook_z, foot_z)
+            foot_x = torch.where(hooked, hook_x, foot_x)
+            foot_z = torch.where(hooked, hook_z, foot_z)
         # no yaw on pocket holds: it would turn the feet's sideways offsets (~0.25 m) into errors along x far
         # beyond the pocket's few mm of clearance around the rung
-        yaw_deg = torch.where(pocket, 0.0, s.yaw_deg)
-        return self._stance_state(*base_over(foot_x, foot_z), pitch, foot_x, foot_z, yaw_deg=yaw_deg, knee_sign=knees)
+        yaw_deg = torch.where(hooked.any(-1), 0.0, s.yaw_deg)
+        base_x, base_z = base_over(foot_x, foot_z)
+        # a front knee bent back (the standing pose's) lies below the platform's top on steep ladders, its shank
+        # across the platform's near edge (81-90 deg at 0.3 m spacing): such a knee bends forward instead
+        if dismounts:
+            hits = self._shank_hits_edge(sub, base_x, base_z, pitch, foot_x, foot_z, knees)
+            knees = torch.where(on_platform & hits, -knees, knees)
+        return self._stance_state(base_x, base_z, pitch, foot_x, foot_z, yaw_deg=yaw_deg, knee_sign=knees)
+
+    DISMOUNT_SHANK_CLEARANCE_M = 0.01  # a dismount start's front shanks keep this far from the platform's edge
+
+    def _shank_hits_edge(self, sub, base_x, base_z, pitch, foot_x, foot_z, knees) -> torch.Tensor:
+        """[m, 4] whether each leg's shank (the segment knee -> foot centre, thickened by the shank capsule's
+        radius and DISMOUNT_SHANK_CLEARANCE_M) meets the platform's box of ladders ``sub`` in the sagittal plane
+        (the foot targets [m, 4] reached by sagittal IK from the pitched base, knees bent as ``knees``)."""
+        c, sn = torch.cos(pitch)[:, None], torch.sin(pitch)[:, None]
+        dx, dz = foot_x - base_x[:, None], foot_z - base_z[:, None]
+        hfe, _ = self.leg_ik.inverse(torch.stack([dx * c + dz * sn, dz * c - dx * sn], -1), knee_sign=knees)
+        knee_b = self.leg_ik.hfe_b + self.leg_ik._rot(self.leg_ik.thigh.expand(*hfe.shape, 2), hfe)  # base frame
+        kx = base_x[:, None] + knee_b[..., 0] * c - knee_b[..., 1] * sn  # world (base frame nose up by pitch)
+        kz = base_z[:, None] + knee_b[..., 0] * sn + knee_b[..., 1] * c
+        edge, top = sub.platform_edge_x()[:, None], sub.top()[:, 2, None]
+        ax, az, bx, bz = kx - edge, kz - top, foot_x - edge, foot_z - top  # relative to the platform's corner
+        t = (-(ax * (bx - ax) + az * (bz - az)) / ((bx - ax) ** 2 + (bz - az) ** 2).clamp(min=1e-12)).clamp(0, 1)
+        near = (
+            torch.hypot(ax + t * (bx - ax), az + t * (bz - az)) < self.shank_radius_m + self.DISMOUNT_SHANK_CLEARANCE_M
+        )
+        inside = (ax >= 0) & (az <= 0)  # the knee in the box
+        crossing = (ax < 0) & (bx > 0)  # and where the shank crosses the edge's plane: under the top
+        under = crossing & (az + (bz - az) * (-ax / (bx - ax).clamp(min=1e-9)) <= 0)
+        return near | inside | under
 
     # rungs that a trap start checks for clearance: the lowest four (higher ones lie above the base's top or
     # ahead of the front feet at every angle and spacing of LadderRanges)

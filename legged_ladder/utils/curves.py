@@ -38,6 +38,10 @@ COLUMNS = (
     ("goal_reached_ladder_rung_start_flipped_knees", "Metrics/goal_reached_ladder_rung_start_flipped_knees"),
     ("climb_height_ladder_rung_start_flipped_knees_m", "Metrics/climb_height_m_ladder_rung_start_flipped_knees"),
     ("tipped_ladder_rung_start_flipped_knees", "Metrics/tipped_ladder_rung_start_flipped_knees"),
+    # ladder_starts.dismount_prob: the rung starts with the front feet on the platform
+    ("goal_reached_ladder_rung_start_dismount", "Metrics/goal_reached_ladder_rung_start_dismount"),
+    ("climb_height_ladder_rung_start_dismount_m", "Metrics/climb_height_m_ladder_rung_start_dismount"),
+    ("tipped_ladder_rung_start_dismount", "Metrics/tipped_ladder_rung_start_dismount"),
     # ladder_starts.trap_prob: the starts in the trap at the ladder's foot
     ("goal_reached_ladder_trap_start", "Metrics/goal_reached_ladder_trap_start"),
     ("climb_height_ladder_trap_start_m", "Metrics/climb_height_m_ladder_trap_start"),

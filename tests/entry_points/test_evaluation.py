@@ -175,6 +175,36 @@ def test_rung_where_starts_every_agent_on_the_same_share_of_its_ladder():
             Protocol(**bad)
 
 
+def test_dismount_protocol_starts_every_agent_with_its_front_feet_on_the_platform():
+    """--dismount (with --rung_starts): every agent's front feet stand on the platform, its hind feet on the
+    rungs below; the output folder names it; it needs rung starts and no rung_where."""
+    from legged_ladder.utils.registry import get_cfgs, make_env
+
+    p = Protocol(
+        thetas_deg=(60.0,), radii_cm=(2.5,), ladders_per_cell=2, num_envs=2, rung_starts="pocket", dismount=True
+    )
+    assert p.mode == "protocol_rung_starts_pocket_dismount"
+    cfg, _ = get_cfgs("ladder_teacher")
+    evaluation.prepare_env_cfg(cfg, p)
+    assert cfg.ladder_starts.dismount_prob == 1.0
+    env = make_env("ladder_teacher", cfg, device="cpu")
+    ladders, _, _ = evaluation.sample_protocol_ladders(p, "cpu")
+    env.terrain.fix_ladders(ladders)
+    env.reset_worlds(torch.arange(2))
+    assert env.started_on_rungs.all() and env.rung_dismount.all()
+    lad = env.terrain.ladder.params
+    feet = env.sim.xpos[:, env.foot_ids]
+    assert ((feet[:, :2, 2] - env.sole_offset_m - lad.top()[:, 2:3]).abs() < 0.01).all()  # front: on the top
+    assert (feet[:, :2, 0] > lad.platform_edge_x()[:, None]).all()
+    assert (feet[:, 2:, 2] < lad.top()[:, 2:3] - 0.1).all()  # hind: on the rungs below
+    plain = Protocol(thetas_deg=(60.0,), radii_cm=(2.5,), num_envs=2, rung_starts="pocket")
+    evaluation.prepare_env_cfg(cfg, plain)
+    assert cfg.ladder_starts.dismount_prob == 0.0
+    for bad in ({"dismount": True}, {"dismount": True, "rung_starts": "pocket", "rung_where": 1.0}):
+        with pytest.raises(ValueError, match="dismount starts are rung starts at the top: only with rung_starts"):
+            Protocol(**bad)
+
+
 def test_a_cell_gives_its_success_per_ladder_length():
     """Bins of 0.5 m from the shortest length rounded down cover the protocol's range (the last one holds its
     upper edge); each gives its agents and their success rate, None where a bin has no agent."""

@@ -562,6 +562,86 @@ def test_flipped_knees_hang_rung_starts_that_the_standing_knees_drop(open_ladder
         LadderStartSection(rung_knees="bent")
 
 
+def test_dismount_starts_stand_the_front_feet_on_the_platform(open_ladder_env):
+    """Dismount starts (rung_starts with dismount): the front soles just above the platform's top, their centres
+    dismount_past_edge_m past its edge, the hind feet on the rung ``gap`` below the slot above the top rung (the
+    pockets on its axis), nothing touching at spawn on 30-90 deg ladders with either knees; a front knee bent
+    back that would put its shank across the platform's edge (steep ladders) bends forward instead, the others
+    keep the drawn bend; the flag says which starts are dismounts; bad settings are named."""
+    from legged_ladder.envs.ladder_config import LadderStartSection
+    from legged_ladder.robots.hook import variant
+
+    env, ids = open_ladder_env, torch.arange(8)
+    s, lad = env.cfg.ladder_starts, env.terrain.ladder
+    p = lad.params
+    saved = s.rung_hold, s.rung_knees, s.dismount_past_edge_m
+    pocket = torch.tensor(variant(env.cfg.asset.foot).pocket_centre_m, dtype=torch.float32)
+    stance_sign = torch.sign(torch.tensor(anymal_d.default_joint_pos()).reshape(4, 3)[:, 2]).float()
+    edge, top = p.platform_edge_x(), p.top()[:, 2]
+    n = p.num_rungs
+    gap = torch.minimum((env.stance_span_m / p.spacing_m).round().clamp(min=1).long(), n - 1)
+    hind_axis = p.rung_centers(lad.max_rungs)[torch.arange(8), n - gap][:, [0, 2]]  # [8, 2]
+    draws = env.gen.get_state()  # (restored: the later tests of the module env keep their seeded draws)
+    try:
+        s.rung_hold, s.dismount_past_edge_m = "pocket", (0.05, 0.2)
+        for knees in ("stance", "flipped"):
+            s.rung_knees = knees
+            env.rung_dismount[:] = False
+            qpos, qvel = env.rung_starts(ids, dismount=torch.ones(8, dtype=torch.bool))
+            assert env.rung_dismount.all()
+            env.sim.reset(ids, qpos, qvel)
+            env._update_state()
+            r = env.robot
+            assert not (r.leg_contact.any() or r.base_contact.any() or r.foot_contact.any()), knees
+            feet = env.sim.xpos[:, env.foot_ids]  # [8, 4, 3]: LF RF LH RH
+            sole = feet[:, :2, 2] - env.sole_offset_m - top[:, None]
+            assert ((sole > 0) & (sole < 0.01)).all(), sole
+            past = feet[:, :2, 0] - edge[:, None]
+            assert ((past > 0.05 - 0.01) & (past < 0.2 + 0.01)).all(), past  # (yaw: none with pocket holds)
+            centre = feet[:, 2:] + env.sim.xmat[:, env.foot_ids[2:]] @ pocket
+            off = (centre[..., [0, 2]] - hind_axis[:, None]).norm(dim=-1)
+            assert (off < 1e-3).all(), off
+            bend = torch.sign(qpos[:, 7:].reshape(8, 4, 3)[..., 2]) * stance_sign  # +1: as standing
+            if knees == "flipped":
+                assert (bend == -1).all()
+            else:
+                assert (bend[:, 2:] == 1).all() and bend[0, 0] == 1  # 30 deg: the standing bend clears
+                assert (bend[-1, :2] == -1).all()  # 90 deg: the front knees bend forward
+        # dismount_hind_rung=1: the hind pockets on the top rung instead
+        s.dismount_hind_rung = 1
+        qpos, qvel = env.rung_starts(ids, dismount=True)
+        env.sim.reset(ids, qpos, qvel)
+        env._update_state()
+        top_rung = p.rung_centers(lad.max_rungs)[torch.arange(8), n - 1][:, [0, 2]]
+        centre = env.sim.xpos[:, env.foot_ids[2:]] + env.sim.xmat[:, env.foot_ids[2:]] @ pocket
+        assert ((centre[..., [0, 2]] - top_rung[:, None]).norm(dim=-1) < 1e-3).all()
+        assert not (env.robot.leg_contact.any() or env.robot.base_contact.any())
+        s.dismount_hind_rung = None
+        # sole holds the same way (the hind soles on the rung's top)
+        s.rung_hold, s.rung_knees = "sole", "stance"
+        qpos, qvel = env.rung_starts(ids, dismount=True)
+        env.sim.reset(ids, qpos, qvel)
+        env._update_state()
+        r = env.robot
+        assert not (r.leg_contact.any() or r.base_contact.any() or r.foot_contact.any())
+        hind_sole = env.sim.xpos[:, env.foot_ids[2:], 2] - env.sole_offset_m - (hind_axis[:, 1:] + 0.025)
+        assert ((hind_sole > 0) & (hind_sole < 0.01)).all(), hind_sole
+        # without the flag the rung starts are the usual ones: the front feet on a rung below the top
+        qpos, _ = env.rung_starts(ids, torch.full((8,), 1.0), dismount=False)
+        assert not env.rung_dismount.any()
+    finally:
+        s.rung_hold, s.rung_knees, s.dismount_past_edge_m = saved
+        s.dismount_hind_rung = None
+        env.gen.set_state(draws)
+    with pytest.raises(ValueError, match=r"ladder_starts.dismount_prob=1.5: must be a share in \[0, 1\]"):
+        LadderStartSection(dismount_prob=1.5)
+    with pytest.raises(ValueError, match=r"dismount_past_edge_m=\(0.2, 0.1\) must be 0 <= lo <= hi"):
+        LadderStartSection(dismount_past_edge_m=(0.2, 0.1))
+    for bad in (0, 1.5, True):
+        with pytest.raises(ValueError, match=rf"dismount_hind_rung={bad!r}: None or a rung counted from the top"):
+            LadderStartSection(dismount_hind_rung=bad)
+
+
 def test_trap_starts_stand_under_rung_1_clear_of_the_ladder(open_ladder_env):
     """Trap starts on the 30-90 deg ladders: at spawn no contact, the front feet under rung 1
     (LadderEnv.front_feet_in_trap) at a depth within ladder_starts.trap_depth_m and the soles just above the
@@ -823,6 +903,30 @@ def test_rung_starts_are_drawn_on_open_ladder_worlds_and_logged_apart(staircase_
         assert log["Metrics/goal_reached_ladder_rung_start_flipped_knees"].item() == 0.0
         assert log["Metrics/climb_height_m_ladder_rung_start_flipped_knees"].item() == pytest.approx(0.1)
         assert log["Metrics/tipped_ladder_rung_start_flipped_knees"].item() == 0.0
+        assert not any(key.endswith("_dismount") for key in log)  # apart only with dismount_prob > 0
+        # dismount_prob > 0: the dismount starts among them apart as well (the successful one, flagged by hand)
+        s.dismount_prob = 0.5
+        env.rung_dismount[:] = False
+        env.rung_dismount[first] = True
+        env.rung_dismount[~fits] = True  # (a flag on a world that is no rung start must not count)
+        env.extras = {"log": {}}
+        env._end_episodes(torch.arange(8))
+        log = env.extras["log"]
+        assert log["Metrics/goal_reached_ladder_rung_start_dismount"].item() == pytest.approx(1.0)
+        assert log["Metrics/climb_height_m_ladder_rung_start_dismount"].item() == pytest.approx(0.7)
+        assert log["Metrics/goal_reached_ladder_rung_start"].item() == pytest.approx(share)
+        # and drawn at the resets, among the rung starts alone: the front feet then stand on the platform
+        drawn = []
+        for _ in range(4):
+            env.reset_idx(torch.arange(8))
+            rungs, flags = env.started_on_rungs, env.rung_dismount
+            assert not flags[~rungs].any()
+            front_z = env.sim.xpos[:, env.foot_ids[:2], 2].mean(-1) - env.sole_offset_m
+            top_z = env.terrain.ladder.params.top()[:, 2]
+            assert ((front_z[flags] - top_z[flags]).abs() < 0.01).all()
+            drawn += flags[rungs].tolist()
+        assert 0 < sum(drawn) < len(drawn), drawn  # both kinds (seeded)
+        s.dismount_prob = 0.0
         # and drawn at the resets: each rung start's flag says which way its knees bend, no other world's is set
         stance_sign = torch.sign(torch.tensor(anymal_d.default_joint_pos()).reshape(4, 3)[:, 2]).float()
         kinds = []
@@ -837,6 +941,7 @@ def test_rung_starts_are_drawn_on_open_ladder_worlds_and_logged_apart(staircase_
         assert 0 < sum(kinds) < len(kinds), kinds  # both kinds drawn (seeded)
     finally:
         s.prob, s.open_prob, s.rung_knees = saved
+        s.dismount_prob = 0.0
         cur.level[:] = saved_levels
         env.tipped_buf[:] = saved_tipped
         env.reset_idx(torch.arange(8))
