@@ -513,8 +513,8 @@ class LadderEnv(LeggedEnv):
         ladder_starts.rung_where, else uniform) picks the hind rung from the first to the highest that leaves
         the front feet a rung. A dismount start (``dismount`` [m] bool, default: drawn at
         ladder_starts.dismount_prob, recorded in ``rung_dismount``) puts the front feet on the platform's top
-        instead and the hind feet ``gap`` rungs below the slot above the top rung (or on the
-        ladder_starts.dismount_hind_rung-th rung from the top). Each sole sits
+        instead, the hind feet on the highest rung a body length down the ladder from its top (or on the
+        ladder_starts.dismount_hind_rung-th rung from the top), the base pitched as the ladder. Each sole sits
         ``foot_clearance_m`` above its rung's top (a hook drops onto it) or the platform, the base pitched
         ``rung_pitch_fraction`` of the slope between the footholds (sagittal leg IK), the knees bent as
         ``rung_knees`` says."""
@@ -534,9 +534,10 @@ class LadderEnv(LeggedEnv):
             where = torch.full((m,), s.rung_where, device=dev)
         u = torch.rand(m, device=dev, generator=self.gen) if where is None else where.to(dev).expand(m)
         hind = (u * (n - gap)).floor().long().clamp(max=n - 1 - gap)  # 0-based rungs; front = hind + gap < n
-        # dismounts: the platform as the rung above the top one (0-based n), the hind feet gap rungs below it
-        below = gap if s.dismount_hind_rung is None else torch.full_like(gap, s.dismount_hind_rung)
-        hind = torch.where(dismount, (n - below).clamp(min=0), hind)
+        if dismounts:  # the hind feet on the highest rung a body length (stance_span_m) down the ladder from its top
+            body = ((sub.length_m - self.stance_span_m) / sub.spacing_m).floor().long() - 1  # 0-based
+            top_hind = body if s.dismount_hind_rung is None else n - s.dismount_hind_rung
+            hind = torch.where(dismount, torch.minimum(top_hind.clamp(min=0), n - 1), hind)
         axes = sub.rung_centers(self.terrain.ladder.max_rungs)[..., ::2]  # [m, R, 2] rung axes (x, z)
         rows = torch.arange(m, device=dev)
         hold_front, hold_hind = axes[rows, (hind + gap).clamp(max=axes.shape[1] - 1)], axes[rows, hind]
@@ -547,9 +548,10 @@ class LadderEnv(LeggedEnv):
             hold_front = torch.where(dismount[:, None], on_top, hold_front)
         holds = torch.where(self.front_legs[None, :, None], hold_front[:, None], hold_hind[:, None])  # [m, 4, 2]
         rise = hold_front - hold_hind
-        pitch = (s.rung_pitch_fraction * torch.atan2(rise[:, 1], rise[:, 0])).clamp(
-            max=math.radians(s.rung_max_pitch_deg)
-        )
+        slope = torch.atan2(rise[:, 1], rise[:, 0])
+        if dismounts:  # pitched as the ladder is (the line to the platform is flatter), as the top-outs land
+            slope = torch.where(dismount, torch.deg2rad(sub.theta_deg), slope)
+        pitch = (s.rung_pitch_fraction * slope).clamp(max=math.radians(s.rung_max_pitch_deg))
         (mx, mz), c, sn = stance.mean(0), torch.cos(pitch)[:, None], torch.sin(pitch)[:, None]
 
         def base_over(foot_x, foot_z):  # the base where the default stance's mean foot lands on the holds' mean
@@ -578,35 +580,36 @@ class LadderEnv(LeggedEnv):
         # beyond the pocket's few mm of clearance around the rung
         yaw_deg = torch.where(hooked.any(-1), 0.0, s.yaw_deg)
         base_x, base_z = base_over(foot_x, foot_z)
-        # a front knee bent back (the standing pose's) lies below the platform's top on steep ladders, its shank
-        # across the platform's near edge (81-90 deg at 0.3 m spacing): such a knee bends forward instead
+        # on steep ladders a front knee bent back (the standing pose's) lies below the platform's top, its shank
+        # across the platform's near edge: a front knee whose shank comes closer than DISMOUNT_SHANK_CLEARANCE_M to
+        # the platform bends the other way where that keeps it farther off
         if dismounts:
-            hits = self._shank_hits_edge(sub, base_x, base_z, pitch, foot_x, foot_z, knees)
-            knees = torch.where(on_platform & hits, -knees, knees)
+            clear = self._shank_platform_clearance(sub, base_x, base_z, pitch, foot_x, foot_z, knees)
+            other = self._shank_platform_clearance(sub, base_x, base_z, pitch, foot_x, foot_z, -knees)
+            flip = on_platform & (clear < self.DISMOUNT_SHANK_CLEARANCE_M) & (other > clear)
+            knees = torch.where(flip, -knees, knees)
         return self._stance_state(base_x, base_z, pitch, foot_x, foot_z, yaw_deg=yaw_deg, knee_sign=knees)
 
-    DISMOUNT_SHANK_CLEARANCE_M = 0.01  # a dismount start's front shanks keep this far from the platform's edge
+    DISMOUNT_SHANK_CLEARANCE_M = 0.01  # a dismount start's front shanks keep this far from the platform
+    SHANK_SAMPLES = 32  # points along a shank for its clearance (~1 cm apart)
 
-    def _shank_hits_edge(self, sub, base_x, base_z, pitch, foot_x, foot_z, knees) -> torch.Tensor:
-        """[m, 4] whether each leg's shank (the segment knee -> foot centre, thickened by the shank capsule's
-        radius and DISMOUNT_SHANK_CLEARANCE_M) meets the platform's box of ladders ``sub`` in the sagittal plane
-        (the foot targets [m, 4] reached by sagittal IK from the pitched base, knees bent as ``knees``)."""
+    def _shank_platform_clearance(self, sub, base_x, base_z, pitch, foot_x, foot_z, knees) -> torch.Tensor:
+        """[m, 4] how far (m; < 0: into it) each leg's shank keeps from the platform's box of ladders ``sub`` in
+        the sagittal plane: the segment knee -> foot centre (the foot targets [m, 4] reached by sagittal IK from
+        the pitched base, knees bent as ``knees``) at SHANK_SAMPLES points, less the shank capsule's radius."""
         c, sn = torch.cos(pitch)[:, None], torch.sin(pitch)[:, None]
         dx, dz = foot_x - base_x[:, None], foot_z - base_z[:, None]
         hfe, _ = self.leg_ik.inverse(torch.stack([dx * c + dz * sn, dz * c - dx * sn], -1), knee_sign=knees)
         knee_b = self.leg_ik.hfe_b + self.leg_ik._rot(self.leg_ik.thigh.expand(*hfe.shape, 2), hfe)  # base frame
         kx = base_x[:, None] + knee_b[..., 0] * c - knee_b[..., 1] * sn  # world (base frame nose up by pitch)
         kz = base_z[:, None] + knee_b[..., 0] * sn + knee_b[..., 1] * c
-        edge, top = sub.platform_edge_x()[:, None], sub.top()[:, 2, None]
-        ax, az, bx, bz = kx - edge, kz - top, foot_x - edge, foot_z - top  # relative to the platform's corner
-        t = (-(ax * (bx - ax) + az * (bz - az)) / ((bx - ax) ** 2 + (bz - az) ** 2).clamp(min=1e-12)).clamp(0, 1)
-        near = (
-            torch.hypot(ax + t * (bx - ax), az + t * (bz - az)) < self.shank_radius_m + self.DISMOUNT_SHANK_CLEARANCE_M
-        )
-        inside = (ax >= 0) & (az <= 0)  # the knee in the box
-        crossing = (ax < 0) & (bx > 0)  # and where the shank crosses the edge's plane: under the top
-        under = crossing & (az + (bz - az) * (-ax / (bx - ax).clamp(min=1e-9)) <= 0)
-        return near | inside | under
+        t = torch.linspace(0.0, 1.0, self.SHANK_SAMPLES, device=self.device)
+        x = (kx[..., None] + t * (foot_x - kx)[..., None]) - sub.platform_edge_x()[:, None, None]  # past the edge
+        z = (kz[..., None] + t * (foot_z - kz)[..., None]) - sub.top()[:, 2, None, None]  # above the top
+        outside = torch.hypot((-x).clamp(min=0), z.clamp(min=0))
+        inside = -torch.minimum(x, -z)  # (negative depth: points in the box)
+        dist = torch.where((x >= 0) & (z <= 0), inside, outside)
+        return dist.min(-1).values - self.shank_radius_m
 
     # rungs that a trap start checks for clearance: the lowest four (higher ones lie above the base's top or
     # ahead of the front feet at every angle and spacing of LadderRanges)

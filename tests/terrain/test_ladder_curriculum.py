@@ -2,6 +2,7 @@
 promotion on height climbed, and curriculum state that follows the configured world split."""
 
 import dataclasses
+import itertools
 import math
 
 import pytest
@@ -563,9 +564,10 @@ def test_flipped_knees_hang_rung_starts_that_the_standing_knees_drop(open_ladder
 
 
 def test_dismount_starts_stand_the_front_feet_on_the_platform(open_ladder_env):
-    """Dismount starts (rung_starts with dismount): the front soles just above the platform's top, their centres
-    dismount_past_edge_m past its edge, the hind feet on the rung ``gap`` below the slot above the top rung (the
-    pockets on its axis), nothing touching at spawn on 30-90 deg ladders with either knees; a front knee bent
+    """Dismount starts (rung_starts with dismount): the front soles 0-4 cm above the platform's top, their centres
+    dismount_past_edge_m past its edge, the hind feet on the highest rung a body length down the ladder from its
+    top (the pockets on its axis), the base pitched as the ladder, nothing touching at spawn on 30-90 deg ladders
+    with either knees; a front knee bent
     back that would put its shank across the platform's edge (steep ladders) bends forward instead, the others
     keep the drawn bend; the flag says which starts are dismounts; bad settings are named."""
     from legged_ladder.envs.ladder_config import LadderStartSection
@@ -579,33 +581,38 @@ def test_dismount_starts_stand_the_front_feet_on_the_platform(open_ladder_env):
     stance_sign = torch.sign(torch.tensor(anymal_d.default_joint_pos()).reshape(4, 3)[:, 2]).float()
     edge, top = p.platform_edge_x(), p.top()[:, 2]
     n = p.num_rungs
-    gap = torch.minimum((env.stance_span_m / p.spacing_m).round().clamp(min=1).long(), n - 1)
-    hind_axis = p.rung_centers(lad.max_rungs)[torch.arange(8), n - gap][:, [0, 2]]  # [8, 2]
+    # the highest rung a body length (the stance's front-hind foot distance) down the ladder from its top
+    hind = ((p.length_m - env.stance_span_m) / p.spacing_m).floor().long() - 1
+    assert (hind >= 0).all() and (hind < n - 1).all()  # (1.8 m at 0.3 m: rung 2 of 5)
+    hind_axis = p.rung_centers(lad.max_rungs)[torch.arange(8), hind][:, [0, 2]]  # [8, 2]
     draws = env.gen.get_state()  # (restored: the later tests of the module env keep their seeded draws)
     try:
-        s.rung_hold, s.dismount_past_edge_m = "pocket", (0.05, 0.2)
-        for knees in ("stance", "flipped"):
-            s.rung_knees = knees
+        s.rung_hold = "pocket"
+        for knees, past_m in itertools.product(("stance", "flipped"), (0.05, 0.125, 0.2)):
+            s.rung_knees, s.dismount_past_edge_m = knees, (past_m, past_m)
             env.rung_dismount[:] = False
             qpos, qvel = env.rung_starts(ids, dismount=torch.ones(8, dtype=torch.bool))
             assert env.rung_dismount.all()
             env.sim.reset(ids, qpos, qvel)
             env._update_state()
             r = env.robot
-            assert not (r.leg_contact.any() or r.base_contact.any() or r.foot_contact.any()), knees
+            assert not (r.leg_contact.any() or r.base_contact.any() or r.foot_contact.any()), (knees, past_m)
             feet = env.sim.xpos[:, env.foot_ids]  # [8, 4, 3]: LF RF LH RH
             sole = feet[:, :2, 2] - env.sole_offset_m - top[:, None]
-            assert ((sole > 0) & (sole < 0.01)).all(), sole
+            # (the standing foot's sole offset, and the foot turns with the shank: up to 1 cm either way; a stretched
+            # front leg ends up to 3 cm above)
+            assert ((sole > -0.01) & (sole < 0.04)).all(), sole
             past = feet[:, :2, 0] - edge[:, None]
-            assert ((past > 0.05 - 0.01) & (past < 0.2 + 0.01)).all(), past  # (yaw: none with pocket holds)
+            assert ((past > 0.01) & (past < past_m + 0.01)).all(), past  # (no yaw: pocket holds; short out of reach)
+            pitch = torch.rad2deg(env.robot.inclination)
+            assert (pitch - p.theta_deg.clamp(max=s.rung_max_pitch_deg)).abs().max() < 0.5, pitch
             centre = feet[:, 2:] + env.sim.xmat[:, env.foot_ids[2:]] @ pocket
             off = (centre[..., [0, 2]] - hind_axis[:, None]).norm(dim=-1)
             assert (off < 1e-3).all(), off
             bend = torch.sign(qpos[:, 7:].reshape(8, 4, 3)[..., 2]) * stance_sign  # +1: as standing
-            if knees == "flipped":
-                assert (bend == -1).all()
-            else:
-                assert (bend[:, 2:] == 1).all() and bend[0, 0] == 1  # 30 deg: the standing bend clears
+            drawn = 1 if knees == "stance" else -1
+            assert (bend[:, 2:] == drawn).all() and (bend[0, :2] == drawn).all()  # 30 deg: the drawn bend clears
+            if knees == "stance":
                 assert (bend[-1, :2] == -1).all()  # 90 deg: the front knees bend forward
         # dismount_hind_rung=1: the hind pockets on the top rung instead
         s.dismount_hind_rung = 1
@@ -923,7 +930,7 @@ def test_rung_starts_are_drawn_on_open_ladder_worlds_and_logged_apart(staircase_
             assert not flags[~rungs].any()
             front_z = env.sim.xpos[:, env.foot_ids[:2], 2].mean(-1) - env.sole_offset_m
             top_z = env.terrain.ladder.params.top()[:, 2]
-            assert ((front_z[flags] - top_z[flags]).abs() < 0.01).all()
+            assert ((front_z[flags] - top_z[flags]).abs() < 0.05).all()  # (legs out of reach: up to 4.3 cm above)
             drawn += flags[rungs].tolist()
         assert 0 < sum(drawn) < len(drawn), drawn  # both kinds (seeded)
         s.dismount_prob = 0.0
