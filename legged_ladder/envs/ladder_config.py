@@ -124,18 +124,18 @@ class LadderStartSection:
     # (from rung 1) from finishing a climb near the platform (docs/TRAINING_LOG.md, iteration 8220)
     rung_where: float | None = None
     # dismount starts (ours; docs/TRAINING_LOG.md, 2026-12-24: the failed top-outs of 52-60 deg ladders stand with
-    # the base at the platform's height and the front feet under its edge): this share of the rung starts puts
-    # the front feet on the platform's top, a draw of dismount_past_edge_m past its near edge, and the hind feet
-    # on the rung that leaves them the rung starts' front-hind spacing (gap rungs below a rung above the top):
-    # the last stretch of the climb, one step back from the goal (Florensa et al. 2017). They are rung starts
-    # (promote and demote the rung-start levels, Metrics/*_ladder_rung_start) and logged apart as well
-    # (Metrics/*_ladder_rung_start_dismount). 0: none
+    # the base at the platform's height and the front feet under its edge): this share of the rung starts begins
+    # as the teacher's top-outs land, past that edge: the front feet on the platform's top, a draw of
+    # dismount_past_edge_m past its near edge, the hind feet on the highest rung a body length down the ladder from
+    # its top, the base pitched as the ladder; one step back from the goal (Florensa et al. 2017). They are rung
+    # starts (promote and demote the rung-start levels, Metrics/*_ladder_rung_start) and logged apart as well
+    # (Metrics/*_ladder_rung_start_dismount). From them the iteration-9325 teacher reaches 23, 7, 0 of 32 goals at
+    # 45, 52, 60 deg (1-3 m, pocket holds; from the highest rung 30, 18 at 45, 52). 0: none
     dismount_prob: float = 0.0
     dismount_past_edge_m: tuple[float, float] = (0.05, 0.2)  # front feet's centres past the platform's edge
-    # the hind feet's rung of a dismount start, counted from the top (1: the top rung); None: a body length below
-    # the front feet, as in the other rung starts. From dismount starts at 45 / 60 deg (1-3 m, pocket, 32 each)
-    # the iteration-9325 teacher reaches 7 / 3 goals with 1, 3 / 0 with 2 and 13 / 0 with 3, tipping over in 9-27
-    # / 26-32 of them; 9113 with None 14 / 0 (docs/TRAINING_LOG.md)
+    # the hind feet's rung of a dismount start counted from the top (1: the top rung); None: a body length down
+    # the ladder. With the base pitched along the line from the hind feet to the platform instead of the ladder,
+    # 9325 reached 7, 3 and 13 of 32 at 45 deg from the 1st, 2nd and 3rd rung from the top (docs/TRAINING_LOG.md)
     dismount_hind_rung: int | None = None
     # trap starts (ours, LadderEnv.trap_starts): this share of the fresh resets of the open ladder worlds (no
     # risers) not drawn for a rung start begins in the trap at the foot (docs/CLIMBING_ANALYSIS.md section 2):
