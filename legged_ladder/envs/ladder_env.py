@@ -517,7 +517,8 @@ class LadderEnv(LeggedEnv):
         ladder_starts.dismount_hind_rung-th rung from the top), the base pitched as the ladder. Each sole sits
         ``foot_clearance_m`` above its rung's top (a hook drops onto it) or the platform, the base pitched
         ``rung_pitch_fraction`` of the slope between the footholds (sagittal leg IK), the knees bent as
-        ``rung_knees`` says."""
+        ``rung_knees`` says (on the platform, a front knee whose shank would meet its edge takes the other bend;
+        ``rung_knees_flipped`` keeps the drawn one)."""
         s, m, dev = self.cfg.ladder_starts, len(env_ids), self.device
         sub = self.terrain.ladder.params.take(env_ids)
         n = sub.num_rungs
