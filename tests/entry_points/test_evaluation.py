@@ -133,21 +133,28 @@ def test_trap_starts_protocol_asks_every_open_ladder_world_for_a_trap_start():
     assert cell["success_rate"] == 0.5
 
 
+def _teacher_on_protocol_ladders(p: Protocol):
+    """A CPU ladder_teacher env prepared for protocol ``p``, on its ladders."""
+    from legged_ladder.utils.registry import get_cfgs, make_env
+
+    cfg, _ = get_cfgs("ladder_teacher")
+    evaluation.prepare_env_cfg(cfg, p)
+    env = make_env("ladder_teacher", cfg, device="cpu")
+    ladders, _, _ = evaluation.sample_protocol_ladders(p, "cpu")
+    env.terrain.fix_ladders(ladders)
+    return env
+
+
 def test_rung_where_starts_every_agent_on_the_same_share_of_its_ladder():
     """--rung_where: 0 puts the hind feet on rung 1, 1 on the highest rung that leaves the front feet one (the
     base higher up the same ladders); the output folder names it; bad values are named."""
-    from legged_ladder.utils.registry import get_cfgs, make_env
 
     low = Protocol(
         thetas_deg=(45.0,), radii_cm=(2.5,), ladders_per_cell=2, num_envs=2, rung_starts="pocket", rung_where=0.0
     )
     assert low.mode == "protocol_rung_starts_pocket_at0"
-    cfg, _ = get_cfgs("ladder_teacher")
-    evaluation.prepare_env_cfg(cfg, low)
-    assert cfg.ladder_starts.rung_where == 0.0
-    env = make_env("ladder_teacher", cfg, device="cpu")
-    ladders, _, _ = evaluation.sample_protocol_ladders(low, "cpu")
-    env.terrain.fix_ladders(ladders)
+    env = _teacher_on_protocol_ladders(low)
+    assert env.cfg.ladder_starts.rung_where == 0.0
     ids, lad = torch.arange(2), env.terrain.ladder
     hind_z = {}
     for where in (0.0, 1.0):
@@ -178,18 +185,13 @@ def test_rung_where_starts_every_agent_on_the_same_share_of_its_ladder():
 def test_dismount_protocol_starts_every_agent_with_its_front_feet_on_the_platform():
     """--dismount (with --rung_starts): every agent's front feet stand on the platform, its hind feet on the
     rungs below; the output folder names it; it needs rung starts and no rung_where."""
-    from legged_ladder.utils.registry import get_cfgs, make_env
 
     p = Protocol(
         thetas_deg=(60.0,), radii_cm=(2.5,), ladders_per_cell=2, num_envs=2, rung_starts="pocket", dismount=True
     )
     assert p.mode == "protocol_rung_starts_pocket_dismount"
-    cfg, _ = get_cfgs("ladder_teacher")
-    evaluation.prepare_env_cfg(cfg, p)
-    assert cfg.ladder_starts.dismount_prob == 1.0
-    env = make_env("ladder_teacher", cfg, device="cpu")
-    ladders, _, _ = evaluation.sample_protocol_ladders(p, "cpu")
-    env.terrain.fix_ladders(ladders)
+    env = _teacher_on_protocol_ladders(p)
+    assert env.cfg.ladder_starts.dismount_prob == 1.0
     env.reset_worlds(torch.arange(2))
     assert env.started_on_rungs.all() and env.rung_dismount.all()
     lad = env.terrain.ladder.params
@@ -198,6 +200,7 @@ def test_dismount_protocol_starts_every_agent_with_its_front_feet_on_the_platfor
     assert (feet[:, :2, 0] > lad.platform_edge_x()[:, None]).all()
     assert (feet[:, 2:, 2] < lad.top()[:, 2:3] - 0.1).all()  # hind: on the rungs below
     plain = Protocol(thetas_deg=(60.0,), radii_cm=(2.5,), num_envs=2, rung_starts="pocket")
+    cfg = env.cfg
     evaluation.prepare_env_cfg(cfg, plain)
     assert cfg.ladder_starts.dismount_prob == 0.0
     for bad in ({"dismount": True}, {"dismount": True, "rung_starts": "pocket", "rung_where": 1.0}):
