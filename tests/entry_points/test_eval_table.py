@@ -133,12 +133,13 @@ NAMES = [
     "short_steep",
     "rung_steep",
     "top",
+    "dismount",
     "steep",
 ]
 
 
 def test_judge_teacher_runs_its_suite_and_resumes(stand_in, tmp_path):
-    """The ten evaluations run (paths with spaces intact), the tables follow, and a second call keeps every
+    """The eleven evaluations run (paths with spaces intact), the tables follow, and a second call keeps every
     finished evaluation of the same checkpoint and refuses a folder of another."""
     env, ckpt = stand_in
     out = tmp_path / "judge out"
