@@ -585,8 +585,8 @@ class LadderEnv(LeggedEnv):
         # across the platform's near edge: a front knee whose shank comes closer than DISMOUNT_SHANK_CLEARANCE_M to
         # the platform bends the other way where that keeps it farther off
         if dismounts:
-            clear = self._shank_platform_clearance(sub, base_x, base_z, pitch, foot_x, foot_z, knees)
-            other = self._shank_platform_clearance(sub, base_x, base_z, pitch, foot_x, foot_z, -knees)
+            bends = torch.stack([knees, -knees])  # both bends in one pass (half the host's launches)
+            clear, other = self._shank_platform_clearance(sub, base_x, base_z, pitch, foot_x, foot_z, bends)
             flip = on_platform & (clear < self.DISMOUNT_SHANK_CLEARANCE_M) & (other > clear)
             knees = torch.where(flip, -knees, knees)
         return self._stance_state(base_x, base_z, pitch, foot_x, foot_z, yaw_deg=yaw_deg, knee_sign=knees)
@@ -595,9 +595,10 @@ class LadderEnv(LeggedEnv):
     SHANK_SAMPLES = 32  # points along a shank for its clearance (~1 cm apart)
 
     def _shank_platform_clearance(self, sub, base_x, base_z, pitch, foot_x, foot_z, knees) -> torch.Tensor:
-        """[m, 4] how far (m; < 0: into it) each leg's shank keeps from the platform's box of ladders ``sub`` in
-        the sagittal plane: the segment knee -> foot centre (the foot targets [m, 4] reached by sagittal IK from
-        the pitched base, knees bent as ``knees``) at SHANK_SAMPLES points, less the shank capsule's radius."""
+        """[..., m, 4] how far (m; < 0: into it) each leg's shank keeps from the platform's box of ladders ``sub``
+        in the sagittal plane: the segment knee -> foot centre (the foot targets [m, 4] reached by sagittal IK from
+        the pitched base, knees bent as ``knees`` [..., m, 4]) at SHANK_SAMPLES points, less the shank capsule's
+        radius."""
         c, sn = torch.cos(pitch)[:, None], torch.sin(pitch)[:, None]
         dx, dz = foot_x - base_x[:, None], foot_z - base_z[:, None]
         hfe, _ = self.leg_ik.inverse(torch.stack([dx * c + dz * sn, dz * c - dx * sn], -1), knee_sign=knees)
