@@ -602,7 +602,7 @@ class LadderEnv(LeggedEnv):
         c, sn = torch.cos(pitch)[:, None], torch.sin(pitch)[:, None]
         dx, dz = foot_x - base_x[:, None], foot_z - base_z[:, None]
         hfe, _ = self.leg_ik.inverse(torch.stack([dx * c + dz * sn, dz * c - dx * sn], -1), knee_sign=knees)
-        knee_b = self.leg_ik.hfe_b + self.leg_ik._rot(self.leg_ik.thigh.expand(*hfe.shape, 2), hfe)  # base frame
+        knee_b = self.leg_ik.knee(hfe)  # base frame
         kx = base_x[:, None] + knee_b[..., 0] * c - knee_b[..., 1] * sn  # world (base frame nose up by pitch)
         kz = base_z[:, None] + knee_b[..., 0] * sn + knee_b[..., 1] * c
         t = torch.linspace(0.0, 1.0, self.SHANK_SAMPLES, device=self.device)

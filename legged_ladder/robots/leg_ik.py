@@ -42,10 +42,13 @@ class SagittalLegIK:
         c, s = torch.cos(q), torch.sin(q)
         return torch.stack([v[..., 0] * c + v[..., 1] * s, v[..., 1] * c - v[..., 0] * s], -1)
 
+    def knee(self, hfe: torch.Tensor) -> torch.Tensor:
+        """Knee (KFE) positions [..., 4, 2] (base-frame x, z) for HFE angles [..., 4]."""
+        return self.hfe_b + self._rot(self.thigh.expand(*hfe.shape, 2), hfe)
+
     def forward(self, hfe: torch.Tensor, kfe: torch.Tensor) -> torch.Tensor:
         """Foot centres [..., 4, 2] (base-frame x, z) for joint angles [..., 4]."""
-        knee = self.hfe_b + self._rot(self.thigh.expand(*hfe.shape, 2), hfe)
-        return knee + self._rot(self.shank.expand(*hfe.shape, 2), hfe + kfe)
+        return self.knee(hfe) + self._rot(self.shank.expand(*hfe.shape, 2), hfe + kfe)
 
     def inverse(
         self, foot_b: torch.Tensor, margin_m: float = 0.01, knee_sign: torch.Tensor | None = None

@@ -567,9 +567,9 @@ def test_dismount_starts_stand_the_front_feet_on_the_platform(open_ladder_env):
     """Dismount starts (rung_starts with dismount): the front soles 0-4 cm above the platform's top, their centres
     dismount_past_edge_m past its edge, the hind feet on the highest rung a body length down the ladder from its
     top (the pockets on its axis), the base pitched as the ladder, nothing touching at spawn on 30-90 deg ladders
-    with either knees; a front knee bent
-    back that would put its shank across the platform's edge (steep ladders) bends forward instead, the others
-    keep the drawn bend; the flag says which starts are dismounts; bad settings are named."""
+    with either knees; a front knee whose drawn bend would put its shank across the platform's edge (the standing
+    bend on steep ladders) takes the other bend, the others keep the drawn one; the flag says which starts are
+    dismounts; bad settings are named."""
     from legged_ladder.envs.ladder_config import LadderStartSection
     from legged_ladder.robots.hook import variant
 
