@@ -51,6 +51,15 @@ class LadderRewardScales(RewardScales):
 
 
 @dataclass
+class LadderRewardsSection(RewardsSection):
+    # ours (docs/CLIMBING_ANALYSIS.md E4): the tip-over term's scale on ladder worlds, which then replaces
+    # scales.termination there (rough worlds keep it); None: scales.termination on every world. The -5 per
+    # tip-over was set against lunging on rough ground from scratch; on a steep ladder it prices every trial step
+    # above the hang the trained teachers settle into (docs/TRAINING_LOG.md, 2026-12-24, fourth session)
+    termination_on_ladders: float | None = None
+
+
+@dataclass
 class LadderStartSection:
     """Reverse-curriculum starts (ours; docs/CLIMBING_ANALYSIS.md E3, after Florensa et al. 2017): a share of the
     fresh resets of ladder worlds with risers put the robot on the staircase instead of before it, at a
@@ -231,7 +240,7 @@ TEACHER_STEPS_PER_ENV = 24
 @dataclass
 class LadderEnvCfg(LeggedEnvCfg):
     env: EnvSection = field(default_factory=lambda: EnvSection(num_envs=TEACHER_NUM_ENVS))
-    rewards: RewardsSection = field(default_factory=lambda: RewardsSection(scales=LadderRewardScales()))
+    rewards: LadderRewardsSection = field(default_factory=lambda: LadderRewardsSection(scales=LadderRewardScales()))
     # ours: three quarters ladder worlds (the paper does not give its mix); ladders lag rough walking
     terrain: TerrainSection = field(default_factory=lambda: TerrainSection(ladder_fraction=0.75))
     asset: AssetSection = field(default_factory=lambda: AssetSection(foot="hook"))

@@ -237,6 +237,27 @@ class LadderEnv(LeggedEnv):
         extras["cost_names"] = COST_NAMES
         return obs, rew, dones, extras
 
+    def _prepare_rewards(self) -> None:
+        super()._prepare_rewards()
+        self._ladder_scale_row = None  # the scales of ladder worlds where they differ (rewards.termination_on_ladders)
+        on_ladders = getattr(self.cfg.rewards, "termination_on_ladders", None)
+        if on_ladders is None:
+            return
+        if "termination" not in self.reward_scales:
+            raise ValueError(
+                f"rewards.termination_on_ladders={on_ladders} replaces the tip-over term's scale on ladder worlds, "
+                "but rewards.scales.termination is 0 (the term is off): give rewards.scales.termination a "
+                "non-zero scale for the rough worlds"
+            )
+        row = self._scale_row.clone()
+        row[list(self.reward_scales).index("termination")] = float(on_ladders) * self.dt
+        self._ladder_scale_row = row
+
+    def _reward_scales_now(self) -> torch.Tensor:
+        if self._ladder_scale_row is None or not self.terrain.has_ladders:
+            return self._scale_row
+        return torch.where(self.terrain.is_ladder[:, None], self._ladder_scale_row, self._scale_row)
+
     def _compute_rewards(self) -> torch.Tensor:
         # the step's costs, once per step from the state after the sim step (before the auto-reset: the
         # next step's are computed from that one); none for a bad (NaN) world

@@ -402,12 +402,17 @@ class LeggedEnv(VecEnv):
         log["Sim/bad_world_resets"] = self.bad_world_resets.float()
 
     # ---------------------------------------------------------------------------- rewards & obs
+    def _reward_scales_now(self) -> torch.Tensor:
+        """The scales (times dt) that multiply the raw terms: [terms], or [num_envs, terms] where they differ
+        by world (LadderEnv)."""
+        return self._scale_row
+
     def _compute_rewards(self) -> torch.Tensor:
         if not self.reward_functions:  # every scale 0
             self.reward_terms = {}
             return torch.zeros(self.num_envs, device=self.device)
         raw = torch.stack([fn(self) for fn in self.reward_functions.values()], 1)
-        terms = torch.where(self.bad_buf[:, None], 0.0, raw * self._scale_row)  # a bad world's state is NaN
+        terms = torch.where(self.bad_buf[:, None], 0.0, raw * self._reward_scales_now())  # a bad world's state is NaN
         self._episode_sum_table += terms
         self.reward_terms = dict(zip(self.reward_functions, terms.unbind(1)))  # this step's scaled terms by name
         total = terms.sum(1)

@@ -300,6 +300,30 @@ def test_time_outs_are_not_penalized_as_tip_overs(teacher_env):
     assert env.reward_scales["termination"] == pytest.approx(-5.0)  # the ladder tasks' default per tip-over
 
 
+def test_termination_on_ladders_scales_the_tip_over_on_ladder_worlds_only(teacher_env):
+    env = teacher_env  # worlds 0-1 ladders, 2-3 rough
+    saved = {k: getattr(env, k) for k in ("reward_scales", "reward_functions", "_scale_row", "_ladder_scale_row")}
+    saved_sums, saved_tipped = env._episode_sum_table.clone(), env.tipped_buf.clone()
+    shared_scale = env.cfg.rewards.scales.termination
+    try:
+        env.cfg.rewards.termination_on_ladders = -50.0  # -1 per tip-over on ladders, -5 on rough ground
+        env._prepare_rewards()
+        env.tipped_buf[:] = True
+        env._compute_rewards()
+        per_tip = env.reward_terms["termination"]
+        assert per_tip.tolist() == pytest.approx([-1.0, -1.0, -5.0, -5.0])
+        assert env.reward_scales["termination"] == pytest.approx(-5.0)  # the shared scale is left as it was
+        env.cfg.rewards.scales.termination = 0.0  # nothing to replace: a clear error, not a silent no-op
+        with pytest.raises(ValueError, match="termination_on_ladders=-50.0.*rewards.scales.termination is 0"):
+            env._prepare_rewards()
+    finally:
+        env.cfg.rewards.termination_on_ladders = None
+        env.cfg.rewards.scales.termination = shared_scale
+        for k, v in saved.items():
+            setattr(env, k, v)
+        env._episode_sum_table, env.tipped_buf[:] = saved_sums, saved_tipped
+
+
 def test_randomization_stays_in_its_ranges(teacher_env):
     env, dr = teacher_env, teacher_env.cfg.domain_rand
     lo, hi = dr.friction_range
