@@ -256,6 +256,13 @@ class LadderEnvCfg(LeggedEnvCfg):
     # (the feet of the standing robot) spread in height by less than flat_max_spread_m
     flat_footprint_half_m: tuple[float, float] = (0.45, 0.3)
     flat_max_spread_m: float = 0.04
+    # and the robot stands on it: at least flat_min_feet soles within flat_max_sole_height_m of its mean height.
+    # Without this a robot hanging on a steep ladder counted as on flat terrain whenever the rays under its
+    # footprint passed the rungs to the floor: 88% of the steps of 90 deg rung starts, Flat Orientation then
+    # charging its climbing pitch ~0.9 /s (docs/TRAINING_LOG.md, 2026-12-24, fourth session). 0 feet: the
+    # footprint alone, as before
+    flat_min_feet: int = 2
+    flat_max_sole_height_m: float = 0.05
 
     def __post_init__(self):
         s, lad = self.ladder_starts, self.terrain.ladder

@@ -455,8 +455,9 @@ def test_teacher_observations_are_noiseless(teacher_env):
 
 
 def test_flat_terrain_flag_is_local_to_the_robot(teacher_env):
-    """delta_f on a ladder world: flat on the floor before the ladder and on the platform at the goal,
-    not with the ladder under the robot."""
+    """delta_f on a ladder world: flat on the floor before the ladder and on the platform at the goal, not with
+    the ladder under the robot, nor with the robot above the floor (as it hangs on a steep ladder, the rays
+    between the rungs reaching the floor)."""
     from legged_ladder.terrain.ladder import LadderParams, stack_params
 
     env = teacher_env
@@ -467,15 +468,19 @@ def test_flat_terrain_flag_is_local_to_the_robot(teacher_env):
     env.sim.set_const()
     env.sim.sync_static_geoms(ids, env.terrain.geom_ids)
     top = p.top
-    saved = env.robot.base_pos
+    standing_z = env.sole_offset_m - float(env.default_stance_xz[:, 1].mean())  # base height over the soles
+    qpos = env.sim.qpos[world].clone()
+    qpos[3:7] = torch.tensor([1.0, 0.0, 0.0, 0.0])
+    qpos[7:] = env.default_joint_pos
     flat = []
-    for x, z in ((0.0, 0.6), (p.foot_x_m + 0.3, 0.9), (top[0] + 0.05 + 0.75, top[2] + 0.6)):
-        env.robot.base_pos = saved.clone()
-        env.robot.base_pos[world] = torch.tensor([x, 0.0, z])
+    spots = [(0.0, 0.0), (p.foot_x_m + 0.3, 0.3), (top[0] + 0.05 + 0.75, top[2]), (-0.6, 0.4)]
+    for x, ground_z in spots:  # standing on the floor, over the ladder, on the platform; 0.4 m above the floor
+        qpos[:3] = torch.tensor([x, 0.0, ground_z + standing_z + 0.002])
+        env.sim.reset(ids, qpos)
+        env._update_state()
         env._compute_observations()
         flat.append(bool(env.terrain_flat[world]))
-    env.robot.base_pos = saved
-    assert flat == [True, False, True]
+    assert flat == [True, False, True, False]
     env.reset_idx(torch.arange(4))
     env._update_state()
     env._compute_observations()
