@@ -256,15 +256,17 @@ class LadderEnvCfg(LeggedEnvCfg):
     # (the feet of the standing robot) spread in height by less than flat_max_spread_m
     flat_footprint_half_m: tuple[float, float] = (0.45, 0.3)
     flat_max_spread_m: float = 0.04
-    # and the robot stands on it: at least flat_min_feet soles within flat_max_sole_height_m of its mean height.
-    # Without this a robot hanging on a steep ladder counted as on flat terrain whenever the rays under its
-    # footprint passed the rungs to the floor: 88% of the steps of 90 deg rung starts, Flat Orientation then
-    # charging its climbing pitch ~0.9 /s (docs/TRAINING_LOG.md, 2026-12-24, fourth session). 0 feet: the
-    # footprint alone, as before
-    flat_min_feet: int = 2
+    # and the robot stands on it: a front and a hind sole within flat_max_sole_height_m of its mean height (a
+    # trot's diagonal pair passes; a robot rearing at a ladder's foot, hind feet on the floor, does not). Without
+    # this a robot hanging on a steep ladder counted as on flat terrain whenever the rays under its footprint
+    # passed the rungs to the floor: 88% of the steps of 90 deg rung starts, Flat Orientation then charging its
+    # climbing pitch ~0.9 /s (docs/TRAINING_LOG.md, 2026-12-24, fourth session). False: the footprint alone
+    flat_needs_feet: bool = True
     flat_max_sole_height_m: float = 0.05
 
     def __post_init__(self):
+        if self.flat_max_sole_height_m <= 0:
+            raise ValueError(f"flat_max_sole_height_m={self.flat_max_sole_height_m} must be > 0 (m)")
         s, lad = self.ladder_starts, self.terrain.ladder
         if s.trap_prob > 0 and s.trap_progress is not None and lad.has_risers and lad.riser_fade == "narrow":
             if s.trap_progress < lad.risers_until_progress:  # every ladder that fits boards has them: no trap

@@ -792,17 +792,19 @@ class LadderEnv(LeggedEnv):
     def _compute_observations(self) -> None:
         # one height scan per observation; it also gives delta_f: the ground under the robot's footprint
         # (flat_footprint_half_m around the base) is flat when its heights spread less than flat_max_spread_m,
-        # and the robot stands on it when flat_min_feet soles are within flat_max_sole_height_m of it (not when
-        # it hangs on a steep ladder above the floor the rays reach between the rungs). On ladder worlds that is
+        # and the robot stands on it when a front and a hind sole are within flat_max_sole_height_m of it (not
+        # when it hangs on a steep ladder above the floor the rays reach between the rungs, nor while it rears
+        # up onto one). The sole offset is the default stance's, the front hooks' lowest point lies 1.4-2.7 cm
+        # above it (a front hook on the floor reads that far below it, inside the tolerance). On ladder worlds that is
         # the floor before the ladder and the platform where the goal is; rewards read it one policy step later
         # (the scan of the state the action was taken in)
         self.terrain_z = self.height_scanner.scan(self.robot.base_pos, self.robot.base_yaw)
         foot = self.terrain_z[:, self._footprint]
         self.terrain_flat = (foot.amax(-1) - foot.amin(-1)) < self.cfg.flat_max_spread_m
-        if self.cfg.flat_min_feet > 0:
+        if self.cfg.flat_needs_feet:
             sole_z = self.sim.xpos[:, self.foot_ids, 2] - self.sole_offset_m
             on_it = (sole_z - foot.mean(-1, keepdim=True)).abs() < self.cfg.flat_max_sole_height_m
-            self.terrain_flat &= on_it.sum(-1) >= self.cfg.flat_min_feet
+            self.terrain_flat &= (on_it & self.front_legs).any(-1) & (on_it & ~self.front_legs).any(-1)
         super()._compute_observations()
 
     def _noise_per_term(self) -> dict[str, float]:

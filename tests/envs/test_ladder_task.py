@@ -304,6 +304,7 @@ def test_termination_on_ladders_scales_the_tip_over_on_ladder_worlds_only(teache
     env = teacher_env  # worlds 0-1 ladders, 2-3 rough
     saved = {k: getattr(env, k) for k in ("reward_scales", "reward_functions", "_scale_row", "_ladder_scale_row")}
     saved_sums, saved_tipped = env._episode_sum_table.clone(), env.tipped_buf.clone()
+    saved_violations = env.violation_steps.clone()
     shared_scale = env.cfg.rewards.scales.termination
     try:
         env.cfg.rewards.termination_on_ladders = -50.0  # -1 per tip-over on ladders, -5 on rough ground
@@ -312,6 +313,9 @@ def test_termination_on_ladders_scales_the_tip_over_on_ladder_worlds_only(teache
         env._compute_rewards()
         per_tip = env.reward_terms["termination"]
         assert per_tip.tolist() == pytest.approx([-1.0, -1.0, -5.0, -5.0])
+        column = list(env.reward_scales).index("termination")  # the episode sums (Episode_Reward/termination),
+        logged = env._episode_sum_table[:, column]  # zeroed by _prepare_rewards: this step's alone
+        assert logged.tolist() == pytest.approx([-1.0, -1.0, -5.0, -5.0])
         assert env.reward_scales["termination"] == pytest.approx(-5.0)  # the shared scale is left as it was
         env.cfg.rewards.scales.termination = 0.0  # nothing to replace: a clear error, not a silent no-op
         with pytest.raises(ValueError, match="termination_on_ladders=-50.0.*rewards.scales.termination is 0"):
@@ -322,6 +326,7 @@ def test_termination_on_ladders_scales_the_tip_over_on_ladder_worlds_only(teache
         for k, v in saved.items():
             setattr(env, k, v)
         env._episode_sum_table, env.tipped_buf[:] = saved_sums, saved_tipped
+        env.violation_steps[:] = saved_violations
 
 
 def test_randomization_stays_in_its_ranges(teacher_env):
@@ -457,7 +462,7 @@ def test_teacher_observations_are_noiseless(teacher_env):
 def test_flat_terrain_flag_is_local_to_the_robot(teacher_env):
     """delta_f on a ladder world: flat on the floor before the ladder and on the platform at the goal, not with
     the ladder under the robot, nor with the robot above the floor (as it hangs on a steep ladder, the rays
-    between the rungs reaching the floor)."""
+    between the rungs reaching the floor), nor rearing up on its hind feet (as onto a ladder)."""
     from legged_ladder.terrain.ladder import LadderParams, stack_params
 
     env = teacher_env
@@ -468,22 +473,37 @@ def test_flat_terrain_flag_is_local_to_the_robot(teacher_env):
     env.sim.set_const()
     env.sim.sync_static_geoms(ids, env.terrain.geom_ids)
     top = p.top
-    standing_z = env.sole_offset_m - float(env.default_stance_xz[:, 1].mean())  # base height over the soles
     qpos = env.sim.qpos[world].clone()
-    qpos[3:7] = torch.tensor([1.0, 0.0, 0.0, 0.0])
     qpos[7:] = env.default_joint_pos
-    flat = []
-    spots = [(0.0, 0.0), (p.foot_x_m + 0.3, 0.3), (top[0] + 0.05 + 0.75, top[2]), (-0.6, 0.4)]
-    for x, ground_z in spots:  # standing on the floor, over the ladder, on the platform; 0.4 m above the floor
-        qpos[:3] = torch.tensor([x, 0.0, ground_z + standing_z + 0.002])
+
+    def flag(x: float, ground_z: float, pitch_deg: float = 0.0) -> bool:
+        """The robot in its default joint pose at x, pitched nose-up by pitch_deg, its lowest sole 2 mm above
+        ground_z."""
+        half = math.radians(-pitch_deg) / 2  # a positive rotation about y lowers the nose
+        qpos[3:7] = torch.tensor([math.cos(half), 0.0, math.sin(half), 0.0])
+        qpos[:3] = torch.tensor([x, 0.0, 2.0])
+        env.sim.reset(ids, qpos)
+        lowest = float(env.sim.xpos[world, env.foot_ids, 2].min()) - env.sole_offset_m
+        qpos[2] += ground_z + 0.002 - lowest
         env.sim.reset(ids, qpos)
         env._update_state()
         env._compute_observations()
-        flat.append(bool(env.terrain_flat[world]))
-    assert flat == [True, False, True, False]
-    env.reset_idx(torch.arange(4))
-    env._update_state()
-    env._compute_observations()
+        return bool(env.terrain_flat[world])
+
+    try:
+        assert flag(0.0, 0.0)  # standing on the floor
+        assert not flag(p.foot_x_m + 0.3, 0.3)  # over the ladder's rungs
+        assert flag(top[0] + 0.05 + 0.75, top[2])  # standing on the platform
+        assert not flag(-0.6, 0.4)  # 0.4 m above open floor
+        assert not flag(-0.6, 0.0, pitch_deg=30.0)  # rearing: the hind soles on the floor, the front ones up
+        env.cfg.flat_needs_feet = False  # the footprint alone: both of the last two read flat
+        assert flag(-0.6, 0.4) and flag(-0.6, 0.0, pitch_deg=30.0)
+    finally:
+        env.cfg.flat_needs_feet = True
+        env.episode_steps[:] = 0  # the moved episodes are not scored by the curriculum (_scored)
+        env.reset_idx(torch.arange(4))
+        env._update_state()
+        env._compute_observations()
 
 
 def test_ppo_baseline_task_is_the_teacher_with_ppo_and_the_costs_as_a_penalty():
