@@ -23,6 +23,16 @@ class EnvSection:
     # ladder_student's episodes came after the goal)
     end_after_goal_s: float | None = None
     seed: int = 1
+    # the base yaw that the heading error, the height scan's grid and the ladder pose's yaw are taken against:
+    # "twist" (the rotation's twist about world z, legged_gym's height-scan yaw) or "heading" (the body x axis's
+    # ground projection, which swings and flips as that axis turns vertical: on 75-90 deg rung starts, with the base
+    # inclined beyond 85 deg, it moved 104 deg in 1% of the steps, the twist 2 deg; docs/TRAINING_LOG.md, 2026-12-24,
+    # fourth session). The two agree on level ground and for pure pitch or roll
+    base_yaw: str = "twist"
+
+    def __post_init__(self):
+        if self.base_yaw not in ("twist", "heading"):
+            raise ValueError(f"env.base_yaw={self.base_yaw!r}: use 'twist' or 'heading'")
 
 
 @dataclass

@@ -265,8 +265,6 @@ class LadderEnvCfg(LeggedEnvCfg):
     flat_max_sole_height_m: float = 0.05
 
     def __post_init__(self):
-        if self.flat_max_sole_height_m <= 0:
-            raise ValueError(f"flat_max_sole_height_m={self.flat_max_sole_height_m} must be > 0 (m)")
         s, lad = self.ladder_starts, self.terrain.ladder
         if s.trap_prob > 0 and s.trap_progress is not None and lad.has_risers and lad.riser_fade == "narrow":
             if s.trap_progress < lad.risers_until_progress:  # every ladder that fits boards has them: no trap

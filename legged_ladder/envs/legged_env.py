@@ -234,7 +234,7 @@ class LeggedEnv(VecEnv):
         """Reads the robot's state (``self.robot``, see ``envs/state.py`` for which fields are live views of
         the sim's memory) and the goal in its frame. Idempotent: it runs again after resets, for all worlds;
         whatever accumulates over steps belongs in ``_advance_state``."""
-        self.robot = r = RobotState.read(self.sim, self.sensors)
+        self.robot = r = RobotState.read(self.sim, self.sensors, self.cfg.env.base_yaw)
         self.p_goal_b = quat_rotate_inverse(r.base_quat, self.goal_pos_w - r.base_pos)
         self.goal_dist = self.p_goal_b.norm(dim=-1)
         self.goal_dir_b = self.p_goal_b / self.goal_dist.clamp(min=1e-6)[:, None]

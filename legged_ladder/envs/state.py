@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import torch
 
 from legged_ladder.robots import anymal_d
-from legged_ladder.utils.math import inclination_from_gravity, quat_rotate_inverse, yaw_from_quat
+from legged_ladder.utils.math import inclination_from_gravity, quat_rotate_inverse, twist_yaw_from_quat, yaw_from_quat
 
 # fields that are views of the sim's memory (qpos, qvel, the actuator's torques), not copies
 LIVE_FIELDS = ("base_pos", "base_quat", "base_ang_vel_b", "joint_pos", "joint_vel", "joint_torque")
@@ -26,7 +26,7 @@ class RobotState:
     base_ang_vel_b: torch.Tensor  # [N, 3] base angular velocity (rad/s); live (MuJoCo's free joint: body frame)
     projected_gravity: torch.Tensor  # [N, 3] unit gravity direction in the base frame
     inclination: torch.Tensor  # [N] angle between the base's z axis and the world's (rad)
-    base_yaw: torch.Tensor  # [N] heading (rad)
+    base_yaw: torch.Tensor  # [N] yaw (rad): the twist about world z, or the x axis heading (EnvSection.base_yaw)
     joint_pos: torch.Tensor  # [N, 12] (rad); live
     joint_vel: torch.Tensor  # [N, 12] (rad/s); live
     joint_torque: torch.Tensor  # [N, 12] applied by the actuator model (Nm); live
@@ -37,7 +37,7 @@ class RobotState:
     base_contact: torch.Tensor  # [N] bool
 
     @staticmethod
-    def read(sim, sensors: RobotSensors) -> RobotState:
+    def read(sim, sensors: RobotSensors, yaw: str = "twist") -> RobotState:
         base_quat = sim.qpos[:, 3:7]
         projected_gravity = quat_rotate_inverse(base_quat, sensors.gravity)
         foot = torch.stack(sensors.feet, 1)  # [N, 4, 4]: found, force of the foot on the terrain
@@ -51,7 +51,7 @@ class RobotState:
             base_ang_vel_b=sim.qvel[:, 3:6],
             projected_gravity=projected_gravity,
             inclination=inclination_from_gravity(projected_gravity),
-            base_yaw=yaw_from_quat(base_quat),
+            base_yaw=twist_yaw_from_quat(base_quat) if yaw == "twist" else yaw_from_quat(base_quat),
             joint_pos=sim.joint_pos,
             joint_vel=sim.joint_vel,
             joint_torque=sim.joint_torque,

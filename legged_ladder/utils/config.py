@@ -118,6 +118,7 @@ POSITIVE_KEYS = {
     "control.decimation": "substeps",
     "commands.goal_radius_m": "goal radius",
     "height_scan_resolution_m": "height scan resolution",
+    "flat_max_sole_height_m": "sole tolerance of the flat-terrain flag",
     "max_iterations": "iterations",
     "num_steps_per_env": "steps per env",
     "save_interval": "save interval",

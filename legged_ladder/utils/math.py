@@ -20,6 +20,14 @@ def yaw_from_quat(q: torch.Tensor) -> torch.Tensor:
     return torch.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
+def twist_yaw_from_quat(q: torch.Tensor) -> torch.Tensor:
+    """Yaw (rad, [-pi, pi]) of the rotation's twist about the world z axis (its swing-twist split): 2 atan2(q_z, q_w).
+    Equal to ``yaw_from_quat`` for yaw-pitch and yaw-roll rotations, and unlike it smooth through a vertical body x
+    axis (a robot on a 90 deg ladder), where the x axis's ground projection vanishes; singular only upside down
+    (w = z = 0). legged_gym aligns its height scan with this yaw (``quat_apply_yaw``: x, y of the quaternion zeroed)."""
+    return wrap_to_pi(2.0 * torch.atan2(q[..., 3], q[..., 0]))
+
+
 def quat_from_yaw(yaw: torch.Tensor) -> torch.Tensor:
     half = 0.5 * yaw
     zeros = torch.zeros_like(yaw)
