@@ -31,7 +31,7 @@ from legged_ladder.robots import anymal_d
 from legged_ladder.robots.leg_ik import SagittalLegIK
 from legged_ladder.terrain.curriculum import TerrainCurriculum
 from legged_ladder.terrain.height_scan import HeightScanner
-from legged_ladder.terrain.ladder import climbed_too_little, front_feet_under_rung
+from legged_ladder.terrain.ladder import PAPER_MIN_THETA_DEG, climbed_too_little, front_feet_under_rung
 from legged_ladder.utils.math import quat_from_yaw_pitch, quat_rotate_inverse
 
 
@@ -286,6 +286,8 @@ class LadderEnv(LeggedEnv):
         if mixed:  # the rung starts by their knees as well
             flipped = self.rung_knees_flipped[env_ids]
             masks += [rung_started & ~flipped, rung_started & flipped]
+        # the rung starts on ladders of the paper's angles (60 deg and steeper), where no full climb has a goal yet
+        masks.append(rung_started & (self.terrain.ladder.params.theta_deg[env_ids] >= PAPER_MIN_THETA_DEG))
         dismounts = self.cfg.ladder_starts.dismount_prob > 0
         if dismounts:  # the rung starts with the front feet on the platform
             masks.append(rung_started & self.rung_dismount[env_ids])
@@ -298,7 +300,7 @@ class LadderEnv(LeggedEnv):
         # the full climbs (from the paper's start) and those of them that end in the trap at the foot
         full = masks[0] & self._from_the_start(env_ids)
         ends = [full, full & self.front_feet_in_trap(env_ids)]
-        groups = torch.stack(masks + ends).float()  # [5-9, m]
+        groups = torch.stack(masks + ends).float()  # [6-10, m]
         *_, full_count, trapped_count = sums = groups.sum(-1).tolist()
         if full_count:  # is the trap at the foot what the frontier fails on?
             log["Metrics/ended_in_trap_ladder"] = trapped_count / full_count
@@ -315,7 +317,7 @@ class LadderEnv(LeggedEnv):
             # before any goal comes: the most the base rose (m), the tip-over share
             outcome = torch.stack([self.height_gained(env_ids), self.tipped_buf[env_ids].float()], 1)  # [m, 2]
             names = ["rung_start"] + (["rung_start_stance_knees", "rung_start_flipped_knees"] if mixed else [])
-            names += ["rung_start_dismount"] if dismounts else []
+            names += ["rung_start_steep"] + (["rung_start_dismount"] if dismounts else [])
             names += (["trap_start"] if trapped else []) + (["bank_start"] if banks else [])
             sums = groups[2:] @ outcome  # [groups, 2]: each start group's summed climb and tip-overs
             for name, count, goals, (climb, tipped) in zip(names, counts, reached[1:], sums):

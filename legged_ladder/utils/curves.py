@@ -38,6 +38,10 @@ COLUMNS = (
     ("goal_reached_ladder_rung_start_flipped_knees", "Metrics/goal_reached_ladder_rung_start_flipped_knees"),
     ("climb_height_ladder_rung_start_flipped_knees_m", "Metrics/climb_height_m_ladder_rung_start_flipped_knees"),
     ("tipped_ladder_rung_start_flipped_knees", "Metrics/tipped_ladder_rung_start_flipped_knees"),
+    # the rung starts on ladders of 60 deg and steeper
+    ("goal_reached_ladder_rung_start_steep", "Metrics/goal_reached_ladder_rung_start_steep"),
+    ("climb_height_ladder_rung_start_steep_m", "Metrics/climb_height_m_ladder_rung_start_steep"),
+    ("tipped_ladder_rung_start_steep", "Metrics/tipped_ladder_rung_start_steep"),
     # ladder_starts.dismount_prob: the rung starts with the front feet on the platform
     ("goal_reached_ladder_rung_start_dismount", "Metrics/goal_reached_ladder_rung_start_dismount"),
     ("climb_height_ladder_rung_start_dismount_m", "Metrics/climb_height_m_ladder_rung_start_dismount"),

@@ -894,6 +894,19 @@ def test_rung_starts_are_drawn_on_open_ladder_worlds_and_logged_apart(staircase_
         assert "Metrics/goal_reached_ladder_start" not in log  # the staircase starts' rate (none here)
         assert (cur.level[fits] == 6).all()  # the rung starts failed, but are not demoted
         assert not any(key.endswith("_knees") for key in log)  # apart by knees only when mixed
+        assert "Metrics/goal_reached_ladder_rung_start_steep" not in log  # (all at most 50 deg here)
+        # a rung start on a ladder of 60 deg or steeper is logged apart as well (the angle set by hand)
+        theta = lad.params.theta_deg
+        saved_theta = theta[first].clone()
+        theta[first] = 75.0
+        env.extras = {"log": {}}
+        env._end_episodes(torch.arange(8))
+        log = env.extras["log"]
+        theta[first] = saved_theta
+        assert log["Metrics/goal_reached_ladder_rung_start_steep"].item() == pytest.approx(1.0)
+        assert log["Metrics/climb_height_m_ladder_rung_start_steep"].item() == pytest.approx(0.7)
+        assert log["Metrics/tipped_ladder_rung_start_steep"].item() == pytest.approx(1.0)
+        assert log["Metrics/goal_reached_ladder_rung_start"].item() == pytest.approx(share)
         # rung_knees="mixed": the same episodes, the rung starts also by their knees (flags set by hand here)
         s.rung_knees = "mixed"
         flipped = fits.clone()
