@@ -239,7 +239,7 @@ class LadderEnv(LeggedEnv):
 
     def _prepare_rewards(self) -> None:
         super()._prepare_rewards()
-        self._ladder_scale_row = None  # the scales of ladder worlds where they differ (rewards.termination_on_ladders)
+        self._scale_table = None  # the scales per world where ladder worlds' differ (rewards.termination_on_ladders)
         on_ladders = getattr(self.cfg.rewards, "termination_on_ladders", None)
         if on_ladders is None:
             return
@@ -251,12 +251,11 @@ class LadderEnv(LeggedEnv):
             )
         row = self._scale_row.clone()
         row[list(self.reward_scales).index("termination")] = float(on_ladders) * self.dt
-        self._ladder_scale_row = row
+        # [num_envs, terms], made once: the world types never change (TerrainCurriculum.load_state_dict)
+        self._scale_table = torch.where(self.terrain.is_ladder[:, None], row, self._scale_row)
 
     def _reward_scales_now(self) -> torch.Tensor:
-        if self._ladder_scale_row is None or not self.terrain.has_ladders:
-            return self._scale_row
-        return torch.where(self.terrain.is_ladder[:, None], self._ladder_scale_row, self._scale_row)
+        return self._scale_row if self._scale_table is None else self._scale_table
 
     def _compute_rewards(self) -> torch.Tensor:
         # the step's costs, once per step from the state after the sim step (before the auto-reset: the
@@ -505,6 +504,13 @@ class LadderEnv(LeggedEnv):
         base_z = (foot_z - stance[None, :, 1]).mean(-1)
         return self._stance_state(base_x, base_z, pitch, foot_x, foot_z)
 
+    def _pitched_leg_ik(self, base_x, base_z, c, sn, foot_x, foot_z, knee_sign=None):
+        """(HFE, KFE) [..., m, 4] that put each leg's foot centre at the world (foot_x, foot_z) [m, 4] from a base at
+        (base_x, base_z) [m] pitched nose up by the angle of cosine ``c``, sine ``sn`` [m, 1] (sagittal leg IK: the
+        world offsets turned by -pitch about y into the base frame), knees bent as ``knee_sign`` says."""
+        dx, dz = foot_x - base_x[:, None], foot_z - base_z[:, None]
+        return self.leg_ik.inverse(torch.stack([dx * c + dz * sn, dz * c - dx * sn], -1), knee_sign=knee_sign)
+
     def _stance_state(
         self, base_x, base_z, pitch, foot_x, foot_z, yaw_deg=None, knee_sign=None
     ) -> tuple[torch.Tensor, torch.Tensor]:
@@ -513,10 +519,8 @@ class LadderEnv(LeggedEnv):
         at (foot_x, foot_z) [m, 4] by sagittal leg IK (feet out of reach as close as the leg gets), the knees
         bent as ``knee_sign`` [4] or [m, 4] says (default: as standing)."""
         m, dev = len(base_x), self.device
-        # foot targets in the base frame (nose up by pitch): rotate the world offsets by -pitch about y
-        dx, dz = foot_x - base_x[:, None], foot_z - base_z[:, None]
         c, sn = torch.cos(pitch)[:, None], torch.sin(pitch)[:, None]
-        hfe, kfe = self.leg_ik.inverse(torch.stack([dx * c + dz * sn, dz * c - dx * sn], -1), knee_sign=knee_sign)
+        hfe, kfe = self._pitched_leg_ik(base_x, base_z, c, sn, foot_x, foot_z, knee_sign)
         qpos = torch.zeros(m, self.sim.nq, device=dev)
         qpos[:, 0], qpos[:, 2] = base_x, base_z
         yaw_deg = self.cfg.ladder_starts.yaw_deg if yaw_deg is None else yaw_deg
@@ -593,8 +597,7 @@ class LadderEnv(LeggedEnv):
             hook_x, hook_z = holds[..., 0], holds[..., 1]
             for _ in range(2):
                 base_x, base_z = base_over(torch.where(hooked, hook_x, foot_x), torch.where(hooked, hook_z, foot_z))
-                dx, dz = hook_x - base_x[:, None], hook_z - base_z[:, None]
-                hfe, kfe = self.leg_ik.inverse(torch.stack([dx * c + dz * sn, dz * c - dx * sn], -1), knee_sign=knees)
+                hfe, kfe = self._pitched_leg_ik(base_x, base_z, c, sn, hook_x, hook_z, knees)
                 turn = hfe + kfe - pitch[:, None]  # foot frame -> world, about y (SagittalLegIK's convention)
                 hook_x = holds[..., 0] - (px * torch.cos(turn) + pz * torch.sin(turn))
                 hook_z = holds[..., 1] - (pz * torch.cos(turn) - px * torch.sin(turn))
@@ -623,8 +626,7 @@ class LadderEnv(LeggedEnv):
         the pitched base, knees bent as ``knees`` [..., m, 4]) at SHANK_SAMPLES points, less the shank capsule's
         radius."""
         c, sn = torch.cos(pitch)[:, None], torch.sin(pitch)[:, None]
-        dx, dz = foot_x - base_x[:, None], foot_z - base_z[:, None]
-        hfe, _ = self.leg_ik.inverse(torch.stack([dx * c + dz * sn, dz * c - dx * sn], -1), knee_sign=knees)
+        hfe, _ = self._pitched_leg_ik(base_x, base_z, c, sn, foot_x, foot_z, knees)
         knee_b = self.leg_ik.knee(hfe)  # base frame
         kx = base_x[:, None] + knee_b[..., 0] * c - knee_b[..., 1] * sn  # world (base frame nose up by pitch)
         kz = base_z[:, None] + knee_b[..., 0] * sn + knee_b[..., 1] * c

@@ -302,7 +302,7 @@ def test_time_outs_are_not_penalized_as_tip_overs(teacher_env):
 
 def test_termination_on_ladders_scales_the_tip_over_on_ladder_worlds_only(teacher_env):
     env = teacher_env  # worlds 0-1 ladders, 2-3 rough
-    saved = {k: getattr(env, k) for k in ("reward_scales", "reward_functions", "_scale_row", "_ladder_scale_row")}
+    saved = {k: getattr(env, k) for k in ("reward_scales", "reward_functions", "_scale_row", "_scale_table")}
     saved_sums, saved_tipped = env._episode_sum_table.clone(), env.tipped_buf.clone()
     saved_violations = env.violation_steps.clone()
     shared_scale = env.cfg.rewards.scales.termination
