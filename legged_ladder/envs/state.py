@@ -37,7 +37,8 @@ class RobotState:
     base_contact: torch.Tensor  # [N] bool
 
     @staticmethod
-    def read(sim, sensors: RobotSensors, yaw: str = "twist") -> RobotState:
+    def read(sim, sensors: RobotSensors, yaw: str) -> RobotState:
+        """The state now; ``yaw`` picks the base yaw (EnvSection.base_yaw: "twist" or "heading")."""
         base_quat = sim.qpos[:, 3:7]
         projected_gravity = quat_rotate_inverse(base_quat, sensors.gravity)
         foot = torch.stack(sensors.feet, 1)  # [N, 4, 4]: found, force of the foot on the terrain
