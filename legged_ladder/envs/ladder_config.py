@@ -229,6 +229,38 @@ RUNG_KNEE_FLIPS = {"stance": (), "front_flipped": ("LF", "RF"), "flipped": anyma
 RUNG_KNEES = (*RUNG_KNEE_FLIPS, "mixed")  # "mixed": "stance" or "flipped", drawn per rung start
 
 
+@dataclass
+class LadderAssistSection:
+    """A helping hand on steep ladders (ours; off by default, the paper trains without one): a constant force
+    on the base toward the ladder plane and/or up, as shares of the robot's weight, on ladder worlds at least
+    ``min_theta_deg`` steep while a foot is ``min_foot_height_m`` or more above the floor (on the ladder).
+
+    Why: from the start at 70-90 deg no teacher has yet put a hind foot on a rung, and from rung starts there
+    15-24% of the episodes tip over backwards (docs/TRAINING_LOG.md, 2026-12-24, fifth session); a pull toward
+    the ladder takes the tipping moment of a body hanging off its holds, so that climbing can be met first and
+    the help taken away later (lower the shares chunk by chunk to 0), after the "soft dynamics" phase of
+    Zhuang et al. 2023 (parkour). The force is not observed: a policy is judged and deployed without it."""
+
+    into_ladder_fraction: float = 0.0  # along -n, n = (-sin theta, 0, cos theta) the ladder plane's normal
+    lift_fraction: float = 0.0  # along world +z
+    min_theta_deg: float = 60.0  # the paper's angles (PAPER_MIN_THETA_DEG)
+    min_foot_height_m: float = 0.15  # a foot centre this far above the floor: the robot is on the ladder
+
+    def __post_init__(self):
+        for name in ("into_ladder_fraction", "lift_fraction"):
+            value = getattr(self, name)
+            if not 0.0 <= value <= 1.0:
+                raise ValueError(f"ladder_assist.{name}={value}: must be a share of the robot's weight in [0, 1]")
+        if not 0.0 <= self.min_theta_deg <= 90.0:
+            raise ValueError(f"ladder_assist.min_theta_deg={self.min_theta_deg}: must be in [0, 90] (deg)")
+        if self.min_foot_height_m < 0:
+            raise ValueError(f"ladder_assist.min_foot_height_m={self.min_foot_height_m}: must be >= 0 (m)")
+
+    @property
+    def active(self) -> bool:
+        return self.into_ladder_fraction > 0 or self.lift_fraction > 0
+
+
 # The teacher's batch layout (ours): the paper's batch of 4096 worlds x 48 steps, laid out as 8192 worlds x 24
 # steps. A step's host time (the torch ops and launches of state, rewards, observations and resets) hardly
 # grows with the worlds, so twice the worlds per step spread it over twice the samples (1.41x end to end on
@@ -248,6 +280,7 @@ class LadderEnvCfg(LeggedEnvCfg):
     constraints: ConstraintsSection = field(default_factory=ConstraintsSection)
     noise: NoiseSection = field(default_factory=lambda: NoiseSection(add_noise=False))  # paper: noiseless teacher
     ladder_starts: LadderStartSection = field(default_factory=LadderStartSection)
+    ladder_assist: LadderAssistSection = field(default_factory=LadderAssistSection)
     # the teacher's height scan o_e, a yaw-aligned grid around the base (paper: 2 x 1 m at 10 cm, 21 x 11 points)
     height_scan_size_m: tuple[float, float] = (2.0, 1.0)
     height_scan_resolution_m: float = 0.1

@@ -231,6 +231,30 @@ class LadderEnv(LeggedEnv):
         # one state per episode (at a random step) for the paper's "start from the previous episode"
         self.snapshot.maybe_take(self.episode_length_buf, self.robot.base_contact, self.sim.qpos, self.sim.qvel)
 
+    def _apply_forces(self) -> None:
+        super()._apply_forces()
+        if self.cfg.ladder_assist.active:
+            self.sim.xfrc_applied[:, self.base_id, :3] += self.ladder_assist_force()
+
+    def ladder_assist_force(self) -> torch.Tensor:
+        """[N, 3] the helping hand of ``cfg.ladder_assist`` on the base now (world frame, N; LadderAssistSection),
+        zero where it does not act: rough worlds, ladders shallower than its min_theta_deg, the robot before the
+        ladder (no foot centre min_foot_height_m above the floor, z = 0)."""
+        a = self.cfg.ladder_assist
+        zero = torch.zeros(self.num_envs, 3, device=self.device)
+        if not self.terrain.has_ladders:
+            return zero
+        lad = self.terrain.ladder
+        theta = torch.deg2rad(lad.params.theta_deg)
+        into = torch.stack([torch.sin(theta), torch.zeros_like(theta), -torch.cos(theta)], -1)  # toward the plane
+        up = zero.clone()
+        up[:, 2] = 1.0
+        weight_n = (float(self.mjm.body_subtreemass[self.base_id]) + self.added_base_mass) * -float(self.mjm.opt.gravity[2])
+        on_ladder = (self.sim.xpos[:, self.foot_ids, 2] >= a.min_foot_height_m).any(1)
+        acts = self.terrain.is_ladder & lad.present & (lad.params.theta_deg >= a.min_theta_deg) & on_ladder
+        force = weight_n[:, None] * (a.into_ladder_fraction * into + a.lift_fraction * up)
+        return torch.where(acts[:, None], force, zero)
+
     def step(self, actions: torch.Tensor):
         obs, rew, dones, extras = super().step(actions)
         extras["costs"] = self._step_costs

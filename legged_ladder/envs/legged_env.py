@@ -205,7 +205,7 @@ class LeggedEnv(VecEnv):
         self.last_q_target = self.q_target
         self.q_target = self.default_joint_pos + self.cfg.control.action_scale * self.actions
         self.sim.q_target[:] = self.q_target
-        domain_rand.apply_external_wrenches(self)
+        self._apply_forces()
         health = self.sim.step()
         self.bad_buf = health.bad  # worlds whose state overflowed or went NaN: they earn 0 and are reset
         self.episode_length_buf += 1
@@ -228,6 +228,10 @@ class LeggedEnv(VecEnv):
         self._compute_observations()
         self.extras["time_outs"] = self.time_out_buf.clone()
         return self.obs, rewards, self.reset_buf.clone(), self.extras
+
+    def _apply_forces(self) -> None:
+        """Writes this step's applied forces (world frame) into the sim before it steps."""
+        domain_rand.apply_external_wrenches(self)
 
     # ------------------------------------------------------------------------------- state & resets
     def _update_state(self) -> None:

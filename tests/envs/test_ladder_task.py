@@ -527,3 +527,39 @@ def test_teacher_tasks_lay_out_the_papers_batch_over_more_worlds(task):
     env_cfg, train_cfg = get_cfgs(task)
     layout = (env_cfg.env.num_envs, train_cfg.num_steps_per_env)
     assert layout == ((4096, 120) if task == "ladder_student" else (8192, 24))
+
+
+def test_ladder_assist_pushes_the_base_toward_steep_ladders_only_while_on_them(teacher_env):
+    from legged_ladder.envs.ladder_config import LadderAssistSection
+
+    env = teacher_env  # worlds 0-1 ladders, 2-3 rough
+    theta = env.terrain.ladder.params.theta_deg
+    saved_theta, saved_cfg = theta.clone(), env.cfg.ladder_assist
+    try:
+        theta[:2] = torch.tensor([90.0, 45.0])
+        weight = (float(env.mjm.body_subtreemass[env.base_id]) + env.added_base_mass) * 9.81
+        # the robots stand on the floor: with min_foot_height_m=0 the help acts, with 1 m it waits for the ladder
+        env.cfg.ladder_assist = LadderAssistSection(into_ladder_fraction=0.5, lift_fraction=0.2, min_foot_height_m=0.0)
+        force = env.ladder_assist_force()
+        expected = torch.zeros(4, 3)
+        expected[0] = weight[0] * torch.tensor([0.5, 0.0, 0.2])  # 90 deg: into the ladder is +x, lift +z
+        torch.testing.assert_close(force, expected, atol=1e-3, rtol=0)  # 45 deg and rough worlds: none
+        env._apply_forces()
+        base = env.sim.xfrc_applied[:, env.base_id, :3]
+        torch.testing.assert_close(base, env.external_wrench_base[:, :3] + expected, atol=1e-3, rtol=0)
+        theta[0] = 60.0  # into the plane of a 60 deg ladder: (sin, 0, -cos) of its angle
+        env.cfg.ladder_assist = LadderAssistSection(into_ladder_fraction=0.5, min_foot_height_m=0.0)
+        assert env.ladder_assist_force()[0].tolist() == pytest.approx(
+            (0.5 * weight[0] * torch.tensor([math.sin(math.pi / 3), 0.0, -0.5])).tolist(), abs=1e-3
+        )
+        env.cfg.ladder_assist = LadderAssistSection(into_ladder_fraction=0.5, min_foot_height_m=1.0)
+        assert (env.ladder_assist_force() == 0).all()
+        env.cfg.ladder_assist = LadderAssistSection()  # the default: off, the sim gets the episode's wrench alone
+        env._apply_forces()
+        assert torch.equal(env.sim.xfrc_applied[:, env.base_id], env.external_wrench_base)
+        with pytest.raises(ValueError, match=r"ladder_assist.lift_fraction=1.5"):
+            LadderAssistSection(lift_fraction=1.5)
+    finally:
+        theta[:] = saved_theta
+        env.cfg.ladder_assist = saved_cfg
+        env._apply_forces()
