@@ -233,7 +233,8 @@ RUNG_KNEES = (*RUNG_KNEE_FLIPS, "mixed")  # "mixed": "stance" or "flipped", draw
 class LadderAssistSection:
     """A helping hand on steep ladders (ours; off by default, the paper trains without one): a constant force
     on the base toward the ladder plane and/or up, as shares of the robot's weight, on ladder worlds at least
-    ``min_theta_deg`` steep while a foot is ``min_foot_height_m`` or more above the floor (on the ladder).
+    ``min_theta_deg`` steep while a foot is ``min_foot_height_m`` or more above the floor and the base is short of
+    the platform's near edge (on the ladder).
 
     Why: from the start at 70-90 deg no teacher has yet put a hind foot on a rung, and from rung starts there
     15-24% of the episodes tip over backwards (docs/TRAINING_LOG.md, 2026-12-24, fifth session); a pull toward

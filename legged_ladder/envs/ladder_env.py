@@ -239,7 +239,8 @@ class LadderEnv(LeggedEnv):
     def ladder_assist_force(self) -> torch.Tensor:
         """[N, 3] the helping hand of ``cfg.ladder_assist`` on the base now (world frame, N; LadderAssistSection),
         zero where it does not act: rough worlds, ladders shallower than its min_theta_deg, the robot before the
-        ladder (no foot centre min_foot_height_m above the floor, z = 0)."""
+        ladder (no foot centre min_foot_height_m above the floor, z = 0) or past it (the base beyond the platform's
+        near edge: on the platform the pull toward the ladder would push it to the goal)."""
         a = self.cfg.ladder_assist
         zero = torch.zeros(self.num_envs, 3, device=self.device)
         if not self.terrain.has_ladders:
@@ -249,8 +250,10 @@ class LadderEnv(LeggedEnv):
         into = torch.stack([torch.sin(theta), torch.zeros_like(theta), -torch.cos(theta)], -1)  # toward the plane
         up = zero.clone()
         up[:, 2] = 1.0
-        weight_n = (float(self.mjm.body_subtreemass[self.base_id]) + self.added_base_mass) * -float(self.mjm.opt.gravity[2])
+        mass_kg = float(self.mjm.body_subtreemass[self.base_id]) + self.added_base_mass
+        weight_n = mass_kg * -float(self.mjm.opt.gravity[2])
         on_ladder = (self.sim.xpos[:, self.foot_ids, 2] >= a.min_foot_height_m).any(1)
+        on_ladder &= self.sim.qpos[:, 0] < lad.params.platform_edge_x()
         acts = self.terrain.is_ladder & lad.present & (lad.params.theta_deg >= a.min_theta_deg) & on_ladder
         force = weight_n[:, None] * (a.into_ladder_fraction * into + a.lift_fraction * up)
         return torch.where(acts[:, None], force, zero)

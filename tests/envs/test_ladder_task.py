@@ -529,37 +529,49 @@ def test_teacher_tasks_lay_out_the_papers_batch_over_more_worlds(task):
     assert layout == ((4096, 120) if task == "ladder_student" else (8192, 24))
 
 
-def test_ladder_assist_pushes_the_base_toward_steep_ladders_only_while_on_them(teacher_env):
+def test_ladder_assist_pushes_the_base_toward_steep_ladders_only_while_on_them(teacher_env, monkeypatch):
     from legged_ladder.envs.ladder_config import LadderAssistSection
 
     env = teacher_env  # worlds 0-1 ladders, 2-3 rough
     theta = env.terrain.ladder.params.theta_deg
-    saved_theta, saved_cfg = theta.clone(), env.cfg.ladder_assist
+    saved_theta, saved_cfg, saved_x = theta.clone(), env.cfg.ladder_assist, env.sim.qpos[0, 0].clone()
     try:
         theta[:2] = torch.tensor([90.0, 45.0])
+        edge = env.terrain.ladder.params.platform_edge_x()
+        assert env.sim.qpos[0, 0] < edge[0]  # the episode starts before the ladder (ladder_starts.prob = 0)
         weight = (float(env.mjm.body_subtreemass[env.base_id]) + env.added_base_mass) * 9.81
-        # the robots stand on the floor: with min_foot_height_m=0 the help acts, with 1 m it waits for the ladder
+        # min_foot_height_m=0: every foot centre counts as on the ladder; 10 m: none does
         env.cfg.ladder_assist = LadderAssistSection(into_ladder_fraction=0.5, lift_fraction=0.2, min_foot_height_m=0.0)
         force = env.ladder_assist_force()
         expected = torch.zeros(4, 3)
         expected[0] = weight[0] * torch.tensor([0.5, 0.0, 0.2])  # 90 deg: into the ladder is +x, lift +z
         torch.testing.assert_close(force, expected, atol=1e-3, rtol=0)  # 45 deg and rough worlds: none
-        env._apply_forces()
-        base = env.sim.xfrc_applied[:, env.base_id, :3]
-        torch.testing.assert_close(base, env.external_wrench_base[:, :3] + expected, atol=1e-3, rtol=0)
+        env.sim.qpos[0, 0] = edge[0] + 0.1  # the base past the platform's near edge: no help
+        assert (env.ladder_assist_force() == 0).all()
+        env.sim.qpos[0, 0] = saved_x
         theta[0] = 60.0  # into the plane of a 60 deg ladder: (sin, 0, -cos) of its angle
         env.cfg.ladder_assist = LadderAssistSection(into_ladder_fraction=0.5, min_foot_height_m=0.0)
         assert env.ladder_assist_force()[0].tolist() == pytest.approx(
             (0.5 * weight[0] * torch.tensor([math.sin(math.pi / 3), 0.0, -0.5])).tolist(), abs=1e-3
         )
-        env.cfg.ladder_assist = LadderAssistSection(into_ladder_fraction=0.5, min_foot_height_m=1.0)
+        env.cfg.ladder_assist = LadderAssistSection(into_ladder_fraction=0.5, min_foot_height_m=10.0)
         assert (env.ladder_assist_force() == 0).all()
+        # a step hands the sim the episode's wrench plus the help (recorded as the physics starts)
+        env.cfg.ladder_assist = LadderAssistSection(into_ladder_fraction=0.5, min_foot_height_m=0.0)
+        help_now, wrench, seen, sim_step = env.ladder_assist_force(), env.external_wrench_base.clone(), [], env.sim.step
+        monkeypatch.setattr(
+            env.sim, "step", lambda: (seen.append(env.sim.xfrc_applied[:, env.base_id].clone()), sim_step())[1]
+        )
+        env.step(torch.zeros(4, 12))
+        assert not env.reset_buf.any()  # no world took a new ladder (its theta is restored below)
+        torch.testing.assert_close(seen[0][:, :3], wrench[:, :3] + help_now, atol=1e-3, rtol=0)
         env.cfg.ladder_assist = LadderAssistSection()  # the default: off, the sim gets the episode's wrench alone
-        env._apply_forces()
-        assert torch.equal(env.sim.xfrc_applied[:, env.base_id], env.external_wrench_base)
+        env.step(torch.zeros(4, 12))
+        assert torch.equal(seen[1], env.external_wrench_base)
         with pytest.raises(ValueError, match=r"ladder_assist.lift_fraction=1.5"):
             LadderAssistSection(lift_fraction=1.5)
     finally:
         theta[:] = saved_theta
         env.cfg.ladder_assist = saved_cfg
+        monkeypatch.undo()
         env._apply_forces()
