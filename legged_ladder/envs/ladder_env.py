@@ -242,21 +242,19 @@ class LadderEnv(LeggedEnv):
         ladder (no foot centre min_foot_height_m above the floor, z = 0) or past it (the base beyond the platform's
         near edge: on the platform the pull toward the ladder would push it to the goal)."""
         a = self.cfg.ladder_assist
-        zero = torch.zeros(self.num_envs, 3, device=self.device)
         if not self.terrain.has_ladders:
-            return zero
+            return torch.zeros(self.num_envs, 3, device=self.device)
         lad = self.terrain.ladder
-        theta = torch.deg2rad(lad.params.theta_deg)
-        into = torch.stack([torch.sin(theta), torch.zeros_like(theta), -torch.cos(theta)], -1)  # toward the plane
-        up = zero.clone()
-        up[:, 2] = 1.0
+        d = lad.params.direction  # (cos theta, 0, sin theta): up the ladder
+        into = torch.stack([d[:, 2], d[:, 1], -d[:, 0]], -1)  # -n: that direction turned down 90 deg about y
         mass_kg = float(self.mjm.body_subtreemass[self.base_id]) + self.added_base_mass
         weight_n = mass_kg * -float(self.mjm.opt.gravity[2])
+        force = weight_n[:, None] * a.into_ladder_fraction * into
+        force[:, 2] += weight_n * a.lift_fraction
         on_ladder = (self.sim.xpos[:, self.foot_ids, 2] >= a.min_foot_height_m).any(1)
         on_ladder &= self.sim.qpos[:, 0] < lad.params.platform_edge_x()
         acts = self.terrain.is_ladder & lad.present & (lad.params.theta_deg >= a.min_theta_deg) & on_ladder
-        force = weight_n[:, None] * (a.into_ladder_fraction * into + a.lift_fraction * up)
-        return torch.where(acts[:, None], force, zero)
+        return torch.where(acts[:, None], force, 0.0)
 
     def step(self, actions: torch.Tensor):
         obs, rew, dones, extras = super().step(actions)
@@ -267,7 +265,7 @@ class LadderEnv(LeggedEnv):
     def _prepare_rewards(self) -> None:
         super()._prepare_rewards()
         self._scale_table = None  # the scales per world where ladder worlds' differ (rewards.termination_on_ladders)
-        on_ladders = getattr(self.cfg.rewards, "termination_on_ladders", None)
+        on_ladders = self.cfg.rewards.termination_on_ladders
         if on_ladders is None:
             return
         if "termination" not in self.reward_scales:
