@@ -97,6 +97,15 @@ def parse_args(argv=None) -> argparse.Namespace:
         "to measure whether a policy gets out",
     )
     p.add_argument(
+        "--hang",
+        type=float,
+        default=0.0,
+        metavar="SECONDS",
+        help="with --rung_starts pocket: every agent first hangs SECONDS under the PD alone (its start's targets "
+        "plus evaluation.HANG_OFFSET, knees flipped: the still hang of scripts/hang_bank.py), then the policy "
+        "acts for --time_limit s, to measure climbing from a hang on steep ladders",
+    )
+    p.add_argument(
         "--hold_start",
         action="store_true",
         help="diagnostics, no policy: every agent holds the joint targets of its start state "
@@ -145,6 +154,7 @@ def protocol_from_args(a: argparse.Namespace) -> evaluation.Protocol:
         rung_where=a.rung_where,
         dismount=a.dismount,
         trap_starts=a.trap_starts,
+        hang_s=a.hang,
     )
 
 
@@ -210,7 +220,10 @@ def protocol_env(task: str, path: Path | None, protocol: evaluation.Protocol, ar
     evaluation.prepare_env_cfg(env_cfg, protocol)
     cli.announce_build(task, env_cfg.env.num_envs, args.device)
     env = make_env(task, env_cfg, device=args.device)
-    return env, evaluation.HoldStartTargets(env) if path is None else load(env, train_cfg, path)
+    policy = evaluation.HoldStartTargets(env) if path is None else load(env, train_cfg, path)
+    if protocol.hang_s:  # the agents hang first, then the policy takes over
+        policy = evaluation.HangHandover(env, policy, round(protocol.hang_s / env.dt))
+    return env, policy
 
 
 def evaluate_one(
@@ -263,6 +276,11 @@ def main(argv=None) -> dict:
         return {}
     if args.hold_start and (args.policy or args.compare or args.perturb):
         raise SystemExit("--hold_start holds the start states' joint targets: no --policy, --compare or --perturb")
+    if args.hang and (args.hold_start or args.perturb):
+        raise SystemExit(
+            f"--hang {args.hang} hands a policy the hang: not with --hold_start (scripts/hang_bank.py holds the "
+            "hang alone) or --perturb (its own rollout)"
+        )
     protocol = protocol_from_args(args)
     mode = protocol.mode
     if args.compare:

@@ -48,6 +48,15 @@ FLOOR_CLEARANCE_M = 0.05  # a foot higher than this above the floor stands on th
 # a base that moved less than this in the last window stands still (a climb at 0.4 m/s moves 0.4 m; a robot
 # standing under zero actions sways at up to 0.1 m/s, so a speed threshold per step would not do)
 STALL_DISTANCE_M, STALL_WINDOW_S = 0.05, 1.0
+# Joint-target offset in action units (LEGS order, HAA HFE KFE per leg) that, added to the held targets of a rung
+# start with pocket holds and flipped knees, makes it hang still on a 60-90 deg ladder under the PD alone (no
+# teacher has found such a hang). Found by a cross-entropy search (docs/TRAINING_LOG.md, 2026-12-24, sixth
+# session): 64 such starts on one 90 deg ladder, 14 rounds of 64 offsets, each scored by how far the base sank in
+# 3 s without tipping. With it 32 of 32 starts on 16 other ladders hang 6 s at 90 deg (the base sinks 0.07 m as the
+# hooks seat), 4 s at 75 and 60 deg, and 70-88% of the rung starts on 128 ladders hang 2 s (scripts/hang_bank.py,
+# the start bank of such hangs); held without it they slide down a rung in 3 s. Used by HoldWithOffset and the
+# protocol's hang_s.
+HANG_OFFSET = (-0.06, 2.35, 1.58, 0.18, 0.27, 1.78, -0.32, 1.8, 1.4, 0.37, 0.82, 0.65)
 
 
 @dataclass
@@ -78,6 +87,11 @@ class Protocol:
     # not the paper's: every agent whose ladder leaves room starts in the trap at the foot (LadderEnv.trap_starts:
     # standing, the front feet under rung 1), to measure whether a policy gets out; the others start before it
     trap_starts: bool = False
+    # not the paper's: with pocket rung starts, every agent first hangs this long (s) under the PD alone at its
+    # start's targets plus HANG_OFFSET, knees flipped (the still hang of scripts/hang_bank.py's start bank), then
+    # the policy acts for time_limit_s (HangHandover): does a policy climb from a hang it did not have to find?
+    # Times to the goal count from the start, the hang included. 0: the policy acts from the first step
+    hang_s: float = 0.0
 
     def __post_init__(self):
         errors = []
@@ -119,6 +133,11 @@ class Protocol:
             errors.append("dismount starts are rung starts at the top: only with rung_starts and without rung_where")
         if self.trap_starts and (self.risers or self.rung_starts is not None):
             errors.append("trap_starts start under rung 1 of open ladders: not with risers or rung_starts")
+        if self.hang_s < 0 or (self.hang_s > 0 and (self.rung_starts != "pocket" or self.dismount)):
+            errors.append(
+                f"hang_s={self.hang_s} must be >= 0, and nonzero only with rung_starts='pocket' (HANG_OFFSET holds "
+                f"pocket holds; rung_starts={self.rung_starts!r}) and without dismount"
+            )
         if not 0.0 <= self.riser_open < 1.0 or (self.riser_open and not self.risers):
             errors.append(f"riser_open={self.riser_open} must be in [0, 1), and nonzero only with risers")
         if errors:
@@ -138,7 +157,8 @@ class Protocol:
         if self.rung_starts is None:
             return base
         at = "_dismount" if self.dismount else "" if self.rung_where is None else f"_at{self.rung_where:g}"
-        return f"{base}_rung_starts_{self.rung_starts}{at}"
+        hang = f"_hang{self.hang_s:g}s" if self.hang_s else ""
+        return f"{base}_rung_starts_{self.rung_starts}{at}{hang}"
 
     @property
     def num_cells(self) -> int:
@@ -196,7 +216,7 @@ def prepare_env_cfg(env_cfg, p: Protocol) -> None:
     )
     env_cfg.env.num_envs = p.agents_per_cell * p.num_cells
     env_cfg.env.seed = p.seed
-    env_cfg.env.episode_length_s = p.time_limit_s + 1.0
+    env_cfg.env.episode_length_s = p.hang_s + p.time_limit_s + 1.0
     env_cfg.terrain.ladder_fraction = 1.0
     env_cfg.terrain.curriculum = False
     env_cfg.domain_rand.push_robots = False
@@ -209,6 +229,8 @@ def prepare_env_cfg(env_cfg, p: Protocol) -> None:
             s.open_prob, s.rung_hold, s.rung_max_theta_deg = 1.0, p.rung_starts, 90.0
             s.rung_where = None if p.rung_where is None else float(p.rung_where)
             s.dismount_prob = 1.0 if p.dismount else 0.0
+            if p.hang_s:
+                s.rung_knees = "flipped"  # the knees HANG_OFFSET was searched on (the standing knees found no hang)
         s.trap_prob = 1.0 if p.trap_starts else 0.0
         s.bank_prob = 0.0  # no start bank either: each agent on its cell's ladder
     env_cfg.noise.add_noise = env_cfg.noise.add_noise and not p.noise_free  # the teacher's is off
@@ -219,8 +241,9 @@ def prepare_env_cfg(env_cfg, p: Protocol) -> None:
 
 
 def protocol_steps(p: Protocol, dt: float) -> int:
-    """Policy steps of a protocol rollout (run_protocol): its time limit, rounded up to whole steps of ``dt`` s."""
-    return int(math.ceil(p.time_limit_s / dt))
+    """Policy steps of a protocol rollout (run_protocol): its hang and time limit, rounded up to whole steps of
+    ``dt`` s."""
+    return int(math.ceil((p.hang_s + p.time_limit_s) / dt))
 
 
 def push_schedule(p: Protocol, num_agents: int, dt: float) -> tuple[int, torch.Tensor]:
@@ -254,6 +277,34 @@ class HoldStartTargets:
         start = (env.sim.qpos[:, 7:] - env.default_joint_pos) / env.cfg.control.action_scale
         self.actions = torch.where(fresh[:, None], start, self.actions)
         return self.actions
+
+
+class HoldWithOffset(HoldStartTargets):
+    """Each agent holds its start's joint targets plus a constant offset (action units; HANG_OFFSET: the hang)."""
+
+    def __init__(self, env, offset=HANG_OFFSET):
+        super().__init__(env)
+        self.offset = torch.as_tensor(offset, dtype=torch.float32, device=env.device)
+
+    def __call__(self, obs) -> torch.Tensor:
+        return super().__call__(obs) + self.offset
+
+
+class HangHandover:
+    """The protocol's ``hang_s``: each agent hangs its episode's first ``hang_steps`` steps under HoldWithOffset,
+    then ``policy`` acts. Both run every step (the hold takes each agent's targets at its episode's first step, a
+    recurrent policy sees the hang), and the policy's ``reset`` is forwarded."""
+
+    def __init__(self, env, policy, hang_steps: int, offset=HANG_OFFSET):
+        self.env, self.policy, self.hang_steps = env, policy, hang_steps
+        self.hold = HoldWithOffset(env, offset)
+
+    def __call__(self, obs) -> torch.Tensor:
+        held, acted = self.hold(obs), self.policy(obs)
+        return torch.where((self.env.episode_steps < self.hang_steps)[:, None], held, acted)
+
+    def reset(self, dones: torch.Tensor) -> None:
+        reset_ended(self.policy, dones)
 
 
 def reset_ended(policy, dones: torch.Tensor) -> None:

@@ -22,21 +22,11 @@ import argparse
 import sys
 from pathlib import Path
 
-import torch
-
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from legged_ladder import evaluate, evaluation  # noqa: E402
 from legged_ladder.envs.start_bank import StartBank  # noqa: E402
-
-# Joint-target offset in action units (LEGS order, HAA HFE KFE per leg), added to a rung start's held targets.
-# Found by a cross-entropy search (jobs_tmp one-off, docs/TRAINING_LOG.md, 2026-12-24, sixth session): 64 rung
-# starts with flipped knees on one 90 deg ladder, 14 rounds of 64 offsets, each scored by how far the base sank
-# in 3 s without tipping. With it 32 of 32 such starts on 16 other ladders (hind feet on any rung) hang 6 s at
-# 90 deg (the base sinks 0.07 m as the hooks seat), and 4 s at 75 and 60 deg (0.08, 0.03 m); over the 128 ladders
-# of resources/start_banks/hang_60_90.pt 70-88% hang 2 s. Held without it they slide down a rung in 3 s.
-HANG_OFFSET = (-0.06, 2.35, 1.58, 0.18, 0.27, 1.78, -0.32, 1.8, 1.4, 0.37, 0.82, 0.65)
-
+from legged_ladder.evaluation import HANG_OFFSET, HoldWithOffset  # noqa: E402
 
 # evaluate.py flags that have no meaning here (hang_bank.py sets --rung_starts, --time_limit and --noise_free itself)
 REFUSED_FLAGS = (
@@ -51,18 +41,8 @@ REFUSED_FLAGS = (
     "--trap_starts",
     "--dismount",
     "--risers",
+    "--hang",
 )
-
-
-class HoldWithOffset(evaluation.HoldStartTargets):
-    """Each agent holds its start's joint targets plus a constant offset (action units)."""
-
-    def __init__(self, env, offset: torch.Tensor):
-        super().__init__(env)
-        self.offset = offset.to(env.device)
-
-    def __call__(self, obs) -> torch.Tensor:
-        return super().__call__(obs) + self.offset
 
 
 def parse_args(argv=None) -> tuple[argparse.Namespace, argparse.Namespace]:
@@ -91,7 +71,7 @@ def parse_args(argv=None) -> tuple[argparse.Namespace, argparse.Namespace]:
 def record(own: argparse.Namespace, args: argparse.Namespace) -> StartBank:
     protocol = evaluate.protocol_from_args(args)
     env, _ = evaluate.protocol_env(args.task, None, protocol, args)
-    policy = HoldWithOffset(env, torch.tensor(own.offset))
+    policy = HoldWithOffset(env, own.offset)
     evaluation.run_protocol(env, policy, protocol, progress=False)
     # no reset since the start: the world did not tip over (or blow up)
     unbroken = env.episode_steps == evaluation.protocol_steps(protocol, env.dt)

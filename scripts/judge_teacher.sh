@@ -23,7 +23,8 @@ export EVALUATE=${EVALUATE:-$PYTHON legged_ladder/evaluate.py}
 # name|flags: from the paper's start, from the trap at the foot, mid-climb (pocket holds), the 50-60 deg
 # frontier from the start and the trap, short ladders shallow and steep, steep rung starts, the top-out (rung
 # starts at the highest rung: the step onto the platform, 30-52 deg), the dismount (front feet already on the
-# platform, 45-60 deg), and the paper's steep cells on 1-3 m ladders
+# platform, 45-60 deg), the paper's steep cells on 1-3 m ladders, and the still hang at 75/90 deg handed to the
+# policy after 2 s (evaluate.py --hang: the state of training's hang bank starts)
 SUITE="start|--thetas 30 45 60 --num_envs 96
 trap|--thetas 30 45 60 --num_envs 96 --trap_starts
 rung|--thetas 30 45 60 --num_envs 96 --rung_starts pocket
@@ -34,7 +35,8 @@ short_steep|--lengths 0.5 0.9 --thetas 50 60 70 --num_envs 96
 rung_steep|--thetas 60 75 --num_envs 64 --rung_starts pocket
 top|--thetas 30 45 52 --num_envs 96 --rung_starts pocket --rung_where 1
 dismount|--thetas 45 52 60 --num_envs 96 --rung_starts pocket --dismount
-steep|--thetas 70 90 --num_envs 64"
+steep|--thetas 70 90 --num_envs 64
+hang|--thetas 75 90 --num_envs 64 --rung_starts pocket --hang 2"
 
 todo=()  # name, flags, name, flags, ...
 while IFS='|' read -r name flags; do

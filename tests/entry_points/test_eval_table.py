@@ -135,6 +135,7 @@ NAMES = [
     "top",
     "dismount",
     "steep",
+    "hang",
 ]
 
 

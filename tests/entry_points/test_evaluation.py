@@ -554,3 +554,45 @@ def test_climbing_speed_in_meters_and_body_lengths():
     speed = evaluation.summarize(res, p)["climb_speed_m_s"]
     assert speed["n"] == 2 and speed["mean"] == pytest.approx(0.43)
     assert speed["mean_body_lengths_s"] == pytest.approx(0.5)  # 0.43 m/s on a 0.86 m body
+
+
+def test_hang_protocol_hangs_each_agent_then_hands_over_to_the_policy(eval_env):
+    """--hang S: each agent holds its start's targets plus HANG_OFFSET for its episode's first S s, then the policy
+    acts (its reset forwarded); the protocol runs S s longer with the knees flipped and names the hang in its
+    folders; a hang without pocket rung starts, or with --hold_start, is refused."""
+    from legged_ladder.utils.registry import get_cfgs
+
+    env, _ = eval_env
+    p = Protocol(thetas_deg=(90.0,), radii_cm=(2.5,), ladders_per_cell=1, num_envs=1, rung_starts="pocket", hang_s=2.0)
+    assert p.mode == "protocol_rung_starts_pocket_hang2s" and evaluation.protocol_steps(p, 0.02) == 850
+    cfg, _ = get_cfgs("ladder_teacher")
+    evaluation.prepare_env_cfg(cfg, p)
+    assert cfg.ladder_starts.rung_knees == "flipped" and cfg.env.episode_length_s == 18.0
+    for bad in ({}, {"rung_starts": "sole"}, {"rung_starts": "pocket", "dismount": True}):
+        with pytest.raises(ValueError, match="hang_s=1.0 must be >= 0, and nonzero only with rung_starts='pocket'"):
+            Protocol(hang_s=1.0, **bad)
+    with pytest.raises(ValueError, match="hang_s=-1.0 must be >= 0"):
+        Protocol(hang_s=-1.0, rung_starts="pocket")
+    scale = env.cfg.control.action_scale
+    act = torch.full((env.num_envs, 12), 0.1)
+    resets = []
+
+    class Policy:
+        def __call__(self, obs):
+            return act
+
+        def reset(self, dones):
+            resets.append(dones.clone())
+
+    handover = evaluation.HangHandover(env, Policy(), hang_steps=2)
+    env.reset_worlds(torch.arange(env.num_envs))
+    start = env.sim.qpos[:, 7:].clone()
+    for _ in range(2):
+        env.step(handover(None))
+        assert torch.allclose(env.q_target, start + torch.tensor(evaluation.HANG_OFFSET) * scale, atol=1e-5)
+    env.step(handover(None))
+    assert torch.allclose(env.q_target, env.default_joint_pos + act * scale, atol=1e-5)
+    evaluation.reset_ended(handover, torch.tensor([True, False, False, False]))
+    assert len(resets) == 1 and resets[0].tolist() == [True, False, False, False]
+    with pytest.raises(SystemExit, match="--hang 1.0 hands a policy the hang: not with --hold_start"):
+        evaluate.main(["--task=ladder_teacher", "--hold_start", "--rung_starts", "pocket", "--hang", "1"])

@@ -865,5 +865,7 @@ def test_hang_bank_keeps_the_rung_starts_that_hang_on_90_deg_ladders(load_script
     assert not (tmp_path / "none.pt").exists()
     with pytest.raises(SystemExit):
         module.parse_args(["--bank", "b.pt", "--policy", "x.pt"])
+    with pytest.raises(SystemExit):  # the hang is what the script records: no policy takes it over
+        module.parse_args(["--bank", "b.pt", "--hang", "2"])
     with pytest.raises(SystemExit):
         module.parse_args(["--bank", "b.pt", "ladder_assist.into_ladder_fraction=0.3"])
