@@ -3,9 +3,9 @@
 Each function takes the env and returns the bracketed term per world; the table's coefficient is the default
 scale in ``RewardScales`` (a term runs where its scale is non-zero) and the env multiplies by the policy dt.
 The robot state is ``env.robot`` (``envs/state.py``), read after every policy step (``LeggedEnv._update_state``).
-Three terms are not in the table: ``termination`` (legged_gym's tip-over penalty, see its comment),
-``stalling`` (off by default) and ``joint_limits`` (the PPO baseline's penalty). A new reward: a function here
-with ``@reward`` and a scale.
+Four terms are not in the table: ``termination`` (legged_gym's tip-over penalty, see its comment),
+``stalling`` and ``step_up`` (off by default) and ``joint_limits`` (the PPO baseline's penalty). A new reward: a
+function here with ``@reward`` and a scale.
 """
 
 from __future__ import annotations
@@ -121,6 +121,23 @@ def stalling(env) -> torch.Tensor:
     r = env.cfg.rewards
     slow = env.robot.base_lin_vel_b.norm(dim=-1) < r.stall_speed_m_s
     return (slow & (env.goal_dist > r.stall_goal_distance_m)).float()
+
+
+@reward
+def step_up(env) -> torch.Tensor:
+    # not in Table I (ours): how far each foot in contact rose above the highest point it had stood on this episode,
+    # summed over the feet, per second of the step (so the scale reads per metre; LeggedEnv.foot_step_up_m). A
+    # ratchet (foot_height_gain): a foot that steps down and up again earns nothing twice, a fall earns nothing.
+    # Why: handed a still hang on a 90 deg ladder, the teacher moves no foot (docs/TRAINING_LOG.md, 2026-12-24,
+    # seventh session); a step to the next rung pays nothing there until the base follows. Scale 0 (the default): off
+    return env.foot_step_up_m / env.dt
+
+
+def foot_height_gain(best_z: torch.Tensor, z: torch.Tensor, contact: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """(gain [N], new best [N, 4]) of the step_up term: each foot in contact gains what its height ``z`` (m) lies
+    above ``best_z``, the highest it stood on so far (NaN: none yet, as after a reset: its first contact sets it)."""
+    gain = torch.where(contact & ~best_z.isnan(), (z - best_z).clamp(min=0.0), 0.0).sum(-1)
+    return gain, torch.where(contact, torch.fmax(best_z, z), best_z)
 
 
 @reward
