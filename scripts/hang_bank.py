@@ -85,7 +85,8 @@ def record(own: argparse.Namespace, args: argparse.Namespace) -> StartBank:
         print(f"{t:g} deg: {int(kept.sum())} of {int(at.sum())} hang (their base sank {sank}, median)")
     if len(rows) == 0:
         raise SystemExit(f"hang_bank: no agent hung on for {own.settle_s} s (of {env.num_envs}); no bank written")
-    meta = dict(settle_s=own.settle_s, offset=list(own.offset), thetas=list(args.thetas), start_base_z="rung start")
+    meta = dict(settle_s=own.settle_s, offset=list(own.offset), thetas=list(args.thetas), rung_where=args.rung_where)
+    meta["start_base_z"] = "rung start"
     return StartBank.record(env, rows, **meta)
 
 

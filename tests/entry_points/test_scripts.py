@@ -853,7 +853,7 @@ def test_hang_bank_keeps_the_rung_starts_that_hang_on_90_deg_ladders(load_script
     assert made_reset and len(bank) == 3  # the three untouched starts hang, the reset one is left out
     assert torch.allclose(bank.ladders.theta_deg, torch.full((3,), 90.0))
     assert (bank.start_base_z - bank.qpos[:, 2] < 0.15).all()  # the base sank less than --max_sink_m
-    assert bank.meta["offset"] == list(module.HANG_OFFSET)
+    assert bank.meta["offset"] == list(module.HANG_OFFSET) and bank.meta["rung_where"] is None
     m = mujoco.MjModel.from_xml_path(str(ANYMAL_D_XML))
     d = mujoco.MjData(m)
     for q in bank.qpos.double().numpy():  # every foot on the ladder: well above the floor (0 m)
