@@ -59,6 +59,7 @@ COLUMNS = (
     ("goal_reached_ladder_steep", "Metrics/goal_reached_ladder_steep"),  # and of them at 60 deg or steeper
     ("ended_in_trap_ladder", "Metrics/ended_in_trap_ladder"),  # full climbs that end with a front foot under rung 1
     ("stalling_reward", "Episode_Reward/stalling"),  # rewards.scales.stalling (off by default: absent)
+    ("step_up_reward", "Episode_Reward/step_up"),  # rewards.scales.step_up (off by default: absent)
     ("loss_behavior", "Loss/behavior"),  # the student's distillation losses
     ("loss_reconstruction", "Loss/reconstruction"),
     ("noise_std", "Policy/mean_std"),

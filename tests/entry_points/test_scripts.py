@@ -499,8 +499,9 @@ def test_play_takes_a_checkpoint_file_and_the_viewer_needs_a_display(monkeypatch
         )
 
 
-def test_curves_read_the_stalling_term_when_a_run_has_it(tmp_path):
-    """The stalling term's episode sum (Episode_Reward/stalling, only in runs that turn it on) is a column."""
+def test_curves_read_the_stalling_and_step_up_terms_when_a_run_has_them(tmp_path):
+    """The episode sums of the stalling and step-up terms (Episode_Reward/stalling, /step_up, only in runs that turn
+    them on) are columns."""
     from torch.utils.tensorboard import SummaryWriter
 
     from legged_ladder.utils import curves
@@ -508,9 +509,11 @@ def test_curves_read_the_stalling_term_when_a_run_has_it(tmp_path):
     with SummaryWriter(str(tmp_path)) as w:
         for it in (5, 6):
             w.add_scalar("Episode_Reward/stalling", -0.25 * it, it)
+            w.add_scalar("Episode_Reward/step_up", 0.5 * it, it)
             w.add_scalar("Metrics/goal_reached_ladder", 0.1 * it, it)
     rows = curves.read_run(tmp_path)
     assert rows[6]["stalling_reward"] == pytest.approx(-1.5) and rows[5]["goal_reached_ladder"] == pytest.approx(0.5)
+    assert rows[6]["step_up_reward"] == pytest.approx(3.0)
 
 
 def test_curves_csv_gains_new_columns_without_losing_rows(tmp_path):
