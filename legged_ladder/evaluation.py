@@ -90,7 +90,8 @@ class Protocol:
     # not the paper's: with pocket rung starts, every agent first hangs this long (s) under the PD alone at its
     # start's targets plus HANG_OFFSET, knees flipped (the still hang of scripts/hang_bank.py's start bank), then
     # the policy acts for time_limit_s (HangHandover): does a policy climb from a hang it did not have to find?
-    # Times to the goal count from the start, the hang included. 0: the policy acts from the first step
+    # The shares, pushes and climbing speed count from the handover, the climb height and the time to the goal from
+    # the start; an agent lost during the hang fails (its cell's hang_lost counts them). 0: the policy acts at once
     hang_s: float = 0.0
 
     def __post_init__(self):
@@ -342,6 +343,8 @@ def run_protocol(env, policy, p: Protocol, progress: bool = True, on_step=None) 
     climb = torch.zeros(n, device=dev)  # the most the base rose above its start (m)
     steps = protocol_steps(p, env.dt)
     every, pushes = push_schedule(p, n, env.dt)
+    hang_steps = round(p.hang_s / env.dt)  # the policy acts from this step on (HangHandover)
+    ended_in_hang = torch.zeros(n, dtype=torch.bool, device=dev)
     pushes = pushes.to(dev)
     active = torch.ones(n, dtype=torch.bool, device=dev)
     success = torch.zeros(n, dtype=torch.bool, device=dev)
@@ -354,8 +357,9 @@ def run_protocol(env, policy, p: Protocol, progress: bool = True, on_step=None) 
     on_platform = torch.full((n,), math.nan, device=dev)
     with torch.no_grad():  # not inference_mode: the env stays usable (in place) afterwards
         for t in range(steps):
-            if t > 0 and t % every == 0 and t // every <= len(pushes):
-                env.sim.qvel[:, :2] += pushes[t // every - 1] * active[:, None]
+            tp = t - hang_steps  # steps of the policy's time (pushes come in it)
+            if tp > 0 and tp % every == 0 and tp // every <= len(pushes):
+                env.sim.qvel[:, :2] += pushes[tp // every - 1] * active[:, None]
             obs, _, dones, extras = env.step(policy(obs))
             reset_ended(policy, dones)
             if on_step is not None:
@@ -363,14 +367,16 @@ def run_protocol(env, policy, p: Protocol, progress: bool = True, on_step=None) 
             now = (t + 1) * env.dt
             ended = dones & active
             terminated |= ended & ~extras["time_outs"]
+            ended_in_hang |= ended & (t < hang_steps)
             alive = active & ~dones
+            scored = alive & (tp >= 0)  # the shares count the policy's steps alone
             # the state of this step (worlds that ended were reset already: skip them)
             feet = env.sim.xpos[:, env.foot_ids]
             sole_z = feet[..., 2] - env.sole_offset_m if hasattr(env, "sole_offset_m") else feet[..., 2]
             up = env.robot.foot_contact & (sole_z > FLOOR_CLEARANCE_M)
             ended_ever |= dones
             watch = alive | (success & ~ended_ever)  # successes are watched on until their feet land
-            first_contact = torch.where(watch & up.any(-1) & first_contact.isnan(), now, first_contact)
+            first_contact = torch.where(watch & (tp >= 0) & up.any(-1) & first_contact.isnan(), now, first_contact)
             landed = (
                 env.robot.foot_contact
                 & (feet[..., 0] > plat_edge[:, None])
@@ -379,13 +385,13 @@ def run_protocol(env, policy, p: Protocol, progress: bool = True, on_step=None) 
             foot_on = torch.where(watch[:, None] & landed & foot_on.isnan(), now, foot_on)
             on_platform = foot_on.amax(-1)  # the last foot's first landing (NaN until all four landed)
             rose |= alive & (env.robot.base_pos[:, 2] - start_z >= first_rung)
-            up_steps += (alive[:, None] & torch.stack([up[:, front].any(-1), up[:, ~front].any(-1)], -1)).float()
-            under_steps += (alive & front_feet_under_rung(feet[..., 0], sole_z, rung1_near_x, rung1_bottom_z)).float()
+            up_steps += (scored[:, None] & torch.stack([up[:, front].any(-1), up[:, ~front].any(-1)], -1)).float()
+            under_steps += (scored & front_feet_under_rung(feet[..., 0], sole_z, rung1_near_x, rung1_bottom_z)).float()
             moved = (env.robot.base_pos - past_pos[t % window]).norm(dim=-1)
-            stalled_steps += (alive & (t >= window) & (moved < STALL_DISTANCE_M)).float()
+            stalled_steps += (scored & (tp >= window) & (moved < STALL_DISTANCE_M)).float()
             past_pos[t % window] = env.robot.base_pos
-            alive_steps += alive.float()
-            violated_steps += (alive[:, None] & (env.costs > 0)).float()  # costs of this step's state
+            alive_steps += scored.float()
+            violated_steps += (scored[:, None] & (env.costs > 0)).float()  # costs of this step's state
             climb = torch.where(alive, torch.maximum(climb, env.robot.base_pos[:, 2] - start_z), climb)
             reached = alive & env.at_goal
             time_to_goal = torch.where(reached, now, time_to_goal)
@@ -419,6 +425,7 @@ def run_protocol(env, policy, p: Protocol, progress: bool = True, on_step=None) 
         "front_foot_up_share": up_steps[:, 0] / alive_n,
         "hind_foot_up_share": up_steps[:, 1] / alive_n,
         "started_in_trap": started_in_trap,
+        "ended_in_hang": ended_in_hang,
         "climb_height_m": climb,
         **{f"violation_{name}_share": violated_steps[:, k] / alive_n for k, name in enumerate(COST_NAMES)},
         "outcome": classify(success, terminated, rose),
@@ -494,6 +501,8 @@ def summarize(results: dict[str, torch.Tensor], p: Protocol) -> dict:
             # the agents that started in the trap (run_protocol's results say which) and their success alone
             "trap_starts": int(trap[mask].sum()) if trap is not None else 0,
             "trap_success_rate": _mean_or_none((outcome == 0)[trap[mask]].float()) if trap is not None else None,
+            # with the protocol's hang_s: the agents that tipped over before the policy took over (they fail)
+            "hang_lost": int(results["ended_in_hang"][mask].sum()) if "ended_in_hang" in results else 0,
             "climb_speed_m_s": _speed_stats(results["climb_speed_m_s"][mask]),
         }
         if "length_m" in results:

@@ -178,6 +178,8 @@ def parse_args(argv=None):
     )
     own, rest = p.parse_known_args(argv)
     args = evaluate.parse_args(["--task", own.task, *rest])
+    if args.hang:
+        p.error(f"--hang {args.hang}: not for student_gap.py (its rollouts hand the student's run to the teacher)")
     return own, args
 
 

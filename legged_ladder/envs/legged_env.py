@@ -23,7 +23,7 @@ from legged_ladder.envs import domain_rand
 from legged_ladder.envs.base_config import LeggedEnvCfg
 from legged_ladder.envs.goals import sample_goals
 from legged_ladder.envs.mdp import OBSERVATIONS, REWARDS
-from legged_ladder.envs.mdp.rewards import foot_height_gain
+from legged_ladder.envs.mdp.rewards import STEP_UP_MIN_SUPPORT_N, foot_height_gain
 from legged_ladder.envs.state import RobotSensors, RobotState
 from legged_ladder.robots import anymal_d
 from legged_ladder.sim import SimConfig, Simulator
@@ -160,8 +160,8 @@ class LeggedEnv(VecEnv):
         self.start_goal_dist = z(n)
         self.start_base_z = z(n)  # base height at the episode's start (m)
         self.max_base_z = z(n)  # highest base height so far this episode (m): the climb the curriculum scores
-        # the step_up term's state (rewards.py): each foot's highest height in contact this episode (NaN: none yet),
-        # and the height the feet gained in this step (m); kept only while the term is on
+        # the step_up term's state (rewards.py): each foot's highest height standing this episode (NaN: the next state
+        # read, the start's, sets it) and the height the feet gained in this step (m); kept only while the term is on
         self.foot_best_z = torch.full((n, 4), math.nan, device=dev)
         self.foot_step_up_m = z(n)
         self.foot_friction = torch.ones(n, 4, device=dev)
@@ -268,7 +268,8 @@ class LeggedEnv(VecEnv):
         # state is garbage (or NaN): it must not count as climbing
         if "step_up" in self.reward_scales:
             z_feet = self.sim.xpos[:, self.foot_ids, 2][ids]
-            gain, best = foot_height_gain(self.foot_best_z[ids], z_feet, self.robot.foot_contact[ids])
+            standing = self.robot.foot_contact_force[ids][..., 2] >= STEP_UP_MIN_SUPPORT_N
+            gain, best = foot_height_gain(self.foot_best_z[ids], z_feet, standing)
             ok = ~self.bad_buf[ids]
             self.foot_step_up_m[ids] = torch.where(ok, gain, 0.0)
             self.foot_best_z[ids] = torch.where(ok[:, None], best, self.foot_best_z[ids])
@@ -397,7 +398,7 @@ class LeggedEnv(VecEnv):
         self.start_goal_dist[env_ids] = (self.goal_pos_w[env_ids, :2] - qpos[:, :2]).norm(dim=-1)
         self.start_base_z[env_ids] = qpos[:, 2] if start_z is None else start_z
         self.max_base_z[env_ids] = qpos[:, 2]
-        self.foot_best_z[env_ids] = math.nan  # each foot's first contact sets it (step_up)
+        self.foot_best_z[env_ids] = math.nan  # the fresh state's foot heights set it (step_up)
         self._episode_sum_table[env_ids] = 0.0
 
     def _log_episodes(self, env_ids: torch.Tensor) -> None:

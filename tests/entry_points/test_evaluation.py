@@ -357,14 +357,15 @@ def test_tiny_evaluation_writes_csv_json_png(tmp_path, tiny_training):
         "front_foot_up_share",
         "hind_foot_up_share",
         "started_in_trap",
+        "ended_in_hang",
         "climb_height_m",
         *evaluation.VIOLATION_SHARES,
         "outcome",
         "time_to_goal_s",
         "climb_speed_m_s",
     ]
-    assert len(rows) == 5 and all(r.split(",")[16] in evaluation.OUTCOMES for r in rows[1:])
-    assert all(r.split(",")[11] == "0" for r in rows[1:])  # the paper's start: no trap starts
+    assert len(rows) == 5 and all(r.split(",")[17] in evaluation.OUTCOMES for r in rows[1:])
+    assert all(r.split(",")[11] == r.split(",")[12] == "0" for r in rows[1:])  # the paper's start: no trap, no hang
     saved = json.loads((out / "summary.json").read_text())
     assert saved["mode"] == "noise_free" and len(saved["cells"]) == 2 and saved == {**saved, **summary}
     assert 0.0 <= saved["mean_success_rate"] <= 1.0 and math.isfinite(saved["wall_time_s"])
@@ -596,3 +597,14 @@ def test_hang_protocol_hangs_each_agent_then_hands_over_to_the_policy(eval_env):
     assert len(resets) == 1 and resets[0].tolist() == [True, False, False, False]
     with pytest.raises(SystemExit, match="--hang 1.0 hands a policy the hang: not with --hold_start"):
         evaluate.main(["--task=ladder_teacher", "--hold_start", "--rung_starts", "pocket", "--hang", "1"])
+    # evaluate.py's env hands its policy over after --hang s; the agents lost in the hang are counted apart
+    args = ["--task=ladder_teacher", "--rung_starts", "pocket", "--hang", "0.1", "--thetas", "90", "--radii", "2.5"]
+    args = evaluate.parse_args(args + ["--ladders", "1", "--num_envs", "2", "--time_limit", "0.1", "--device", "cpu"])
+    short = evaluate.protocol_from_args(args)
+    hang_env, policy = evaluate.protocol_env("ladder_teacher", None, short, args)
+    assert isinstance(policy, evaluation.HangHandover) and policy.hang_steps == 5
+    assert isinstance(policy.policy, evaluation.HoldStartTargets) and hang_env.cfg.ladder_starts.rung_knees == "flipped"
+    res = evaluation.run_protocol(hang_env, policy, short, progress=False)
+    assert res["ended_in_hang"].tolist() == [False, False]
+    (cell,) = evaluation.summarize(res, short)["cells"]
+    assert cell["hang_lost"] == 0 and cell["agents"] == 2

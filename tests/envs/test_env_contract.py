@@ -75,40 +75,48 @@ def test_stalling_marks_slow_bases_away_from_the_goal():
         assert get_cfgs(task)[0].rewards.scales.stalling == 0.0, task
 
 
-def test_step_up_pays_each_foots_new_heights_in_contact_once():
-    """step_up (ours): a foot in contact gains what it rose above the highest it stood on this episode; its first
-    contact, a rise in the air, a step down and back up earn nothing; the env keeps that height per foot while the
-    term is on and forgets it with the episode; the scale is 0 in every task."""
+def test_step_up_pays_each_foots_new_heights_standing_once():
+    """step_up (ours): a standing foot gains what it rose above the highest it stood on this episode (the start's
+    heights after a reset); a rise in the air, a step down and back up earn nothing; the env keeps that height per
+    foot while the term is on, pays it as the term's reward, and forgets it with the episode; scale 0 in every task."""
     from legged_ladder.envs.mdp.rewards import foot_height_gain
 
     best = torch.full((1, 4), float("nan"))
-    steps = [  # the four feet's heights (m) and contacts
-        ([0.0, 0.0, 0.0, 0.5], [1, 1, 1, 0]),  # first contacts set the heights; foot 3 in the air
-        ([0.3, 0.0, 0.0, 0.0], [0, 1, 1, 1]),  # foot 0 lifted a rung: in the air, nothing; foot 3's first contact
-        ([0.3, 0.0, 0.0, 0.0], [1, 1, 1, 1]),  # foot 0 lands on the next rung: 0.3
-        ([0.0, 0.0, 0.0, 0.0], [1, 1, 1, 1]),  # steps back down: nothing
-        ([0.3, 0.0, 0.0, 0.0], [1, 1, 1, 1]),  # and up again: nothing (the ratchet)
-        ([0.6, 0.3, 0.0, 0.0], [1, 1, 1, 1]),  # two feet a rung higher each: 0.6
+    steps = [  # the four feet's heights (m) and whether each stands on something
+        ([0.0, 0.0, 0.0, 0.5], [1, 1, 1, 0]),  # the start's heights, foot 3 in the air: no gain
+        ([0.3, 0.0, 0.0, 0.8], [0, 1, 1, 1]),  # foot 0 lifted a rung (in the air: nothing); foot 3 lands 0.3 higher
+        ([0.3, 0.0, 0.0, 0.8], [1, 1, 1, 1]),  # foot 0 lands on the next rung: 0.3
+        ([0.0, 0.0, 0.0, 0.8], [1, 1, 1, 1]),  # steps back down: nothing
+        ([0.3, 0.0, 0.0, 0.8], [1, 1, 1, 1]),  # and up again: nothing (the ratchet)
+        ([0.6, 0.3, 0.0, 0.8], [1, 1, 1, 1]),  # two feet a rung higher each: 0.6
     ]
     gains = []
-    for z, contact in steps:
-        gain, best = foot_height_gain(best, torch.tensor([z]), torch.tensor([contact], dtype=torch.bool))
+    for z, standing in steps:
+        gain, best = foot_height_gain(best, torch.tensor([z]), torch.tensor([standing], dtype=torch.bool))
         gains.append(round(float(gain[0]), 5))
-    assert gains == [0.0, 0.0, 0.3, 0.0, 0.0, 0.6]
-    assert torch.allclose(best, torch.tensor([[0.6, 0.3, 0.0, 0.0]]))
+    assert gains == [0.0, 0.3, 0.3, 0.0, 0.0, 0.6]
+    assert torch.allclose(best, torch.tensor([[0.6, 0.3, 0.0, 0.8]]))
     for task in ("anymal_d_rough", "ladder_teacher", "ladder_student"):
         assert get_cfgs(task)[0].rewards.scales.step_up == 0.0, task
     cfg, _ = get_cfgs("anymal_d_rough")
     cfg.env.num_envs, cfg.sim.device = 2, "cpu"
     cfg.rewards.scales.step_up = 2.0
     env = make_env("anymal_d_rough", cfg, device="cpu")
+    column = list(env.reward_scales).index("step_up")
     for _ in range(10):
         env.step(torch.zeros(2, 12))
-        feet_z, contact = env.sim.xpos[:, env.foot_ids, 2], env.robot.foot_contact
-        assert contact.any() and (env.foot_best_z[contact] >= feet_z[contact] - 1e-6).all()
-        assert (env.foot_step_up_m >= 0).all()
+        feet_z = env.sim.xpos[:, env.foot_ids, 2]
+        assert not env.foot_best_z.isnan().any() and (env.foot_best_z >= feet_z - 0.02).all()
+    # as if every foot had stood 10 cm lower so far: the standing feet gain about that in the next step, paid
+    env.foot_best_z[:] = env.sim.xpos[:, env.foot_ids, 2] - 0.1
+    before = env._episode_sum_table[:, column].clone()
+    env.step(torch.zeros(2, 12))
+    standing = (env.robot.foot_contact_force[..., 2] >= 20.0).sum(-1)
+    assert (standing >= 2).all(), standing
+    assert torch.allclose(env.foot_step_up_m, 0.1 * standing, atol=0.02 * 4), (env.foot_step_up_m, standing)
+    assert torch.allclose(env._episode_sum_table[:, column] - before, 2.0 * env.foot_step_up_m, atol=1e-5)
     env.reset_idx(torch.tensor([0]))
-    assert env.foot_best_z[0].isnan().all() and not env.foot_best_z[1].isnan().all()
+    assert env.foot_best_z[0].isnan().all() and not env.foot_best_z[1].isnan().any()
 
 
 def test_misspelled_reward_scale_fails_at_start_up():

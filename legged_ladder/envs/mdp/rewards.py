@@ -125,19 +125,27 @@ def stalling(env) -> torch.Tensor:
 
 @reward
 def step_up(env) -> torch.Tensor:
-    # not in Table I (ours): how far each foot in contact rose above the highest point it had stood on this episode,
-    # summed over the feet, per second of the step (so the scale reads per metre; LeggedEnv.foot_step_up_m). A
-    # ratchet (foot_height_gain): a foot that steps down and up again earns nothing twice, a fall earns nothing.
-    # Why: handed a still hang on a 90 deg ladder, the teacher moves no foot (docs/TRAINING_LOG.md, 2026-12-24,
-    # seventh session); a step to the next rung pays nothing there until the base follows. Scale 0 (the default): off
+    # not in Table I (ours): how far each foot standing on something rose above the highest point it had stood on
+    # this episode, summed over the feet, per second of the step (the scale reads per metre; LeggedEnv.foot_step_up_m).
+    # Standing: the terrain pushes the foot up by STEP_UP_MIN_SUPPORT_N or more (a foot against a riser's face or
+    # under a rung, the trap at the ladder's foot, earns nothing). A ratchet (foot_height_gain): a foot that steps
+    # down and up again earns nothing twice, a fall nothing. Why: handed a still hang on a 90 deg ladder, the teacher
+    # moves no foot (docs/TRAINING_LOG.md, 2026-12-24, seventh session); a step to the next rung pays nothing there
+    # until the base follows. Scale 0 (the default): off
     return env.foot_step_up_m / env.dt
 
 
-def foot_height_gain(best_z: torch.Tensor, z: torch.Tensor, contact: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-    """(gain [N], new best [N, 4]) of the step_up term: each foot in contact gains what its height ``z`` (m) lies
-    above ``best_z``, the highest it stood on so far (NaN: none yet, as after a reset: its first contact sets it)."""
-    gain = torch.where(contact & ~best_z.isnan(), (z - best_z).clamp(min=0.0), 0.0).sum(-1)
-    return gain, torch.where(contact, torch.fmax(best_z, z), best_z)
+STEP_UP_MIN_SUPPORT_N = 20.0  # upward terrain force on a foot that counts as standing for step_up (~4% of the weight)
+
+
+def foot_height_gain(
+    best_z: torch.Tensor, z: torch.Tensor, standing: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """(gain [N], new best [N, 4]) of the step_up term: each standing foot gains what its height ``z`` (m) lies
+    above ``best_z``, the highest it stood on so far (NaN, as after a reset: the foot's height now, no gain)."""
+    best = torch.where(best_z.isnan(), z, best_z)
+    gain = torch.where(standing, (z - best).clamp(min=0.0), 0.0).sum(-1)
+    return gain, torch.where(standing, torch.maximum(best, z), best)
 
 
 @reward
