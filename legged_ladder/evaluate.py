@@ -222,7 +222,7 @@ def protocol_env(task: str, path: Path | None, protocol: evaluation.Protocol, ar
     env = make_env(task, env_cfg, device=args.device)
     policy = evaluation.HoldStartTargets(env) if path is None else load(env, train_cfg, path)
     if protocol.hang_s:  # the agents hang first, then the policy takes over
-        policy = evaluation.HangHandover(env, policy, round(protocol.hang_s / env.dt))
+        policy = evaluation.HangHandover(env, policy, evaluation.hang_steps(protocol, env.dt))
     return env, policy
 
 

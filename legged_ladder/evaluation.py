@@ -247,6 +247,11 @@ def protocol_steps(p: Protocol, dt: float) -> int:
     return int(math.ceil((p.hang_s + p.time_limit_s) / dt))
 
 
+def hang_steps(p: Protocol, dt: float) -> int:
+    """Policy steps of the protocol's hang (HangHandover): the policy acts from this step of an episode on."""
+    return round(p.hang_s / dt)
+
+
 def push_schedule(p: Protocol, num_agents: int, dt: float) -> tuple[int, torch.Tensor]:
     """(steps between pushes, planar velocity offsets [pushes, agents, 2]) of the protocol, seeded."""
     every = max(1, int(round(p.push_interval_s / dt)))
@@ -343,7 +348,7 @@ def run_protocol(env, policy, p: Protocol, progress: bool = True, on_step=None) 
     climb = torch.zeros(n, device=dev)  # the most the base rose above its start (m)
     steps = protocol_steps(p, env.dt)
     every, pushes = push_schedule(p, n, env.dt)
-    hang_steps = round(p.hang_s / env.dt)  # the policy acts from this step on (HangHandover)
+    hang = hang_steps(p, env.dt)
     ended_in_hang = torch.zeros(n, dtype=torch.bool, device=dev)
     pushes = pushes.to(dev)
     active = torch.ones(n, dtype=torch.bool, device=dev)
@@ -357,7 +362,7 @@ def run_protocol(env, policy, p: Protocol, progress: bool = True, on_step=None) 
     on_platform = torch.full((n,), math.nan, device=dev)
     with torch.no_grad():  # not inference_mode: the env stays usable (in place) afterwards
         for t in range(steps):
-            tp = t - hang_steps  # steps of the policy's time (pushes come in it)
+            tp = t - hang  # steps of the policy's time (pushes come in it)
             if tp > 0 and tp % every == 0 and tp // every <= len(pushes):
                 env.sim.qvel[:, :2] += pushes[tp // every - 1] * active[:, None]
             obs, _, dones, extras = env.step(policy(obs))
@@ -367,7 +372,7 @@ def run_protocol(env, policy, p: Protocol, progress: bool = True, on_step=None) 
             now = (t + 1) * env.dt
             ended = dones & active
             terminated |= ended & ~extras["time_outs"]
-            ended_in_hang |= ended & (t < hang_steps)
+            ended_in_hang |= ended & (tp < 0)
             alive = active & ~dones
             scored = alive & (tp >= 0)  # the shares count the policy's steps alone
             # the state of this step (worlds that ended were reset already: skip them)

@@ -106,7 +106,7 @@ class RewardScales:
     base_collision: float = -1.0
     termination: float = 0.0  # not in Table I; once per tip-over (x policy dt like every scale)
     stalling: float = 0.0  # not in Table I; per step of standing still away from the goal (RewardsSection)
-    step_up: float = 0.0  # not in Table I; per metre of new foot height in contact (rewards.py: step_up)
+    step_up: float = 0.0  # not in Table I; per metre of new height a standing foot reaches (rewards.py: step_up)
 
 
 @dataclass
