@@ -21,10 +21,11 @@ cd "$(dirname "$0")/.."
 export CKPT OUT TASK=${TASK:-ladder_teacher} PYTHON=${PYTHON:-python}
 export EVALUATE=${EVALUATE:-$PYTHON legged_ladder/evaluate.py}
 # name|flags: from the paper's start, from the trap at the foot, mid-climb (pocket holds), the 50-60 deg
-# frontier from the start and the trap, short ladders shallow and steep, steep rung starts, the top-out (rung
-# starts at the highest rung: the step onto the platform, 30-52 deg), the dismount (front feet already on the
-# platform, 45-60 deg), the paper's steep cells on 1-3 m ladders, and the still hang at 75/90 deg handed to the
-# policy after 2 s (evaluate.py --hang: the state of training's hang bank starts)
+# frontier from the start and the trap, short ladders shallow and steep, 1-1.5 m ones at 60-80 deg (between the
+# short and the 1-3 m cells), steep rung starts, the top-out (rung starts at the highest rung: the step onto the
+# platform, 30-52 deg), the dismount (front feet already on the platform, 45-60 deg), the paper's steep cells on
+# 1-3 m ladders, and the still hang at 75/90 deg handed to the policy after 2 s (evaluate.py --hang: the state of
+# training's hang bank starts)
 SUITE="start|--thetas 30 45 60 --num_envs 96
 trap|--thetas 30 45 60 --num_envs 96 --trap_starts
 rung|--thetas 30 45 60 --num_envs 96 --rung_starts pocket
@@ -32,6 +33,7 @@ frontier_start|--thetas 50 55 60 --num_envs 96
 frontier_trap|--thetas 50 55 60 --num_envs 96 --trap_starts
 short|--lengths 0.5 0.9 --thetas 20 25 30 35 --num_envs 128
 short_steep|--lengths 0.5 0.9 --thetas 50 60 70 --num_envs 96
+mid|--lengths 1.0 1.5 --thetas 60 70 80 --num_envs 96
 rung_steep|--thetas 60 75 --num_envs 64 --rung_starts pocket
 top|--thetas 30 45 52 --num_envs 96 --rung_starts pocket --rung_where 1
 dismount|--thetas 45 52 60 --num_envs 96 --rung_starts pocket --dismount

@@ -131,6 +131,7 @@ NAMES = [
     "frontier_trap",
     "short",
     "short_steep",
+    "mid",
     "rung_steep",
     "top",
     "dismount",
@@ -140,7 +141,7 @@ NAMES = [
 
 
 def test_judge_teacher_runs_its_suite_and_resumes(stand_in, tmp_path):
-    """The eleven evaluations run (paths with spaces intact), the tables follow, and a second call keeps every
+    """The evaluations of the suite run (paths with spaces intact), the tables follow, and a second call keeps every
     finished evaluation of the same checkpoint and refuses a folder of another."""
     env, ckpt = stand_in
     out = tmp_path / "judge out"
