@@ -203,18 +203,42 @@ def _load_start(runner, args, resume_path, teacher, report: bool) -> None:
     """What the run starts from: the checkpoint to resume, or --init_from's weights, and a student's teacher."""
     device = str(runner.env.device)
     if resume_path is not None:
-        runner.load(str(resume_path), map_location=device)  # a GPU checkpoint resumes on CPU too
+        infos = runner.load(str(resume_path), map_location=device)  # a GPU checkpoint resumes on CPU too
         runner.current_learning_iteration += 1  # the checkpoint's iteration is done: go on with the next
         if report:
             print(f"resumed from {resume_path} at iteration {runner.current_learning_iteration}")
+            warn_ladder_ranges(infos, runner.env, resume_path)
     elif args.init_from:
         runner.load(args.init_from, map_location=device, weights_only=True)
         if report:
             print(f"initialized the networks from {args.init_from}")
     if teacher is not None:
-        runner.load_teacher(str(teacher), map_location=device)
+        infos = runner.load_teacher(str(teacher), map_location=device)
         if report:
             print(f"distilling the teacher {teacher} (and starting on its terrain curriculum)")
+            warn_ladder_ranges(infos, runner.env, teacher)
+
+
+def warn_ladder_ranges(infos: dict, env, path) -> list[str]:
+    """Says on stderr, and returns, the ``terrain.ladder`` overrides under which the checkpoint's restored
+    curriculum levels were trained where this run's config differs: a level is a share of the ranges, so
+    resumed under others (a run trained with ``terrain.ladder.theta_deg=(60.0, 90.0)`` resumed without it)
+    the levels draw other ladders, silently."""
+    from legged_ladder.terrain.generator import ladder_range_changes
+
+    terrain = ((infos or {}).get("env_state") or {}).get("terrain")
+    ladder = getattr(getattr(getattr(env, "cfg", None), "terrain", None), "ladder", None)
+    if terrain is None or ladder is None:
+        return []
+    changes = ladder_range_changes(terrain, ladder)
+    if changes:
+        given = " ".join(f"'{c}'" for c in changes)
+        print(
+            f"warning: {path}'s curriculum levels were trained with {given}, and this run's config differs: "
+            f"its levels now draw other ladders. To continue that curriculum, pass {given}",
+            file=sys.stderr,
+        )
+    return changes
 
 
 def distributed_rank(args) -> tuple[int, int]:

@@ -6,7 +6,7 @@ the world resets; goals and spawn poses follow the sample (ladder worlds: goal o
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from typing import TYPE_CHECKING, Protocol
 
 import mujoco
@@ -235,7 +235,29 @@ class TerrainGenerator:
         return self.curriculum.stats()
 
     def state_dict(self) -> dict:
-        return {"curriculum": self.curriculum.state_dict()}
+        """The levels, and the ladder ranges that map them to ladders (``ladder_range_changes`` compares them)."""
+        return {"curriculum": self.curriculum.state_dict(), "ladder_ranges": _plain(asdict(self.cfg.ladder))}
 
     def load_state_dict(self, state: dict) -> None:
         self.curriculum.load_state_dict(state["curriculum"], self.gen)
+
+
+def _plain(value):
+    """Tuples as lists, recursively: config values as a checkpoint and a JSON config both hold them."""
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    return value
+
+
+def ladder_range_changes(terrain_state: dict, ranges: LadderRanges) -> list[str]:
+    """The ``terrain.ladder`` fields whose value in a checkpoint's terrain state (``TerrainGenerator.state_dict``)
+    differs from ``ranges``, as override strings of the checkpoint's values (empty for a checkpoint saved before
+    the ranges were kept): restored under other ranges, the levels draw other ladders than they were trained on."""
+    saved = terrain_state.get("ladder_ranges")
+    if saved is None:
+        return []
+    mine = _plain(asdict(ranges))
+    shown = lambda v: str(tuple(v)) if isinstance(v, list) else str(v)
+    return [f"terrain.ladder.{k}={shown(v)}" for k, v in saved.items() if k in mine and mine[k] != v]

@@ -5,6 +5,7 @@ import math
 import re
 import sys
 import time
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -231,6 +232,9 @@ def test_slim_checkpoint_resumes_and_initializes_training(train_teacher):
 
     env_cfg, train_cfg = get_cfgs("ladder_teacher")
     env = make_env("ladder_teacher", env_cfg, num_envs=8, device="cpu", seed=5)  # other initial levels
+    assert saved["infos"]["env_state"]["terrain"]["ladder_ranges"]["theta_deg"] == list(
+        env_cfg.terrain.ladder.theta_deg
+    )
     level = saved["infos"]["env_state"]["terrain"]["curriculum"]["level"]
     assert not torch.equal(env.terrain.curriculum.level, level)
     runner = make_runner(env, train_cfg, None)
@@ -872,3 +876,33 @@ def test_hang_bank_keeps_the_rung_starts_that_hang_on_90_deg_ladders(load_script
         module.parse_args(["--bank", "b.pt", "--hang", "2"])
     with pytest.raises(SystemExit):
         module.parse_args(["--bank", "b.pt", "ladder_assist.into_ladder_fraction=0.3"])
+
+
+def test_resuming_under_other_ladder_ranges_warns_with_the_overrides_that_continue(capsys):
+    """A checkpoint keeps the ladder ranges its levels were trained on; resumed (or distilled from) under other
+    ranges, train.py names the checkpoint's values as overrides, which restore them."""
+    from dataclasses import asdict
+
+    from legged_ladder.envs.base_config import TerrainSection
+    from legged_ladder.terrain.generator import _plain, ladder_range_changes
+    from legged_ladder.terrain.ladder import LadderRanges
+    from legged_ladder.train import warn_ladder_ranges
+    from legged_ladder.utils.config import apply_overrides
+
+    trained = LadderRanges(theta_deg=(60.0, 90.0), riser_fade="drop")
+    state = {"curriculum": {}, "ladder_ranges": _plain(asdict(trained))}
+    assert ladder_range_changes(state, trained) == []
+    assert ladder_range_changes({"curriculum": {}}, LadderRanges()) == []  # saved before the ranges were kept
+    changes = ladder_range_changes(state, LadderRanges())
+    assert changes == ["terrain.ladder.theta_deg=(60.0, 90.0)", "terrain.ladder.riser_fade=drop"]
+    terrain = TerrainSection()
+    apply_overrides(terrain, [c.removeprefix("terrain.") for c in changes])
+    assert terrain.ladder == trained  # the overrides given restore the ranges
+
+    env = SimpleNamespace(cfg=SimpleNamespace(terrain=TerrainSection()))
+    infos = {"env_state": {"terrain": state}}
+    assert warn_ladder_ranges(infos, env, "latest.pt") == changes
+    err = capsys.readouterr().err
+    assert "latest.pt's curriculum levels were trained with 'terrain.ladder.theta_deg=(60.0, 90.0)'" in err
+    assert warn_ladder_ranges({"env_state": {"terrain": state}}, SimpleNamespace(cfg=SimpleNamespace()), "x") == []
+    assert warn_ladder_ranges({}, env, "x") == [] and capsys.readouterr().err == ""
