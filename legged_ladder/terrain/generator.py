@@ -6,7 +6,7 @@ the world resets; goals and spawn poses follow the sample (ladder worlds: goal o
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Protocol
 
 import mujoco
@@ -17,6 +17,7 @@ import torch
 from legged_ladder.terrain.curriculum import TerrainCurriculum
 from legged_ladder.terrain.ladder import LadderRanges, LadderTerrain
 from legged_ladder.terrain.rough import RoughTerrain
+from legged_ladder.utils.config import to_dict
 from legged_ladder.utils.math import quat_rotate_inverse, wrap_to_pi
 
 if TYPE_CHECKING:
@@ -236,19 +237,10 @@ class TerrainGenerator:
 
     def state_dict(self) -> dict:
         """The levels, and the ladder ranges that map them to ladders (``ladder_range_changes`` compares them)."""
-        return {"curriculum": self.curriculum.state_dict(), "ladder_ranges": _plain(asdict(self.cfg.ladder))}
+        return {"curriculum": self.curriculum.state_dict(), "ladder_ranges": to_dict(self.cfg.ladder)}
 
     def load_state_dict(self, state: dict) -> None:
         self.curriculum.load_state_dict(state["curriculum"], self.gen)
-
-
-def _plain(value):
-    """Tuples as lists, recursively: config values as a checkpoint and a JSON config both hold them."""
-    if isinstance(value, dict):
-        return {k: _plain(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_plain(v) for v in value]
-    return value
 
 
 def ladder_range_changes(terrain_state: dict, ranges: LadderRanges) -> list[str]:
@@ -258,6 +250,6 @@ def ladder_range_changes(terrain_state: dict, ranges: LadderRanges) -> list[str]
     saved = terrain_state.get("ladder_ranges")
     if saved is None:
         return []
-    mine = _plain(asdict(ranges))
+    mine = to_dict(ranges)  # tuples as lists, as the checkpoint holds them
     shown = lambda v: str(tuple(v)) if isinstance(v, list) else str(v)
     return [f"terrain.ladder.{k}={shown(v)}" for k, v in saved.items() if k in mine and mine[k] != v]

@@ -881,16 +881,14 @@ def test_hang_bank_keeps_the_rung_starts_that_hang_on_90_deg_ladders(load_script
 def test_resuming_under_other_ladder_ranges_warns_with_the_overrides_that_continue(capsys):
     """A checkpoint keeps the ladder ranges its levels were trained on; resumed (or distilled from) under other
     ranges, train.py names the checkpoint's values as overrides, which restore them."""
-    from dataclasses import asdict
-
     from legged_ladder.envs.base_config import TerrainSection
-    from legged_ladder.terrain.generator import _plain, ladder_range_changes
+    from legged_ladder.terrain.generator import ladder_range_changes
     from legged_ladder.terrain.ladder import LadderRanges
     from legged_ladder.train import warn_ladder_ranges
-    from legged_ladder.utils.config import apply_overrides
+    from legged_ladder.utils.config import apply_overrides, to_dict
 
     trained = LadderRanges(theta_deg=(60.0, 90.0), riser_fade="drop")
-    state = {"curriculum": {}, "ladder_ranges": _plain(asdict(trained))}
+    state = {"curriculum": {}, "ladder_ranges": to_dict(trained)}
     assert ladder_range_changes(state, trained) == []
     assert ladder_range_changes({"curriculum": {}}, LadderRanges()) == []  # saved before the ranges were kept
     changes = ladder_range_changes(state, LadderRanges())
