@@ -160,9 +160,11 @@ class LeggedEnv(VecEnv):
         self.start_goal_dist = z(n)
         self.start_base_z = z(n)  # base height at the episode's start (m)
         self.max_base_z = z(n)  # highest base height so far this episode (m): the climb the curriculum scores
-        # the step_up term's state (rewards.py): each foot's highest height standing this episode (NaN: the next state
-        # read, the start's, sets it) and the height the feet gained in this step (m); kept only while the term is on
+        # each foot's highest height standing this episode (NaN: the next state read, the start's, sets it; the step_up
+        # term's ratchet, rewards.py), its first standing height (the hind feet's rise is logged: do they mount?) and
+        # the height the feet gained in this step (m)
         self.foot_best_z = torch.full((n, 4), math.nan, device=dev)
+        self.foot_first_z = torch.full((n, 4), math.nan, device=dev)
         self.foot_step_up_m = z(n)
         self.foot_friction = torch.ones(n, 4, device=dev)
         self.added_base_mass = z(n)
@@ -266,13 +268,14 @@ class LeggedEnv(VecEnv):
         higher = torch.fmax(self.max_base_z[ids], self.robot.base_pos[ids, 2])
         self.max_base_z[ids] = torch.where(self.bad_buf[ids], self.max_base_z[ids], higher)  # a blown-up world's
         # state is garbage (or NaN): it must not count as climbing
-        if "step_up" in self.reward_scales:
-            z_feet = self.sim.xpos[:, self.foot_ids, 2][ids]
-            standing = self.robot.foot_contact_force[ids][..., 2] >= STEP_UP_MIN_SUPPORT_N
-            gain, best = foot_height_gain(self.foot_best_z[ids], z_feet, standing)
-            ok = ~self.bad_buf[ids]
-            self.foot_step_up_m[ids] = torch.where(ok, gain, 0.0)
-            self.foot_best_z[ids] = torch.where(ok[:, None], best, self.foot_best_z[ids])
+        z_feet = self.sim.xpos[:, self.foot_ids, 2][ids]
+        standing = self.robot.foot_contact_force[ids][..., 2] >= STEP_UP_MIN_SUPPORT_N
+        gain, best = foot_height_gain(self.foot_best_z[ids], z_feet, standing)
+        ok = ~self.bad_buf[ids]
+        self.foot_step_up_m[ids] = torch.where(ok, gain, 0.0)
+        self.foot_best_z[ids] = torch.where(ok[:, None], best, self.foot_best_z[ids])
+        first = self.foot_first_z[ids]
+        self.foot_first_z[ids] = torch.where(first.isnan() & standing & ok[:, None], z_feet, first)
         if self.end_after_goal_steps is not None:  # counted only where env.end_after_goal_s reads it
             since = self.steps_since_goal[ids]
             self.steps_since_goal[ids] = torch.where(self.goal_reached_ever[ids], since + 1, 0)
@@ -379,6 +382,13 @@ class LeggedEnv(VecEnv):
         """The most the base rose above its start height in the current episode of ``env_ids`` (m)."""
         return self.max_base_z[env_ids] - self.start_base_z[env_ids]
 
+    def hind_foot_rise_m(self, env_ids: torch.Tensor) -> torch.Tensor:
+        """How far the higher hind foot stood above where it first stood this episode (m; 0 if it never stood):
+        on a ladder, whether the hind legs mount (a teacher can top short ladders on its front feet alone)."""
+        hind = [anymal_d.LEGS.index("LH"), anymal_d.LEGS.index("RH")]  # FOOT_BODIES follow LEGS
+        rise = self.foot_best_z[env_ids][:, hind] - self.foot_first_z[env_ids][:, hind]
+        return rise.nan_to_num(0.0).amax(-1)
+
     def _start_episodes(
         self, env_ids: torch.Tensor, qpos: torch.Tensor, qvel: torch.Tensor, start_z: torch.Tensor | None = None
     ) -> None:
@@ -399,6 +409,7 @@ class LeggedEnv(VecEnv):
         self.start_base_z[env_ids] = qpos[:, 2] if start_z is None else start_z
         self.max_base_z[env_ids] = qpos[:, 2]
         self.foot_best_z[env_ids] = math.nan  # the fresh state's foot heights set it (step_up)
+        self.foot_first_z[env_ids] = math.nan
         self._episode_sum_table[env_ids] = 0.0
 
     def _log_episodes(self, env_ids: torch.Tensor) -> None:
@@ -411,7 +422,11 @@ class LeggedEnv(VecEnv):
         if len(self.terrain.built) > 1:  # the same split by world type (a key is absent when none ended)
             full = self._from_the_start(env_ids)
             ended, reached = env_ids[full], reached[full]
-            rates = {"goal_reached": reached, "tipped": self.tipped_buf[ended].float()}  # per type, in the same split
+            rates = {  # per type, in the same split
+                "goal_reached": reached,
+                "tipped": self.tipped_buf[ended].float(),
+                "hind_foot_rise_m": self.hind_foot_rise_m(ended),
+            }
             for key, value in self.terrain.episode_metrics(ended, reached, self.height_gained(ended), rates).items():
                 log[f"Metrics/{key}"] = value
         log["Metrics/final_goal_distance_m"] = self.goal_dist[env_ids].mean()

@@ -107,6 +107,12 @@ def test_step_up_pays_each_foots_new_heights_standing_once():
         env.step(torch.zeros(2, 12))
         feet_z = env.sim.xpos[:, env.foot_ids, 2]
         assert not env.foot_best_z.isnan().any() and (env.foot_best_z >= feet_z - 0.02).all()
+    # the hind feet's rise over where they first stood (logged per world type): a few cm settling at the start; as if
+    # they had first stood 0.25 m lower, 0.25
+    assert not env.foot_first_z.isnan().any()
+    assert (env.hind_foot_rise_m(torch.arange(2)) < 0.06).all()
+    env.foot_first_z[1, 2:] = env.foot_best_z[1, 2:] - 0.25
+    assert env.hind_foot_rise_m(torch.tensor([1])).item() == pytest.approx(0.25, abs=1e-5)
     # as if every foot had stood 10 cm lower so far: the standing feet gain about that in the next step, paid
     env.foot_best_z[:] = env.sim.xpos[:, env.foot_ids, 2] - 0.1
     before = env._episode_sum_table[:, column].clone()
@@ -117,6 +123,7 @@ def test_step_up_pays_each_foots_new_heights_standing_once():
     assert torch.allclose(env._episode_sum_table[:, column] - before, 2.0 * env.foot_step_up_m, atol=1e-5)
     env.reset_idx(torch.tensor([0]))
     assert env.foot_best_z[0].isnan().all() and not env.foot_best_z[1].isnan().any()
+    assert env.foot_first_z[0].isnan().all() and env.hind_foot_rise_m(torch.tensor([0])).item() == 0.0
 
 
 def test_misspelled_reward_scale_fails_at_start_up():

@@ -302,6 +302,9 @@ def test_climb_metrics_are_logged_for_ladder_worlds(ladder_env):
     env.reset_idx(torch.arange(4))
     first = env.terrain.ladder.params.first_rung_top_z()
     env.max_base_z[:2] = env.start_base_z[:2] + torch.stack([first[0] + 0.01, first[1] - 0.01])
+    # the higher hind foot (LH, RH: the last two) rose 0.3 m in world 0 and 0.2 m in world 1
+    env.foot_first_z[:2] = 0.0
+    env.foot_best_z[:2] = torch.tensor([[0.5, 0.5, 0.3, 0.1], [0.5, 0.5, 0.0, 0.2]])
     env.extras = {"log": {}}
     env._log_episodes(torch.arange(4))
     log = env.extras["log"]
@@ -309,6 +312,7 @@ def test_climb_metrics_are_logged_for_ladder_worlds(ladder_env):
     expected = 0.5 * (first[0] + first[1]).item()
     assert log["Metrics/climb_height_m_ladder"].item() == pytest.approx(expected, abs=1e-5)
     assert "Metrics/tipped_ladder" in log and "Metrics/tipped_rough" in log
+    assert log["Metrics/hind_foot_rise_m_ladder"].item() == pytest.approx(0.25)
     env.reset_idx(torch.arange(4))
 
 
