@@ -322,13 +322,17 @@ class LadderEnv(LeggedEnv):
         banks = self.start_bank is not None
         if banks:  # the bank starts, last
             masks.append(self.started_from_bank[env_ids])
-        # the full climbs (from the paper's start) and those of them that end in the trap at the foot
+        # the full climbs (from the paper's start), those of them that end in the trap at the foot and those on
+        # the paper's ladders (open, >= 1 m, >= 60 deg)
         full = masks[0] & self._from_the_start(env_ids)
-        ends = [full, full & self.front_feet_in_trap(env_ids)]
-        groups = torch.stack(masks + ends).float()  # [6-10, m]
-        *_, full_count, trapped_count = sums = groups.sum(-1).tolist()
+        steep = full & self.terrain.ladder.paper_masks(env_ids)[2]
+        ends = [full, full & self.front_feet_in_trap(env_ids), steep]
+        groups = torch.stack(masks + ends).float()  # [7-11, m]
+        *_, full_count, trapped_count, steep_count = sums = groups.sum(-1).tolist()
         if full_count:  # is the trap at the foot what the frontier fails on?
             log["Metrics/ended_in_trap_ladder"] = trapped_count / full_count
+        if steep_count:  # do the hind legs mount the paper's ladders? (a front-foot climb tops only short ones)
+            log["Metrics/hind_foot_rise_m_ladder_steep"] = (groups[-1] @ self.hind_foot_rise_m(env_ids)) / steep_count
         groups = groups[: len(masks)]
         on_ladder, started, *counts = sums[: len(masks)]
         reached = groups[1:] @ self.goal_reached_ever[env_ids].float()

@@ -536,9 +536,7 @@ class LadderTerrain:
             "climb_height_m_ladder": height_gained.mean(),
             "above_first_rung_ladder": (height_gained >= first).float().mean(),
         }
-        open_ = ~self.params.risers[env_ids]
-        long_ = open_ & (self.params.length_m[env_ids] >= PAPER_MIN_LENGTH_M)
-        steep = long_ & (self.params.theta_deg[env_ids] >= PAPER_MIN_THETA_DEG)
+        open_, long_, steep = self.paper_masks(env_ids)
         masks = {
             "goal_reached_ladder_open": open_,
             "goal_reached_ladder_long": long_,
@@ -549,6 +547,13 @@ class LadderTerrain:
             if count:
                 out[name] = (reached * mask).sum() / count
         return out
+
+    def paper_masks(self, env_ids: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """(open, long, steep) [len(env_ids)]: the worlds' ladders without riser boards, of them those at least
+        PAPER_MIN_LENGTH_M long, and of those the ones at PAPER_MIN_THETA_DEG or steeper (the paper's ladders)."""
+        open_ = ~self.params.risers[env_ids]
+        long_ = open_ & (self.params.length_m[env_ids] >= PAPER_MIN_LENGTH_M)
+        return open_, long_, long_ & (self.params.theta_deg[env_ids] >= PAPER_MIN_THETA_DEG)
 
     def park(self, env_ids: torch.Tensor) -> None:
         self.present[env_ids] = False

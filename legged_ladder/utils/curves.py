@@ -60,6 +60,7 @@ COLUMNS = (
     ("ended_in_trap_ladder", "Metrics/ended_in_trap_ladder"),  # full climbs that end with a front foot under rung 1
     # the higher hind foot's rise over where it first stood (LeggedEnv.hind_foot_rise_m): do the hind legs mount?
     ("hind_foot_rise_ladder_m", "Metrics/hind_foot_rise_m_ladder"),
+    ("hind_foot_rise_ladder_steep_m", "Metrics/hind_foot_rise_m_ladder_steep"),  # on the paper's ladders alone
     ("stalling_reward", "Episode_Reward/stalling"),  # rewards.scales.stalling (off by default: absent)
     ("step_up_reward", "Episode_Reward/step_up"),  # rewards.scales.step_up (off by default: absent)
     ("loss_behavior", "Loss/behavior"),  # the student's distillation losses

@@ -316,6 +316,29 @@ def test_climb_metrics_are_logged_for_ladder_worlds(ladder_env):
     env.reset_idx(torch.arange(4))
 
 
+def test_the_hind_feet_rise_is_logged_on_the_paper_ladders_alone(teacher_env):
+    """Metrics/hind_foot_rise_m_ladder_steep: the higher hind foot's rise over the full climbs on open ladders of
+    >= 1 m at >= 60 deg (a front-foot climb tops only short ones); world 0's ladder made one, world 1's a 30 deg one."""
+    env = teacher_env
+    lad = env.terrain.ladder.params
+    saved = lad.risers.clone(), lad.length_m.clone(), lad.theta_deg.clone(), env.started_on_ladder.clone()
+    try:
+        lad.risers[:2], lad.length_m[:2], lad.theta_deg[:2] = False, 1.5, torch.tensor([70.0, 30.0])
+        env.started_on_ladder[:] = False
+        env.foot_first_z[:2] = 0.0
+        env.foot_best_z[:2] = torch.tensor([[0.5, 0.5, 0.3, 0.1], [0.5, 0.5, 0.0, 0.2]])
+        env.extras = {"log": {}}
+        env._log_episodes(torch.arange(4))
+        assert env.extras["log"]["Metrics/hind_foot_rise_m_ladder_steep"].item() == pytest.approx(0.3)
+        lad.theta_deg[0] = 50.0  # none of the paper's: not logged
+        env.extras = {"log": {}}
+        env._log_episodes(torch.arange(4))
+        assert "Metrics/hind_foot_rise_m_ladder_steep" not in env.extras["log"]
+    finally:
+        lad.risers[:], lad.length_m[:], lad.theta_deg[:], env.started_on_ladder[:] = saved
+        env.reset_idx(torch.arange(4))
+
+
 @pytest.fixture(scope="module")
 def staircase_env():
     """8 ladder worlds with risers (levels 0-3), no pushes or external wrenches: for start states."""
