@@ -117,6 +117,10 @@ class RewardsSection:
     # under 5 cm in 1 s, 0.05 m/s; a climb at the paper's 0.44 m/s is well above)
     stall_speed_m_s: float = 0.1
     stall_goal_distance_m: float = 0.5
+    # the step_up term (ours): how many times a hind foot's new height counts against a front foot's (1: alike).
+    # Above 1 pays the hind legs' mount, which the steep climbs lack (docs/TRAINING_LOG.md, eighth session: at 70 deg
+    # the front feet step to rungs 2-3 and the hind feet stay on the floor)
+    step_up_hind_weight: float = 1.0
     only_positive_rewards: bool = False
 
 

@@ -165,6 +165,11 @@ class LeggedEnv(VecEnv):
         # the height the feet gained in this step (m)
         self.foot_best_z = torch.full((n, 4), math.nan, device=dev)
         self.foot_first_z = torch.full((n, 4), math.nan, device=dev)
+        self.hind_feet = [anymal_d.LEGS.index(leg) for leg in ("LH", "RH")]  # FOOT_BODIES follow LEGS
+        if not self.cfg.rewards.step_up_hind_weight >= 0:
+            raise ValueError(f"rewards.step_up_hind_weight must be >= 0, got {self.cfg.rewards.step_up_hind_weight}")
+        self.step_up_foot_weight = torch.ones(4, device=dev)
+        self.step_up_foot_weight[self.hind_feet] = self.cfg.rewards.step_up_hind_weight
         self.foot_step_up_m = z(n)
         self.foot_friction = torch.ones(n, 4, device=dev)
         self.added_base_mass = z(n)
@@ -270,7 +275,7 @@ class LeggedEnv(VecEnv):
         # state is garbage (or NaN): it must not count as climbing
         z_feet = self.sim.xpos[:, self.foot_ids, 2][ids]
         standing = self.robot.foot_contact_force[ids][..., 2] >= STEP_UP_MIN_SUPPORT_N
-        gain, best = foot_height_gain(self.foot_best_z[ids], z_feet, standing)
+        gain, best = foot_height_gain(self.foot_best_z[ids], z_feet, standing, self.step_up_foot_weight)
         ok = ~self.bad_buf[ids]
         self.foot_step_up_m[ids] = torch.where(ok, gain, 0.0)
         self.foot_best_z[ids] = torch.where(ok[:, None], best, self.foot_best_z[ids])
@@ -385,7 +390,7 @@ class LeggedEnv(VecEnv):
     def hind_foot_rise_m(self, env_ids: torch.Tensor) -> torch.Tensor:
         """How far the higher hind foot stood above where it first stood this episode (m; 0 if it never stood):
         on a ladder, whether the hind legs mount (a teacher can top short ladders on its front feet alone)."""
-        hind = [anymal_d.LEGS.index("LH"), anymal_d.LEGS.index("RH")]  # FOOT_BODIES follow LEGS
+        hind = self.hind_feet
         rise = self.foot_best_z[env_ids][:, hind] - self.foot_first_z[env_ids][:, hind]
         return rise.nan_to_num(0.0).amax(-1)
 

@@ -96,11 +96,16 @@ def test_step_up_pays_each_foots_new_heights_standing_once():
         gains.append(round(float(gain[0]), 5))
     assert gains == [0.0, 0.3, 0.3, 0.0, 0.0, 0.6]
     assert torch.allclose(best, torch.tensor([[0.6, 0.3, 0.0, 0.8]]))
+    # rewards.step_up_hind_weight: the hind feet's (the last two) gains count that many times
+    weight = torch.tensor([1.0, 1.0, 3.0, 3.0])
+    gain, _ = foot_height_gain(best, torch.tensor([[0.7, 0.3, 0.2, 0.9]]), torch.ones(1, 4, dtype=torch.bool), weight)
+    assert gain.item() == pytest.approx(0.1 + 3 * 0.2 + 3 * 0.1)
     for task in ("anymal_d_rough", "ladder_teacher", "ladder_student"):
         assert get_cfgs(task)[0].rewards.scales.step_up == 0.0, task
     cfg, _ = get_cfgs("anymal_d_rough")
     cfg.env.num_envs, cfg.sim.device = 2, "cpu"
-    cfg.rewards.scales.step_up = 2.0
+    assert cfg.rewards.step_up_hind_weight == 1.0  # the default: all feet alike
+    cfg.rewards.scales.step_up, cfg.rewards.step_up_hind_weight = 2.0, 3.0
     env = make_env("anymal_d_rough", cfg, device="cpu")
     column = list(env.reward_scales).index("step_up")
     for _ in range(10):
@@ -113,16 +118,21 @@ def test_step_up_pays_each_foots_new_heights_standing_once():
     assert (env.hind_foot_rise_m(torch.arange(2)) < 0.06).all()
     env.foot_first_z[1, 2:] = env.foot_best_z[1, 2:] - 0.25
     assert env.hind_foot_rise_m(torch.tensor([1])).item() == pytest.approx(0.25, abs=1e-5)
-    # as if every foot had stood 10 cm lower so far: the standing feet gain about that in the next step, paid
+    # as if every foot had stood 10 cm lower so far: the standing feet gain about that in the next step (a hind foot's
+    # 3 times), paid
     env.foot_best_z[:] = env.sim.xpos[:, env.foot_ids, 2] - 0.1
     before = env._episode_sum_table[:, column].clone()
     env.step(torch.zeros(2, 12))
-    standing = (env.robot.foot_contact_force[..., 2] >= 20.0).sum(-1)
-    assert (standing >= 2).all(), standing
-    assert torch.allclose(env.foot_step_up_m, 0.1 * standing, atol=0.02 * 4), (env.foot_step_up_m, standing)
+    standing = (env.robot.foot_contact_force[..., 2] >= 20.0).float()
+    assert (standing.sum(-1) >= 2).all(), standing
+    expected = 0.1 * standing @ torch.tensor([1.0, 1.0, 3.0, 3.0])
+    assert torch.allclose(env.foot_step_up_m, expected, atol=0.02 * 8), (env.foot_step_up_m, standing)
     assert torch.allclose(env._episode_sum_table[:, column] - before, 2.0 * env.foot_step_up_m, atol=1e-5)
     env.reset_idx(torch.tensor([0]))
     assert env.foot_best_z[0].isnan().all() and not env.foot_best_z[1].isnan().any()
+    cfg.rewards.step_up_hind_weight = -1.0
+    with pytest.raises(ValueError, match=r"rewards.step_up_hind_weight must be >= 0, got -1.0"):
+        make_env("anymal_d_rough", cfg, device="cpu")
     assert env.foot_first_z[0].isnan().all() and env.hind_foot_rise_m(torch.tensor([0])).item() == 0.0
 
 

@@ -139,12 +139,14 @@ STEP_UP_MIN_SUPPORT_N = 20.0  # upward terrain force on a foot that counts as st
 
 
 def foot_height_gain(
-    best_z: torch.Tensor, z: torch.Tensor, standing: torch.Tensor
+    best_z: torch.Tensor, z: torch.Tensor, standing: torch.Tensor, weight: torch.Tensor | None = None
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """(gain [N], new best [N, 4]) of the step_up term: each standing foot gains what its height ``z`` (m) lies
-    above ``best_z``, the highest it stood on so far (NaN, as after a reset: the foot's height now, no gain)."""
+    above ``best_z``, the highest it stood on so far (NaN, as after a reset: the foot's height now, no gain),
+    times its ``weight`` [4] if given (rewards.step_up_hind_weight)."""
     best = torch.where(best_z.isnan(), z, best_z)
-    gain = torch.where(standing, (z - best).clamp(min=0.0), 0.0).sum(-1)
+    per_foot = torch.where(standing, (z - best).clamp(min=0.0), 0.0)
+    gain = (per_foot if weight is None else per_foot * weight).sum(-1)
     return gain, torch.where(standing, torch.maximum(best, z), best)
 
 
