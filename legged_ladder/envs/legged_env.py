@@ -165,7 +165,8 @@ class LeggedEnv(VecEnv):
         # the height the feet gained in this step (m)
         self.foot_best_z = torch.full((n, 4), math.nan, device=dev)
         self.foot_first_z = torch.full((n, 4), math.nan, device=dev)
-        self.hind_feet = [anymal_d.LEGS.index(leg) for leg in ("LH", "RH")]  # FOOT_BODIES follow LEGS
+        # FOOT_BODIES follow LEGS; a tensor index (a Python list index is a host copy with a wait, per call on CUDA)
+        self.hind_feet = torch.tensor([anymal_d.LEGS.index(leg) for leg in ("LH", "RH")], device=dev)
         if not self.cfg.rewards.step_up_hind_weight >= 0:
             raise ValueError(f"rewards.step_up_hind_weight must be >= 0, got {self.cfg.rewards.step_up_hind_weight}")
         self.step_up_foot_weight = torch.ones(4, device=dev)
@@ -390,8 +391,7 @@ class LeggedEnv(VecEnv):
     def hind_foot_rise_m(self, env_ids: torch.Tensor) -> torch.Tensor:
         """How far the higher hind foot stood above where it first stood this episode (m; 0 if it never stood):
         on a ladder, whether the hind legs mount (a teacher can top short ladders on its front feet alone)."""
-        hind = self.hind_feet
-        rise = self.foot_best_z[env_ids][:, hind] - self.foot_first_z[env_ids][:, hind]
+        rise = self.foot_best_z[env_ids][:, self.hind_feet] - self.foot_first_z[env_ids][:, self.hind_feet]
         return rise.nan_to_num(0.0).amax(-1)
 
     def _start_episodes(
