@@ -162,7 +162,7 @@ class LeggedEnv(VecEnv):
         self.max_base_z = z(n)  # highest base height so far this episode (m): the climb the curriculum scores
         # each foot's highest height standing this episode (NaN: the next state read, the start's, sets it; the step_up
         # term's ratchet, rewards.py), its first standing height (the hind feet's rise is logged: do they mount?) and
-        # the height the feet gained in this step (m)
+        # the height the feet gained in this step (m); followed while something reads them (_track_foot_heights)
         self.foot_best_z = torch.full((n, 4), math.nan, device=dev)
         self.foot_first_z = torch.full((n, 4), math.nan, device=dev)
         # FOOT_BODIES follow LEGS; a tensor index (a Python list index is a host copy with a wait, per call on CUDA)
@@ -202,6 +202,9 @@ class LeggedEnv(VecEnv):
         self._scale_row = torch.tensor(list(self.reward_scales.values()), device=self.device)
         self.reward_scales = types.MappingProxyType(self.reward_scales)  # read-only: the row above is what acts
         self._episode_sum_table = torch.zeros(self.num_envs, len(self.reward_scales), device=self.device)
+        # the standing feet's heights are followed only where something reads them: the step_up term, and the hind
+        # feet's rise logged on ladder worlds (hind_foot_rise_m); a rough-only run without the term skips the ops
+        self._track_foot_heights = "step_up" in self.reward_scales or self.terrain.has_ladders
 
     # -------------------------------------------------------------------------------------- VecEnv
     def get_observations(self) -> TensorDict:
@@ -274,14 +277,15 @@ class LeggedEnv(VecEnv):
         higher = torch.fmax(self.max_base_z[ids], self.robot.base_pos[ids, 2])
         self.max_base_z[ids] = torch.where(self.bad_buf[ids], self.max_base_z[ids], higher)  # a blown-up world's
         # state is garbage (or NaN): it must not count as climbing
-        z_feet = self.sim.xpos[:, self.foot_ids, 2][ids]
-        standing = self.robot.foot_contact_force[ids][..., 2] >= STEP_UP_MIN_SUPPORT_N
-        gain, best = foot_height_gain(self.foot_best_z[ids], z_feet, standing, self.step_up_foot_weight)
-        ok = ~self.bad_buf[ids]
-        self.foot_step_up_m[ids] = torch.where(ok, gain, 0.0)
-        self.foot_best_z[ids] = torch.where(ok[:, None], best, self.foot_best_z[ids])
-        first = self.foot_first_z[ids]
-        self.foot_first_z[ids] = torch.where(first.isnan() & standing & ok[:, None], z_feet, first)
+        if self._track_foot_heights:
+            z_feet = self.sim.xpos[:, self.foot_ids, 2][ids]
+            standing = self.robot.foot_contact_force[ids][..., 2] >= STEP_UP_MIN_SUPPORT_N
+            gain, best = foot_height_gain(self.foot_best_z[ids], z_feet, standing, self.step_up_foot_weight)
+            ok = ~self.bad_buf[ids]
+            self.foot_step_up_m[ids] = torch.where(ok, gain, 0.0)
+            self.foot_best_z[ids] = torch.where(ok[:, None], best, self.foot_best_z[ids])
+            first = self.foot_first_z[ids]
+            self.foot_first_z[ids] = torch.where(first.isnan() & standing & ok[:, None], z_feet, first)
         if self.end_after_goal_steps is not None:  # counted only where env.end_after_goal_s reads it
             since = self.steps_since_goal[ids]
             self.steps_since_goal[ids] = torch.where(self.goal_reached_ever[ids], since + 1, 0)
