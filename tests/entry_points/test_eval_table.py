@@ -137,6 +137,7 @@ NAMES = [
     "dismount",
     "steep",
     "hang",
+    "mid_help",
 ]
 
 
