@@ -246,19 +246,27 @@ class LadderAssistSection:
     ``min_feet_up`` 4 (the default) helps only a robot wholly on the rungs. With 1 (iterations 10358-10956) the
     pull began with the first front foot on rung 1 and pressed a robot still mounting from the floor down into
     the ladder: from the start on short 60 deg ladders the teacher trained with it reached 2 of 32 goals with the
-    help and 8 without (29 and 9 timed out below rung 1; docs/TRAINING_LOG.md, 2026-12-24, sixth session)."""
+    help and 8 without (29 and 9 timed out below rung 1; docs/TRAINING_LOG.md, 2026-12-24, sixth session).
+
+    ``world_share`` below 1 helps only that share of the episodes (drawn per episode); the full climbs on the
+    paper's ladders without it log their goals apart (``Metrics/goal_reached_ladder_steep_unhelped``), so that
+    while the help is taken away training measures the climb the judge sees. Why: 12929 climbed 1-1.5 m ladders
+    at 70 deg 20 of 32 times with the pull of 0.3 and once without (docs/TRAINING_LOG.md, tenth session)."""
 
     into_ladder_fraction: float = 0.0  # along -n, n = (-sin theta, 0, cos theta) the ladder plane's normal
     lift_fraction: float = 0.0  # along world +z
     min_theta_deg: float = 60.0  # the paper's angles (PAPER_MIN_THETA_DEG)
     min_foot_height_m: float = 0.15  # a foot centre this far above the floor: that foot is on the ladder
     min_feet_up: int = 4  # how many feet must be on the ladder (1-4)
+    world_share: float = 1.0  # the share of the episodes helped, drawn per episode (1: all)
 
     def __post_init__(self):
         for name in ("into_ladder_fraction", "lift_fraction"):
             value = getattr(self, name)
             if not 0.0 <= value <= 1.0:
                 raise ValueError(f"ladder_assist.{name}={value}: must be a share of the robot's weight in [0, 1]")
+        if not 0.0 <= self.world_share <= 1.0:
+            raise ValueError(f"ladder_assist.world_share={self.world_share}: must be a share of the episodes in [0, 1]")
         if not 0.0 <= self.min_theta_deg <= 90.0:
             raise ValueError(f"ladder_assist.min_theta_deg={self.min_theta_deg}: must be in [0, 90] (deg)")
         if self.min_foot_height_m < 0:
@@ -269,6 +277,11 @@ class LadderAssistSection:
     @property
     def active(self) -> bool:
         return self.into_ladder_fraction > 0 or self.lift_fraction > 0
+
+    @property
+    def split(self) -> bool:
+        """Whether episodes are drawn helped or not (world_share below 1 with a help that acts)."""
+        return self.active and self.world_share < 1.0
 
 
 # The teacher's batch layout (ours): the paper's batch of 4096 worlds x 48 steps, laid out as 8192 worlds x 24

@@ -191,6 +191,7 @@ class LadderEnv(LeggedEnv):
         # of them, a bank start (ladder_starts.bank_prob), and the base height its recorded episode began at
         self.started_from_bank = torch.zeros(n, dtype=torch.bool, device=dev)
         self.bank_start_z = torch.zeros(n, device=dev)
+        self.assisted = self._draw_assisted(n)  # this episode: the helping hand may act (ladder_assist.world_share)
         self.start_bank = None
         s = self.cfg.ladder_starts
         if s.bank_prob > 0 and self.terrain.has_ladders:
@@ -239,9 +240,9 @@ class LadderEnv(LeggedEnv):
     def ladder_assist_force(self) -> torch.Tensor:
         """[N, 3] the helping hand of ``cfg.ladder_assist`` on the base now (world frame, N; LadderAssistSection),
         zero where it does not act: rough worlds, ladders shallower than its min_theta_deg, the robot before or
-        mounting the ladder (fewer than min_feet_up foot centres min_foot_height_m above the floor, z = 0) or past
+        mounting the ladder (fewer than min_feet_up foot centres min_foot_height_m above the floor, z = 0), past
         it (the base beyond the platform's near edge: on the platform the pull toward the ladder would push it to
-        the goal)."""
+        the goal) and episodes not drawn for it (world_share)."""
         a = self.cfg.ladder_assist
         if not self.terrain.has_ladders:
             return torch.zeros(self.num_envs, 3, device=self.device)
@@ -255,7 +256,14 @@ class LadderEnv(LeggedEnv):
         on_ladder = (self.sim.xpos[:, self.foot_ids, 2] >= a.min_foot_height_m).sum(1) >= a.min_feet_up
         on_ladder &= self.sim.qpos[:, 0] < lad.params.platform_edge_x()
         acts = self.terrain.is_ladder & lad.present & (lad.params.theta_deg >= a.min_theta_deg) & on_ladder
-        return torch.where(acts[:, None], force, 0.0)
+        return torch.where((acts & self.assisted)[:, None], force, 0.0)
+
+    def _draw_assisted(self, m: int) -> torch.Tensor:
+        """[m] which of m new episodes the helping hand may act in: ladder_assist.world_share of them (all, and no
+        random draw, unless the share splits them)."""
+        if not self.cfg.ladder_assist.split:
+            return torch.ones(m, dtype=torch.bool, device=self.device)
+        return torch.rand(m, device=self.device, generator=self.gen) < self.cfg.ladder_assist.world_share
 
     def step(self, actions: torch.Tensor):
         obs, rew, dones, extras = super().step(actions)
@@ -327,12 +335,20 @@ class LadderEnv(LeggedEnv):
         full = masks[0] & self._from_the_start(env_ids)
         steep = full & self.terrain.ladder.paper_masks(env_ids)[2]
         ends = [full, full & self.front_feet_in_trap(env_ids), steep]
-        groups = torch.stack(masks + ends).float()  # [7-11, m]
-        *_, full_count, trapped_count, steep_count = sums = groups.sum(-1).tolist()
+        split = self.cfg.ladder_assist.split
+        if split:  # and those of the paper's ladders without the helping hand (ladder_assist.world_share)
+            ends.append(steep & ~self.assisted[env_ids])
+        groups = torch.stack(masks + ends).float()  # [7-12, m]
+        sums = groups.sum(-1).tolist()
+        full_count, trapped_count, steep_count = sums[len(masks) : len(masks) + 3]
         if full_count:  # is the trap at the foot what the frontier fails on?
             log["Metrics/ended_in_trap_ladder"] = trapped_count / full_count
         if steep_count:  # do the hind legs mount the paper's ladders? (a front-foot climb tops only short ones)
-            log["Metrics/hind_foot_rise_m_ladder_steep"] = (groups[-1] @ self.hind_foot_rise_m(env_ids)) / steep_count
+            rise = groups[len(masks) + 2] @ self.hind_foot_rise_m(env_ids)
+            log["Metrics/hind_foot_rise_m_ladder_steep"] = rise / steep_count
+        if split and sums[-1]:  # the climb the judge sees, while the help is taken away
+            goals = groups[-1] @ self.goal_reached_ever[env_ids].float()
+            log["Metrics/goal_reached_ladder_steep_unhelped"] = goals / sums[-1]
         groups = groups[: len(masks)]
         on_ladder, started, *counts = sums[: len(masks)]
         reached = groups[1:] @ self.goal_reached_ever[env_ids].float()
@@ -374,6 +390,8 @@ class LadderEnv(LeggedEnv):
             resume = torch.rand(len(env_ids), device=self.device, generator=self.gen) < dr.resume_previous_state_prob
             resume &= self.snapshot.valid[env_ids]
         self._end_episodes(env_ids)  # once for all (logging the two groups apart overwrote the first's metrics)
+        if self.cfg.ladder_assist.split:  # after the ended episodes were logged with theirs
+            self.assisted[env_ids] = self._draw_assisted(len(env_ids))
         fresh, cont = env_ids[~resume], env_ids[resume]
         if len(fresh):
             self._begin_episodes(fresh)

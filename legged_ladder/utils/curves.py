@@ -57,6 +57,8 @@ COLUMNS = (
     ("goal_reached_ladder_open", "Metrics/goal_reached_ladder_open"),
     ("goal_reached_ladder_long", "Metrics/goal_reached_ladder_long"),
     ("goal_reached_ladder_steep", "Metrics/goal_reached_ladder_steep"),  # and of them at 60 deg or steeper
+    # of them, the episodes without the helping hand (ladder_assist.world_share below 1: absent otherwise)
+    ("goal_reached_ladder_steep_unhelped", "Metrics/goal_reached_ladder_steep_unhelped"),
     ("ended_in_trap_ladder", "Metrics/ended_in_trap_ladder"),  # full climbs that end with a front foot under rung 1
     # the higher hind foot's rise over where it first stood (LeggedEnv.hind_foot_rise_m): do the hind legs mount?
     ("hind_foot_rise_ladder_m", "Metrics/hind_foot_rise_m_ladder"),

@@ -588,3 +588,50 @@ def test_ladder_assist_pushes_the_base_toward_steep_ladders_only_while_on_them(t
         env.cfg.ladder_assist = saved_cfg
         monkeypatch.undo()
         env._apply_forces()
+
+
+def test_ladder_assist_world_share_helps_that_share_of_episodes_and_logs_the_unhelped_apart(teacher_env):
+    """ladder_assist.world_share: the help acts only in the episodes drawn for it (the share, redrawn at each
+    reset), and the full climbs on the paper's ladders without it log their goals apart."""
+    from legged_ladder.envs.ladder_config import LadderAssistSection
+
+    env = teacher_env  # worlds 0-1 ladders, 2-3 rough
+    lad = env.terrain.ladder.params
+    saved = (lad.theta_deg.clone(), lad.risers.clone(), lad.length_m.clone(), env.started_on_ladder.clone())
+    saved_cfg, saved_goals = env.cfg.ladder_assist, env.goal_reached_ever.clone()
+    unhelped = "Metrics/goal_reached_ladder_steep_unhelped"
+    try:
+        lad.theta_deg[:2], lad.risers[:2], lad.length_m[:2] = 70.0, False, 1.5  # two of the paper's ladders
+        env.cfg.ladder_assist = LadderAssistSection(into_ladder_fraction=0.5, min_foot_height_m=0.0, world_share=0.5)
+        env.assisted[:2] = torch.tensor([False, True])
+        force = env.ladder_assist_force()
+        assert not force[0].any() and force[1].any()
+        assert env._draw_assisted(20000).float().mean().item() == pytest.approx(0.5, abs=0.02)
+        # full climbs from the start on both: world 0 (unhelped) reached its goal, world 1 (helped) not
+        env.started_on_ladder[:] = False
+        env.goal_reached_ever[:2] = torch.tensor([True, False])
+        env.extras = {"log": {}}
+        env._log_episodes(torch.arange(4))
+        log = env.extras["log"]
+        assert log[unhelped].item() == pytest.approx(1.0)
+        assert log["Metrics/goal_reached_ladder_steep"].item() == pytest.approx(0.5)  # both kinds together
+        env.assisted[:2] = True  # no unhelped climb among the ended: not logged
+        env.extras = {"log": {}}
+        env._log_episodes(torch.arange(4))
+        assert unhelped not in env.extras["log"]
+        env.cfg.ladder_assist = LadderAssistSection(into_ladder_fraction=0.5, world_share=1.0)  # no split: not logged
+        env.assisted[:2] = torch.tensor([False, True])
+        env.extras = {"log": {}}
+        env._log_episodes(torch.arange(4))
+        assert unhelped not in env.extras["log"]
+        env.cfg.ladder_assist = LadderAssistSection(into_ladder_fraction=0.5, world_share=0.0)
+        env.reset_idx(torch.arange(4))  # each new episode drawn again: a share of 0 helps none
+        assert not env.assisted.any()
+        with pytest.raises(ValueError, match=r"ladder_assist.world_share=1.5"):
+            LadderAssistSection(world_share=1.5)
+    finally:
+        lad.theta_deg[:], lad.risers[:], lad.length_m[:], env.started_on_ladder[:] = saved
+        env.goal_reached_ever[:] = saved_goals
+        env.cfg.ladder_assist = saved_cfg
+        env.assisted[:] = True
+        env.reset_idx(torch.arange(4))
