@@ -215,6 +215,12 @@ def prepare_env_cfg(env_cfg, p: Protocol) -> None:
     check_ladder_fits(
         p.lengths_m[1], p.spacings_m[0], env_cfg.terrain.ladder.max_rungs, f"lengths {list(p.lengths_m)} m"
     )
+    assist = getattr(env_cfg, "ladder_assist", None)
+    if assist is not None and assist.split:  # the results do not say which agents had the help
+        raise ValueError(
+            f"ladder_assist.world_share={assist.world_share}: an evaluation helps every agent or none; give "
+            "ladder_assist.world_share=1 (with the into_ladder_fraction / lift_fraction to test) or no help"
+        )
     env_cfg.env.num_envs = p.agents_per_cell * p.num_cells
     env_cfg.env.seed = p.seed
     env_cfg.env.episode_length_s = p.hang_s + p.time_limit_s + 1.0

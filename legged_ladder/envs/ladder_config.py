@@ -248,7 +248,8 @@ class LadderAssistSection:
     the ladder: from the start on short 60 deg ladders the teacher trained with it reached 2 of 32 goals with the
     help and 8 without (29 and 9 timed out below rung 1; docs/TRAINING_LOG.md, 2026-12-24, sixth session).
 
-    ``world_share`` below 1 helps only that share of the episodes (drawn per episode); the full climbs on the
+    ``world_share`` below 1 helps only that share of the episodes (drawn per fresh episode; one resumed from an
+    earlier state keeps that one's draw); the full climbs on the
     paper's ladders without it log their goals apart (``Metrics/goal_reached_ladder_steep_unhelped``), so that
     while the help is taken away training measures the climb the judge sees. Why: 12929 climbed 1-1.5 m ladders
     at 70 deg 20 of 32 times with the pull of 0.3 and once without (docs/TRAINING_LOG.md, tenth session)."""

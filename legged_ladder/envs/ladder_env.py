@@ -259,8 +259,9 @@ class LadderEnv(LeggedEnv):
         return torch.where((acts & self.assisted)[:, None], force, 0.0)
 
     def _draw_assisted(self, m: int) -> torch.Tensor:
-        """[m] which of m new episodes the helping hand may act in: ladder_assist.world_share of them (all, and no
-        random draw, unless the share splits them)."""
+        """[m] which of m fresh episodes the helping hand may act in: ladder_assist.world_share of them (all, and no
+        random draw, unless the share splits them). An episode resumed from its world's earlier state keeps that
+        episode's draw, so an unhelped episode never starts where a helped one climbed to."""
         if not self.cfg.ladder_assist.split:
             return torch.ones(m, dtype=torch.bool, device=self.device)
         return torch.rand(m, device=self.device, generator=self.gen) < self.cfg.ladder_assist.world_share
@@ -390,9 +391,9 @@ class LadderEnv(LeggedEnv):
             resume = torch.rand(len(env_ids), device=self.device, generator=self.gen) < dr.resume_previous_state_prob
             resume &= self.snapshot.valid[env_ids]
         self._end_episodes(env_ids)  # once for all (logging the two groups apart overwrote the first's metrics)
-        if self.cfg.ladder_assist.split:  # after the ended episodes were logged with theirs
-            self.assisted[env_ids] = self._draw_assisted(len(env_ids))
         fresh, cont = env_ids[~resume], env_ids[resume]
+        if self.cfg.ladder_assist.split:  # after the ended episodes were logged with theirs; a resumed one goes on
+            self.assisted[fresh] = self._draw_assisted(len(fresh))  # with its draw (its state may be a helped one's)
         if len(fresh):
             self._begin_episodes(fresh)
         if len(cont):

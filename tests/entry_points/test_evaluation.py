@@ -73,6 +73,13 @@ def test_invalid_protocols_are_named():
     cfg, _ = get_cfgs("ladder_teacher")  # ladders longer than the model's rung slots and rails are refused
     with pytest.raises(ValueError, match=r"lengths \[1.0, 5.0\] m: ladders up to 5.0 m exceed"):
         evaluation.prepare_env_cfg(cfg, Protocol(lengths_m=(1.0, 5.0)))
+    from legged_ladder.envs.ladder_config import LadderAssistSection
+
+    cfg.ladder_assist = LadderAssistSection(into_ladder_fraction=0.3, world_share=0.5)  # helped agents not recorded
+    with pytest.raises(ValueError, match=r"ladder_assist.world_share=0.5: an evaluation helps every agent or none"):
+        evaluation.prepare_env_cfg(cfg, Protocol())
+    cfg.ladder_assist = LadderAssistSection(into_ladder_fraction=0.3)  # every agent helped (the judge's mid_help)
+    evaluation.prepare_env_cfg(cfg, Protocol())
 
 
 def test_rung_starts_protocol_puts_every_agent_on_its_rungs():

@@ -590,15 +590,17 @@ def test_ladder_assist_pushes_the_base_toward_steep_ladders_only_while_on_them(t
         env._apply_forces()
 
 
-def test_ladder_assist_world_share_helps_that_share_of_episodes_and_logs_the_unhelped_apart(teacher_env):
-    """ladder_assist.world_share: the help acts only in the episodes drawn for it (the share, redrawn at each
-    reset), and the full climbs on the paper's ladders without it log their goals apart."""
+def test_ladder_assist_world_share_helps_that_share_of_episodes_and_logs_the_unhelped_apart(teacher_env, resume_world):
+    """ladder_assist.world_share: the help acts only in the episodes drawn for it (the share, redrawn for each
+    fresh episode; a resumed one keeps its draw), and the full climbs on the paper's ladders without it log their
+    goals apart."""
     from legged_ladder.envs.ladder_config import LadderAssistSection
 
     env = teacher_env  # worlds 0-1 ladders, 2-3 rough
     lad = env.terrain.ladder.params
     saved = (lad.theta_deg.clone(), lad.risers.clone(), lad.length_m.clone(), env.started_on_ladder.clone())
     saved_cfg, saved_goals = env.cfg.ladder_assist, env.goal_reached_ever.clone()
+    saved_resume = env.cfg.domain_rand.resume_previous_state_prob
     unhelped = "Metrics/goal_reached_ladder_steep_unhelped"
     try:
         lad.theta_deg[:2], lad.risers[:2], lad.length_m[:2] = 70.0, False, 1.5  # two of the paper's ladders
@@ -615,6 +617,7 @@ def test_ladder_assist_world_share_helps_that_share_of_episodes_and_logs_the_unh
         log = env.extras["log"]
         assert log[unhelped].item() == pytest.approx(1.0)
         assert log["Metrics/goal_reached_ladder_steep"].item() == pytest.approx(0.5)  # both kinds together
+        assert "Metrics/hind_foot_rise_m_ladder_steep" in log  # of the steep group, not the unhelped one
         env.assisted[:2] = True  # no unhelped climb among the ended: not logged
         env.extras = {"log": {}}
         env._log_episodes(torch.arange(4))
@@ -625,13 +628,24 @@ def test_ladder_assist_world_share_helps_that_share_of_episodes_and_logs_the_unh
         env._log_episodes(torch.arange(4))
         assert unhelped not in env.extras["log"]
         env.cfg.ladder_assist = LadderAssistSection(into_ladder_fraction=0.5, world_share=0.0)
-        env.reset_idx(torch.arange(4))  # each new episode drawn again: a share of 0 helps none
+        env.episode_steps[:] = 0  # unscored: the resets below leave the fixture's levels where they are
+        env.cfg.domain_rand.resume_previous_state_prob = 0.0  # fresh episodes all
+        env.extras = {"log": {}}
+        env.reset_idx(torch.arange(4))  # each new episode drawn again: a share of 0 helps none ...
         assert not env.assisted.any()
+        assert env.extras["log"][unhelped].item() == pytest.approx(1.0)  # ... after the ended ones were logged
+        env.assisted[1] = True
+        env.snapshot.qpos[1] = env.sim.qpos[1]  # a valid state to resume from, after an episode under way
+        env.episode_length_buf[1] = 10  # (episode_steps 0: not scored)
+        resume_world(env, 1)  # an episode resumed from its world's earlier state keeps that one's draw
+        assert env.assisted[1]
         with pytest.raises(ValueError, match=r"ladder_assist.world_share=1.5"):
             LadderAssistSection(world_share=1.5)
     finally:
         lad.theta_deg[:], lad.risers[:], lad.length_m[:], env.started_on_ladder[:] = saved
         env.goal_reached_ever[:] = saved_goals
         env.cfg.ladder_assist = saved_cfg
+        env.cfg.domain_rand.resume_previous_state_prob = saved_resume
         env.assisted[:] = True
+        env.episode_steps[:] = 0
         env.reset_idx(torch.arange(4))
