@@ -259,7 +259,7 @@ class LadderAssistSection:
     min_theta_deg: float = 60.0  # the paper's angles (PAPER_MIN_THETA_DEG)
     min_foot_height_m: float = 0.15  # a foot centre this far above the floor: that foot is on the ladder
     min_feet_up: int = 4  # how many feet must be on the ladder (1-4)
-    world_share: float = 1.0  # the share of the episodes helped, drawn per episode (1: all)
+    world_share: float = 1.0  # the share of the episodes helped, drawn per fresh episode (1: all)
 
     def __post_init__(self):
         for name in ("into_ladder_fraction", "lift_fraction"):
