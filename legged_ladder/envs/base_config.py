@@ -123,6 +123,10 @@ class RewardsSection:
     step_up_hind_weight: float = 1.0
     only_positive_rewards: bool = False
 
+    def __post_init__(self):
+        if not self.step_up_hind_weight >= 0:
+            raise ValueError(f"rewards.step_up_hind_weight must be >= 0, got {self.step_up_hind_weight}")
+
 
 @dataclass
 class NormalizationSection:

@@ -28,6 +28,7 @@ from legged_ladder.envs.state import RobotSensors, RobotState
 from legged_ladder.robots import anymal_d
 from legged_ladder.sim import SimConfig, Simulator
 from legged_ladder.terrain.generator import GEOM_FIELDS, TerrainGenerator
+from legged_ladder.utils.config import revalidate
 from legged_ladder.utils.math import (
     quat_from_yaw,
     quat_rotate_inverse,
@@ -66,6 +67,8 @@ class LeggedEnv(VecEnv):
     GROUPS = (("policy", "POLICY_OBS"), ("privileged", "PRIVILEGED_OBS"))  # (group, its term list)
 
     def __init__(self, cfg: LeggedEnvCfg):
+        # the config's own checks again: a config edited in code after it was built skips the override path's
+        revalidate(cfg)
         self.cfg = cfg
         self.num_envs = int(cfg.env.num_envs)
         if self.num_envs < 1:
@@ -167,8 +170,6 @@ class LeggedEnv(VecEnv):
         self.foot_first_z = torch.full((n, 4), math.nan, device=dev)
         # FOOT_BODIES follow LEGS; a tensor index (a Python list index is a host copy with a wait, per call on CUDA)
         self.hind_feet = torch.tensor([anymal_d.LEGS.index(leg) for leg in ("LH", "RH")], device=dev)
-        if not self.cfg.rewards.step_up_hind_weight >= 0:
-            raise ValueError(f"rewards.step_up_hind_weight must be >= 0, got {self.cfg.rewards.step_up_hind_weight}")
         self.step_up_foot_weight = torch.ones(4, device=dev)
         self.step_up_foot_weight[self.hind_feet] = self.cfg.rewards.step_up_hind_weight
         self.foot_step_up_m = z(n)

@@ -176,6 +176,7 @@ def test_registry_errors():
         ("commands.goal_base_height_m=abc", "goal_base_height_m='abc': expected a number or None"),
         ("terrain.ladder_fraction=1.5", "terrain.ladder_fraction=1.5: a probability or share must lie in [0, 1]"),
         ("env.base_yaw=sideways", "env.base_yaw='sideways': use 'twist' or 'heading'"),
+        ("rewards.step_up_hind_weight=-1", "rewards.step_up_hind_weight must be >= 0, got -1.0"),
     ],
 )
 def test_bad_overrides_are_named_before_anything_is_built(override, message, log_root):
