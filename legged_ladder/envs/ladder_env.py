@@ -325,12 +325,16 @@ class LadderEnv(LeggedEnv):
         dismounts = self.cfg.ladder_starts.dismount_prob > 0
         if dismounts:  # the rung starts with the front feet on the platform
             masks.append(rung_started & self.rung_dismount[env_ids])
+        kinds = {"start": 1, "rung_start": 2}  # the kinds of start whose step shares are logged: their rows
         trapped = self.cfg.ladder_starts.trap_prob > 0
         if trapped:  # the trap starts
+            kinds["trap_start"] = len(masks)
             masks.append(self.started_in_trap[env_ids])
         banks = self.start_bank is not None
         if banks:  # the bank starts, last
+            kinds["bank_start"] = len(masks)
             masks.append(self.started_from_bank[env_ids])
+        kinds["full"] = len(masks)  # the full climbs: the first of the ends
         # the full climbs (from the paper's start), those of them that end in the trap at the foot and those on
         # the paper's ladders (open, >= 1 m, >= 60 deg)
         full = masks[0] & self._from_the_start(env_ids)
@@ -341,6 +345,10 @@ class LadderEnv(LeggedEnv):
             ends.append(steep & ~self.assisted[env_ids])
         groups = torch.stack(masks + ends).float()  # [7-12, m]
         sums = groups.sum(-1).tolist()
+        if sums[0]:  # the experience each kind of start takes: its share of the ended ladder episodes' steps
+            steps = groups @ self.episode_steps[env_ids].float()  # (no host wait: logged as tensors)
+            for name, row in kinds.items():
+                log[f"Metrics/step_share_ladder_{name}"] = steps[row] / steps[0].clamp(min=1)
         full_count, trapped_count, steep_count = sums[len(masks) : len(masks) + 3]
         if full_count:  # is the trap at the foot what the frontier fails on?
             log["Metrics/ended_in_trap_ladder"] = trapped_count / full_count

@@ -5,6 +5,7 @@ import math
 import re
 import sys
 import time
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -904,3 +905,22 @@ def test_resuming_under_other_ladder_ranges_warns_with_the_overrides_that_contin
     assert "latest.pt's curriculum levels were trained with 'terrain.ladder.theta_deg=(60.0, 90.0)'" in err
     assert warn_ladder_ranges({"env_state": {"terrain": state}}, SimpleNamespace(cfg=SimpleNamespace()), "x") == []
     assert warn_ladder_ranges({}, env, "x") == [] and capsys.readouterr().err == ""
+
+
+def test_start_mix_counts_the_kinds_of_start_a_config_draws(load_script):
+    """scripts/start_mix.py: with every special start off all ladder resets begin from the floor; with the bank at
+    probability 1 all begin from the bank; a task without ladders is refused by name."""
+    module = load_script("start_mix")
+    base = ["--num_envs", "8", "--resets", "2", "terrain.ladder_fraction=1.0", "ladder_starts.prob=0.0"]
+    base += ["ladder_starts.open_prob=0.0", "ladder_starts.trap_prob=0.0"]
+    mix = module.main(base)
+    assert mix["ladder_worlds"] == 8 and mix["floor"] == 1.0
+    assert sum(mix[k] for k in module.KINDS) == pytest.approx(1.0)
+    hang_bank = Path(__file__).resolve().parents[2] / "resources" / "start_banks" / "hang_60_90.pt"
+    bank = [f"ladder_starts.bank_file={hang_bank}", "ladder_starts.bank_prob=1.0"]
+    mix = module.main([*base, *bank])
+    assert mix["bank"] == 1.0 and mix["floor"] == 0.0
+    with pytest.raises(SystemExit):
+        module.main(["--task", "anymal_d_rough", "--num_envs", "4"])
+    with pytest.raises(SystemExit):
+        module.main(["--resets", "0"])

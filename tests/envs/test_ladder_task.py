@@ -272,6 +272,43 @@ def test_goal_reached_is_also_logged_per_world_type(teacher_env):
         env.goal_reached_ever[:] = saved
 
 
+def test_step_shares_say_how_much_experience_each_kind_of_start_takes(teacher_env):
+    """Metrics/step_share_ladder_<kind>: the share of the ended ladder episodes' steps by kind of start (the rough
+    worlds' steps do not count)."""
+    env = teacher_env
+    assert env.terrain.is_ladder.tolist() == [True, True, False, False]
+    flags = ("started_on_ladder", "started_in_trap", "started_on_rungs", "started_on_stairs", "started_from_bank")
+    saved = {name: getattr(env, name).clone() for name in flags}
+    saved_steps, trap_prob = env.episode_steps.clone(), env.cfg.ladder_starts.trap_prob
+    try:
+        for name in flags:
+            getattr(env, name)[:] = False
+        env.episode_steps[:] = torch.tensor([30, 10, 500, 500])
+        env.started_on_ladder[0] = env.started_in_trap[0] = True  # world 0 from the trap, world 1 from the floor
+        env.cfg.ladder_starts.trap_prob = 0.3
+        env.extras = {"log": {}}
+        env._log_episodes(torch.arange(4))
+        log = env.extras["log"]
+        shares = {k.removeprefix("Metrics/step_share_ladder_"): v.item() for k, v in log.items() if "step_share" in k}
+        assert shares == {"start": 0.0, "rung_start": 0.0, "trap_start": 0.75, "full": 0.25}
+        env.started_in_trap[0], env.started_on_rungs[0] = False, True  # now a rung start; no trap starts drawn
+        env.cfg.ladder_starts.trap_prob = 0.0
+        env.extras = {"log": {}}
+        env._log_episodes(torch.arange(4))
+        log = env.extras["log"]
+        assert (
+            log["Metrics/step_share_ladder_rung_start"].item() == 0.75
+            and "Metrics/step_share_ladder_trap_start" not in log
+        )
+        env.extras = {"log": {}}
+        env._log_episodes(torch.tensor([2, 3]))  # rough worlds alone: no ladder shares
+        assert not any("step_share" in k for k in env.extras["log"])
+    finally:
+        for name, value in saved.items():
+            getattr(env, name)[:] = value
+        env.episode_steps[:], env.cfg.ladder_starts.trap_prob = saved_steps, trap_prob
+
+
 @pytest.mark.parametrize(
     "axis, deg, terminated", [(1, 92.0, False), (1, 108.0, True), (2, 95.0, False), (2, 105.0, True), (2, -105.0, True)]
 )
