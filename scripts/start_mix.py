@@ -1,6 +1,6 @@
 """The mix of starts that ``ladder_starts`` overrides give: the share of the fresh ladder-world resets that begin from
 the start bank, on the rungs, in the trap at the foot, on a staircase, unplaced (a ladder of rung_progress or
-trap_progress that took no such start, begun before it) or from the floor (the paper's start), counted over
+trap_progress that took no such start, begun before it) or from the floor ("full": the paper's start), counted over
 ``--resets`` resets of every world, without learning or stepping. With ``--policy`` the worlds stand at that
 checkpoint's curriculum levels (which ladders, so which starts fit), as training resumed from it would.
 
@@ -24,23 +24,19 @@ import torch
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from legged_ladder.envs.bench import build, load_policy  # noqa: E402
-
-KINDS = ("bank", "rung", "trap", "staircase", "unplaced", "floor")
+from legged_ladder.envs.ladder_env import START_KINDS  # noqa: E402
 
 
 def start_mix(env, resets: int) -> dict[str, float]:
-    """Shares of ``KINDS`` over ``resets`` resets of every world of ``env``, among its ladder worlds."""
-    counts = torch.zeros(len(KINDS))
+    """Shares of ``START_KINDS`` (``LadderEnv.start_kinds``; "full": from the floor, the paper's start) over
+    ``resets`` resets of every world of ``env``, among its ladder worlds."""
+    counts = torch.zeros(len(START_KINDS))
     all_worlds = torch.arange(env.num_envs, device=env.device)
     for _ in range(resets):
         env.reset_idx(all_worlds)
-        ladder = env.terrain.is_ladder
-        drawn = [env.started_from_bank, env.started_on_rungs, env.started_in_trap, env.started_on_stairs]
-        drawn.append(env.started_unplaced)
-        floor = ladder & ~torch.stack(drawn).any(0)
-        counts += torch.stack([(k & ladder).sum() for k in (*drawn, floor)]).float().cpu()
+        counts += (env.start_kinds() & env.terrain.is_ladder).sum(-1).float().cpu()
     total = counts.sum().item()
-    return {kind: round(c / total, 4) for kind, c in zip(KINDS, counts.tolist())}
+    return {kind: round(c / total, 4) for kind, c in zip(START_KINDS, counts.tolist())}
 
 
 def main(argv=None) -> dict:
@@ -52,8 +48,9 @@ def main(argv=None) -> dict:
     p.add_argument("--device", default="cpu")
     p.add_argument("overrides", nargs="*", help="config overrides, key=value")
     a = p.parse_intermixed_args(argv)
-    if a.resets < 1 or a.num_envs < 1:
-        p.error(f"--resets {a.resets} and --num_envs {a.num_envs} must be >= 1")
+    for flag in ("resets", "num_envs"):
+        if getattr(a, flag) < 1:
+            p.error(f"--{flag} {getattr(a, flag)}: must be >= 1")
     if a.policy and not Path(a.policy).is_file():
         p.error(f"--policy {a.policy}: no such checkpoint file")
     env, _, train_cfg = build(a.task, a.num_envs, a.device, a.overrides)

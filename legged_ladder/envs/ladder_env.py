@@ -34,6 +34,10 @@ from legged_ladder.terrain.height_scan import HeightScanner
 from legged_ladder.terrain.ladder import PAPER_MIN_THETA_DEG, climbed_too_little, front_feet_under_rung
 from legged_ladder.utils.math import quat_from_yaw_pitch, quat_rotate_inverse
 
+# the kinds of start of an episode (LadderEnv.start_kinds): from the paper's start (the full climbs), a staircase,
+# the rungs, the trap at the foot, a start bank, or unplaced (a ladder drawn for a rung or trap start that took none)
+START_KINDS = ("full", "start", "rung_start", "trap_start", "bank_start", "unplaced")
+
 
 class LadderEnv(LeggedEnv):
     POLICY_OBS = (
@@ -198,6 +202,7 @@ class LadderEnv(LeggedEnv):
             self.start_bank = StartBank.load(s.bank_file, dev, self.sim.nq, self.sim.nv)
             self.terrain.ladder.bank_ladders = self.start_bank.ladders
         self.rung_curriculum = self._make_rung_curriculum()
+        self._ladder_worlds = int(self.terrain.is_ladder.sum()) if self.terrain.has_ladders else 0  # fixed types
         self.violation_steps = torch.zeros(n, len(COST_NAMES), device=dev)  # this episode's steps with cost > 0
 
     def _make_rung_curriculum(self) -> TerrainCurriculum | None:
@@ -270,7 +275,27 @@ class LadderEnv(LeggedEnv):
         obs, rew, dones, extras = super().step(actions)
         extras["costs"] = self._step_costs
         extras["cost_names"] = COST_NAMES
+        self._log_start_kinds(extras["log"])
         return obs, rew, dones, extras
+
+    def start_kinds(self) -> torch.Tensor:
+        """[len(START_KINDS), num_envs] bool: how each world's episode began, one kind per world (rough worlds:
+        "full"). "unplaced": a ladder of rung_progress or trap_progress that took no such start (begun before it)."""
+        special = torch.stack(
+            [self.started_on_stairs, self.started_on_rungs, self.started_in_trap, self.started_from_bank]
+        )
+        unplaced = self.started_on_ladder & ~special.any(0)
+        return torch.cat([(~self.started_on_ladder)[None], special, unplaced[None]])
+
+    def _log_start_kinds(self, log: dict) -> None:
+        """Metrics/step_share_ladder_<kind>: the share of the ladder worlds whose episode began as START_KINDS
+        says, each step; rsl-rl's logger averages a key over the iteration's steps, so it logs the share of the
+        iteration's ladder steps that each kind of start takes (the ladder worlds are fixed). No host wait."""
+        if not self._ladder_worlds:
+            return
+        shares = (self.start_kinds() & self.terrain.is_ladder).sum(-1) / self._ladder_worlds
+        for name, share in zip(START_KINDS, shares):
+            log[f"Metrics/step_share_ladder_{name}"] = share
 
     def _prepare_rewards(self) -> None:
         super()._prepare_rewards()
@@ -325,16 +350,12 @@ class LadderEnv(LeggedEnv):
         dismounts = self.cfg.ladder_starts.dismount_prob > 0
         if dismounts:  # the rung starts with the front feet on the platform
             masks.append(rung_started & self.rung_dismount[env_ids])
-        kinds = {"start": 1, "rung_start": 2}  # the kinds of start whose step shares are logged: their rows
         trapped = self.cfg.ladder_starts.trap_prob > 0
         if trapped:  # the trap starts
-            kinds["trap_start"] = len(masks)
             masks.append(self.started_in_trap[env_ids])
         banks = self.start_bank is not None
         if banks:  # the bank starts, last
-            kinds["bank_start"] = len(masks)
             masks.append(self.started_from_bank[env_ids])
-        kinds["full"] = len(masks)  # the full climbs: the first of the ends
         # the full climbs (from the paper's start), those of them that end in the trap at the foot and those on
         # the paper's ladders (open, >= 1 m, >= 60 deg)
         full = masks[0] & self._from_the_start(env_ids)
@@ -345,10 +366,6 @@ class LadderEnv(LeggedEnv):
             ends.append(steep & ~self.assisted[env_ids])
         groups = torch.stack(masks + ends).float()  # [7-12, m]
         sums = groups.sum(-1).tolist()
-        if sums[0]:  # the experience each kind of start takes: its share of the ended ladder episodes' steps
-            steps = groups @ self.episode_steps[env_ids].float()  # (no host wait: logged as tensors)
-            for name, row in kinds.items():
-                log[f"Metrics/step_share_ladder_{name}"] = steps[row] / steps[0].clamp(min=1)
         full_count, trapped_count, steep_count = sums[len(masks) : len(masks) + 3]
         if full_count:  # is the trap at the foot what the frontier fails on?
             log["Metrics/ended_in_trap_ladder"] = trapped_count / full_count

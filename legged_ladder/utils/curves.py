@@ -60,13 +60,14 @@ COLUMNS = (
     # of them, the episodes without the helping hand (ladder_assist.world_share below 1: absent otherwise)
     ("goal_reached_ladder_steep_unhelped", "Metrics/goal_reached_ladder_steep_unhelped"),
     ("ended_in_trap_ladder", "Metrics/ended_in_trap_ladder"),  # full climbs that end with a front foot under rung 1
-    # the share of the ended ladder episodes' steps by kind of start: the full climbs (from the paper's start), the
-    # staircase, rung, trap and bank starts (the rest: episodes of a rung or trap ladder that took no such start)
+    # the share of the ladder steps by kind of start (LadderEnv.start_kinds): the full climbs (from the paper's start),
+    # the staircase, rung, trap and bank starts, and unplaced ones (a rung or trap ladder that took no such start)
     ("step_share_ladder_full", "Metrics/step_share_ladder_full"),
     ("step_share_ladder_start", "Metrics/step_share_ladder_start"),
     ("step_share_ladder_rung_start", "Metrics/step_share_ladder_rung_start"),
     ("step_share_ladder_trap_start", "Metrics/step_share_ladder_trap_start"),
     ("step_share_ladder_bank_start", "Metrics/step_share_ladder_bank_start"),
+    ("step_share_ladder_unplaced", "Metrics/step_share_ladder_unplaced"),
     # the higher hind foot's rise over where it first stood (LeggedEnv.hind_foot_rise_m): do the hind legs mount?
     ("hind_foot_rise_ladder_m", "Metrics/hind_foot_rise_m_ladder"),
     ("hind_foot_rise_ladder_steep_m", "Metrics/hind_foot_rise_m_ladder_steep"),  # on the paper's ladders alone

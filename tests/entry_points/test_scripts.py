@@ -907,20 +907,28 @@ def test_resuming_under_other_ladder_ranges_warns_with_the_overrides_that_contin
     assert warn_ladder_ranges({}, env, "x") == [] and capsys.readouterr().err == ""
 
 
-def test_start_mix_counts_the_kinds_of_start_a_config_draws(load_script):
+def test_start_mix_counts_the_kinds_of_start_a_config_draws(load_script, capsys):
     """scripts/start_mix.py: with every special start off all ladder resets begin from the floor; with the bank at
-    probability 1 all begin from the bank; a task without ladders is refused by name."""
+    probability 1 all begin from the bank; with rung or trap starts always drawn (on ladders of a fixed progress)
+    every reset is that start or unplaced; a task without ladders and bad counts are refused by name."""
     module = load_script("start_mix")
     base = ["--num_envs", "8", "--resets", "2", "terrain.ladder_fraction=1.0", "ladder_starts.prob=0.0"]
     base += ["ladder_starts.open_prob=0.0", "ladder_starts.trap_prob=0.0"]
     mix = module.main(base)
-    assert mix["ladder_worlds"] == 8 and mix["floor"] == 1.0
-    assert sum(mix[k] for k in module.KINDS) == pytest.approx(1.0)
+    assert mix["ladder_worlds"] == 8 and mix["full"] == 1.0
+    assert sum(mix[k] for k in module.START_KINDS) == pytest.approx(1.0)
     hang_bank = Path(__file__).resolve().parents[2] / "resources" / "start_banks" / "hang_60_90.pt"
-    bank = [f"ladder_starts.bank_file={hang_bank}", "ladder_starts.bank_prob=1.0"]
-    mix = module.main([*base, *bank])
-    assert mix["bank"] == 1.0 and mix["floor"] == 0.0
+    mix = module.main([*base, f"ladder_starts.bank_file={hang_bank}", "ladder_starts.bank_prob=1.0"])
+    assert mix["bank_start"] == 1.0 and mix["full"] == 0.0
+    rungs = ["ladder_starts.open_prob=1.0", "ladder_starts.rung_progress=1.0", "ladder_starts.rung_hold=pocket"]
+    mix = module.main([*base, *rungs])
+    assert mix["rung_start"] > 0.5 and mix["rung_start"] + mix["unplaced"] == 1.0
+    mix = module.main([*base, "ladder_starts.trap_prob=1.0", "ladder_starts.trap_progress=0.5"])
+    assert mix["trap_start"] > 0.5 and mix["trap_start"] + mix["unplaced"] == 1.0
+    capsys.readouterr()
     with pytest.raises(SystemExit):
         module.main(["--task", "anymal_d_rough", "--num_envs", "4"])
+    assert "--task anymal_d_rough: its worlds hold no ladders" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         module.main(["--resets", "0"])
+    assert "--resets 0: must be >= 1" in capsys.readouterr().err

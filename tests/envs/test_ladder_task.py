@@ -273,40 +273,41 @@ def test_goal_reached_is_also_logged_per_world_type(teacher_env):
 
 
 def test_step_shares_say_how_much_experience_each_kind_of_start_takes(teacher_env):
-    """Metrics/step_share_ladder_<kind>: the share of the ended ladder episodes' steps by kind of start (the rough
-    worlds' steps do not count)."""
+    """LadderEnv.start_kinds gives each world one kind of start; Metrics/step_share_ladder_<kind> is the share of the
+    ladder worlds of each kind, logged every step (the rough worlds do not count)."""
+    from legged_ladder.envs.ladder_env import START_KINDS
+
     env = teacher_env
     assert env.terrain.is_ladder.tolist() == [True, True, False, False]
     flags = ("started_on_ladder", "started_in_trap", "started_on_rungs", "started_on_stairs", "started_from_bank")
     saved = {name: getattr(env, name).clone() for name in flags}
-    saved_steps, trap_prob = env.episode_steps.clone(), env.cfg.ladder_starts.trap_prob
     try:
         for name in flags:
             getattr(env, name)[:] = False
-        env.episode_steps[:] = torch.tensor([30, 10, 500, 500])
-        env.started_on_ladder[0] = env.started_in_trap[0] = True  # world 0 from the trap, world 1 from the floor
-        env.cfg.ladder_starts.trap_prob = 0.3
-        env.extras = {"log": {}}
-        env._log_episodes(torch.arange(4))
-        log = env.extras["log"]
-        shares = {k.removeprefix("Metrics/step_share_ladder_"): v.item() for k, v in log.items() if "step_share" in k}
-        assert shares == {"start": 0.0, "rung_start": 0.0, "trap_start": 0.75, "full": 0.25}
-        env.started_in_trap[0], env.started_on_rungs[0] = False, True  # now a rung start; no trap starts drawn
-        env.cfg.ladder_starts.trap_prob = 0.0
-        env.extras = {"log": {}}
-        env._log_episodes(torch.arange(4))
-        log = env.extras["log"]
+        env.started_on_ladder[[0, 2]] = env.started_in_trap[[0, 2]] = True  # world 0 from the trap, 1 from the floor
+        kinds = env.start_kinds()
+        assert (kinds.sum(0) == 1).all()  # one kind per world
+        assert kinds[START_KINDS.index("trap_start"), 0] and kinds[START_KINDS.index("full"), 1]
+        log = {}
+        env._log_start_kinds(log)
+        shares = {k.removeprefix("Metrics/step_share_ladder_"): v.item() for k, v in log.items()}
+        assert shares == dict.fromkeys(START_KINDS, 0.0) | {"trap_start": 0.5, "full": 0.5}  # world 2 is rough
+        env.started_in_trap[0] = False  # a ladder start of no kind: unplaced
+        env.started_on_rungs[1] = env.started_on_ladder[1] = True
+        env._log_start_kinds(log)
         assert (
-            log["Metrics/step_share_ladder_rung_start"].item() == 0.75
-            and "Metrics/step_share_ladder_trap_start" not in log
+            log["Metrics/step_share_ladder_unplaced"].item(),
+            log["Metrics/step_share_ladder_rung_start"].item(),
+        ) == (
+            0.5,
+            0.5,
         )
-        env.extras = {"log": {}}
-        env._log_episodes(torch.tensor([2, 3]))  # rough worlds alone: no ladder shares
-        assert not any("step_share" in k for k in env.extras["log"])
     finally:
         for name, value in saved.items():
             getattr(env, name)[:] = value
-        env.episode_steps[:], env.cfg.ladder_starts.trap_prob = saved_steps, trap_prob
+    env.step(torch.zeros(4, 12))  # every step logs them, summing to 1 over the kinds
+    log = env.extras["log"]
+    assert sum(log[f"Metrics/step_share_ladder_{k}"].item() for k in START_KINDS) == pytest.approx(1.0)
 
 
 @pytest.mark.parametrize(
