@@ -54,16 +54,16 @@ def main(argv=None) -> dict:
     if a.policy and not Path(a.policy).is_file():
         p.error(f"--policy {a.policy}: no such checkpoint file")
     env, _, train_cfg = build(a.task, a.num_envs, a.device, a.overrides)
-    if not getattr(env.terrain, "has_ladders", False) or not hasattr(env, "started_from_bank"):
+    if not hasattr(env, "start_kinds"):
         p.error(f"--task {a.task}: its worlds hold no ladders (a ladder task with terrain.ladder_fraction > 0)")
+    if not env.num_ladder_worlds:
+        p.error(f"no ladder world among {a.num_envs}: give more --num_envs or a larger terrain.ladder_fraction")
     if a.policy:
         from legged_ladder.utils.registry import make_runner
 
         load_policy(make_runner(env, train_cfg, log_dir=None), a.policy, levels=True)
-    ladder_worlds = int(env.terrain.is_ladder.sum())
-    if not ladder_worlds:
-        p.error(f"no ladder world among {a.num_envs}: give more --num_envs or a larger terrain.ladder_fraction")
-    result = {"ladder_worlds": ladder_worlds, "resets": a.resets, "policy": a.policy, **start_mix(env, a.resets)}
+    result = {"ladder_worlds": env.num_ladder_worlds, "resets": a.resets, "policy": a.policy}
+    result |= start_mix(env, a.resets)
     print(json.dumps(result))
     return result
 

@@ -202,7 +202,8 @@ class LadderEnv(LeggedEnv):
             self.start_bank = StartBank.load(s.bank_file, dev, self.sim.nq, self.sim.nv)
             self.terrain.ladder.bank_ladders = self.start_bank.ladders
         self.rung_curriculum = self._make_rung_curriculum()
-        self._ladder_worlds = int(self.terrain.is_ladder.sum()) if self.terrain.has_ladders else 0  # fixed types
+        cur = self.terrain.curriculum  # the world types are fixed and their sizes known on the host
+        self.num_ladder_worlds = cur.type_counts[cur.names.index("ladder")] if self.terrain.has_ladders else 0
         self.violation_steps = torch.zeros(n, len(COST_NAMES), device=dev)  # this episode's steps with cost > 0
 
     def _make_rung_curriculum(self) -> TerrainCurriculum | None:
@@ -291,9 +292,9 @@ class LadderEnv(LeggedEnv):
         """Metrics/step_share_ladder_<kind>: the share of the ladder worlds whose episode began as START_KINDS
         says, each step; rsl-rl's logger averages a key over the iteration's steps, so it logs the share of the
         iteration's ladder steps that each kind of start takes (the ladder worlds are fixed). No host wait."""
-        if not self._ladder_worlds:
+        if not self.num_ladder_worlds:
             return
-        shares = (self.start_kinds() & self.terrain.is_ladder).sum(-1) / self._ladder_worlds
+        shares = (self.start_kinds() & self.terrain.is_ladder).sum(-1) / self.num_ladder_worlds
         for name, share in zip(START_KINDS, shares):
             log[f"Metrics/step_share_ladder_{name}"] = share
 
