@@ -5,11 +5,17 @@
     python -m legged_ladder.utils.eval_table judge/8852 judge/8220  # scripts/judge_teacher.sh suites: a table
                                                                     # per evaluation, a row per suite
     python -m legged_ladder.utils.eval_table judge/8852 --failures  # with each cell's failure counts
+    python -m legged_ladder.utils.eval_table judge/14099 --by_length  # goals per ladder length, a row per cell
 
 A cell prints as goals/agents (``success_rate`` x ``agents`` of ``summary.json``), with ``--failures`` followed by
 the counts of its failure kinds that are not 0 (below1: timed out below the first rung, on: timed out on the
 ladder, tip: tipped over, fell: fell off the ladder). Columns are the union of the rows' cells ("-" where a row
 lacks one), named by angle and rung radius.
+
+``--by_length`` splits each cell by ladder length instead (the ``success_by_length`` bins of ``summary.json``): a
+row per cell, a column per length bin. Why: a cell of 1-3 m ladders can be won on its short ladders alone; all of
+teacher 14099's goals at 60 deg and steeper were on ladders of 1.3 m or less (docs/TRAINING_LOG.md, thirteenth
+session), which the cell's total does not show.
 """
 
 from __future__ import annotations
@@ -94,7 +100,31 @@ def markdown(rows: list[tuple[str, dict]], failures: bool = False) -> str:
     return "\n".join([head, rule, *body])
 
 
-def tables(paths: list[str | Path], failures: bool = False) -> str:
+def bin_text(length_bin: dict) -> str:
+    return f"{round(length_bin['success_rate'] * length_bin['agents'])}/{length_bin['agents']}"
+
+
+def length_markdown(rows: list[tuple[str, dict]]) -> str:
+    """One table: a row per (label, cell), a column per ladder-length bin of any of them."""
+    bins = sorted(
+        {(b["from_m"], b["to_m"]) for _, s in rows for c in s["cells"] for b in c.get("success_by_length", [])}
+    )
+    if not bins:
+        labels = [label for label, _ in rows]
+        raise ValueError(f"{labels}: no cell has success_by_length (summaries of an older evaluate.py)")
+    head = "| | cell | " + " | ".join(f"{lo:g}-{hi:g} m" for lo, hi in bins) + " |"
+    rule = "|---" * (len(bins) + 2) + "|"
+    body = []
+    for label, summary in rows:
+        for cell in sorted(summary["cells"], key=cell_key):
+            by_bin = {(b["from_m"], b["to_m"]): b for b in cell.get("success_by_length", [])}
+            texts = [bin_text(by_bin[k]) if k in by_bin else "-" for k in bins]
+            name = f"{float(cell['theta_deg']):g} deg, {float(cell['radius_cm']):g} cm"
+            body.append(f"| {label} | {name} | " + " | ".join(texts) + " |")
+    return "\n".join([head, rule, *body])
+
+
+def tables(paths: list[str | Path], failures: bool = False, by_length: bool = False) -> str:
     """Plain result folders make one table (a row each); suites make a table per evaluation any of them holds,
     in alphabetical order, with a row per suite that holds it."""
     if not paths:
@@ -104,8 +134,9 @@ def tables(paths: list[str | Path], failures: bool = False) -> str:
     plain = [p for p, suite in kinds if not suite]
     if suites and plain:
         raise ValueError(f"mix of suites {[str(s) for s in suites]} and result folders {[str(p) for p in plain]}")
+    table = length_markdown if by_length else lambda rows: markdown(rows, failures)
     if plain:
-        return markdown([(str(p), read_summary(p)) for p in plain], failures)
+        return table([(str(p), read_summary(p)) for p in plain])
     names = sorted({sub.name for suite in suites for sub in suite.glob("*/") if (sub / SUMMARY).is_file()})
     out = []
     for name in names:
@@ -114,7 +145,7 @@ def tables(paths: list[str | Path], failures: bool = False) -> str:
         title = f"{name} (`{flags[rows[0][0]]}`)"
         if len(set(flags.values())) > 1:  # rows not of the same evaluation: say how each ran
             title += "; flags differ: " + "; ".join(f"{label}: `{f}`" for label, f in flags.items())
-        out.append(title + "\n\n" + markdown(rows, failures))
+        out.append(title + "\n\n" + table(rows))
     return "\n\n".join(out)
 
 
@@ -122,9 +153,12 @@ def main(argv=None) -> None:
     p = argparse.ArgumentParser(description="Goals per cell of evaluate.py results (markdown tables)")
     p.add_argument("paths", nargs="+", help="evaluate.py --out folders, or suites of them (scripts/judge_teacher.sh)")
     p.add_argument("--failures", action="store_true", help="add each cell's failure counts")
+    p.add_argument("--by_length", action="store_true", help="goals per ladder-length bin, a row per cell")
     a = p.parse_args(argv)
+    if a.failures and a.by_length:
+        p.error("--failures and --by_length make different tables: give one")
     try:
-        print(tables(a.paths, a.failures))
+        print(tables(a.paths, a.failures, a.by_length))
     except (FileNotFoundError, ValueError) as e:
         p.error(str(e))
 

@@ -88,6 +88,30 @@ def test_suites_whose_rows_ran_differently_say_so(tmp_path):
     assert "flags differ" in title and "`evaluate.py --thetas 45 --seed 2`" in title
 
 
+def test_by_length_splits_each_cell_by_ladder_length(tmp_path):
+    a = write_summary(tmp_path / "a", [(60.0, 2.5, 32, 6, (0, 0, 1, 25)), (30.0, 2.5, 32, 20, (0, 0, 2, 10))])
+    summary = json.loads((a / "summary.json").read_text())
+    bins = {  # goals, agents per bin: 6 = 6 + 0 at 60 deg, 20 = 12 + 8 at 30 deg
+        60.0: [(1.0, 1.5, 6, 8), (1.5, 2.0, 0, 24)],
+        30.0: [(1.0, 1.5, 12, 12), (1.5, 2.0, 8, 20)],
+    }
+    for cell in summary["cells"]:
+        cell["success_by_length"] = [
+            {"from_m": lo, "to_m": hi, "agents": n, "success_rate": g / n} for lo, hi, g, n in bins[cell["theta_deg"]]
+        ]
+    (a / "summary.json").write_text(json.dumps(summary))
+    b = write_summary(tmp_path / "b", [(60.0, 2.5, 32, 1, (0, 0, 1, 30))])  # an older summary: no bins
+    lines = eval_table.tables([a, b], by_length=True).splitlines()
+    assert lines[0] == "| | cell | 1-1.5 m | 1.5-2 m |"
+    assert lines[2] == f"| {a} | 30 deg, 2.5 cm | 12/12 | 8/20 |"  # rows by angle, as the columns of the plain table
+    assert lines[3] == f"| {a} | 60 deg, 2.5 cm | 6/8 | 0/24 |"
+    assert lines[4] == f"| {b} | 60 deg, 2.5 cm | - | - |"
+    with pytest.raises(ValueError, match="no cell has success_by_length"):
+        eval_table.tables([b], by_length=True)
+    with pytest.raises(SystemExit):  # two kinds of table at once
+        eval_table.main([str(a), "--by_length", "--failures"])
+
+
 FAKE_EVALUATE = """
 import json, sys
 from pathlib import Path
