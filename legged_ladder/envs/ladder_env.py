@@ -31,7 +31,12 @@ from legged_ladder.robots import anymal_d
 from legged_ladder.robots.leg_ik import SagittalLegIK
 from legged_ladder.terrain.curriculum import TerrainCurriculum
 from legged_ladder.terrain.height_scan import HeightScanner
-from legged_ladder.terrain.ladder import PAPER_MIN_THETA_DEG, climbed_too_little, front_feet_under_rung
+from legged_ladder.terrain.ladder import (
+    LONG_CLIMB_MIN_LENGTH_M,
+    PAPER_MIN_THETA_DEG,
+    climbed_too_little,
+    front_feet_under_rung,
+)
 from legged_ladder.utils.math import quat_from_yaw_pitch, quat_rotate_inverse
 
 # the kinds of start of an episode (LadderEnv.start_kinds): from the paper's start (the full climbs), a staircase,
@@ -362,20 +367,25 @@ class LadderEnv(LeggedEnv):
         full = masks[0] & self._from_the_start(env_ids)
         steep = full & self.terrain.ladder.paper_masks(env_ids)[2]
         ends = [full, full & self.front_feet_in_trap(env_ids), steep]
-        split = self.cfg.ladder_assist.split
-        if split:  # and those of the paper's ladders without the helping hand (ladder_assist.world_share)
-            ends.append(steep & ~self.assisted[env_ids])
-        groups = torch.stack(masks + ends).float()  # [7-12, m]
+        help_ = self.cfg.ladder_assist
+        unhelped = steep & ~self.assisted[env_ids] if help_.active else steep
+        # the unhelped climbs that the platform cannot be reached on from the lowest rungs (LONG_CLIMB_MIN_LENGTH_M)
+        ends.append(unhelped & (self.terrain.ladder.params.length_m[env_ids] >= LONG_CLIMB_MIN_LENGTH_M))
+        if help_.split:  # and those of the paper's ladders without the helping hand (ladder_assist.world_share)
+            ends.append(unhelped)
+        groups = torch.stack(masks + ends).float()  # [8-13, m]
         sums = groups.sum(-1).tolist()
-        full_count, trapped_count, steep_count = sums[len(masks) : len(masks) + 3]
+        full_count, trapped_count, steep_count, long_count = sums[len(masks) : len(masks) + 4]
         if full_count:  # is the trap at the foot what the frontier fails on?
             log["Metrics/ended_in_trap_ladder"] = trapped_count / full_count
         if steep_count:  # do the hind legs mount the paper's ladders? (a front-foot climb tops only short ones)
             rise = groups[len(masks) + 2] @ self.hind_foot_rise_m(env_ids)
             log["Metrics/hind_foot_rise_m_ladder_steep"] = rise / steep_count
-        if split and sums[-1]:  # the climb the judge sees, while the help is taken away
-            goals = groups[-1] @ self.goal_reached_ever[env_ids].float()
-            log["Metrics/goal_reached_ladder_steep_unhelped"] = goals / sums[-1]
+        goals = groups[len(masks) + 3 :] @ self.goal_reached_ever[env_ids].float()  # long (and unhelped)
+        if long_count and (not help_.active or help_.split):  # unhelped climbs exist: with the help split or off
+            log["Metrics/goal_reached_ladder_steep_long"] = goals[0] / long_count
+        if help_.split and sums[-1]:  # the climb the judge sees, while the help is taken away
+            log["Metrics/goal_reached_ladder_steep_unhelped"] = goals[-1] / sums[-1]
         groups = groups[: len(masks)]
         on_ladder, started, *counts = sums[: len(masks)]
         reached = groups[1:] @ self.goal_reached_ever[env_ids].float()

@@ -38,6 +38,10 @@ PAPER_MIN_LENGTH_M = 1.0
 # and of those, on ladders this steep (Metrics/goal_reached_ladder_steep): the paper trains and evaluates on 60-90 deg
 # ladders, and the teacher stood below the first rung of every 1-3 m one at 60 deg up to iteration 6006
 PAPER_MIN_THETA_DEG = 60.0
+# and of those, the unhelped full climbs on ladders this long (Metrics/goal_reached_ladder_steep_long): the teacher of
+# iteration 14099 reached no goal at 60 deg or steeper on a ladder of 1.4 m or more (its goals came where the front
+# feet reach the platform from the lowest rungs), so a goal here needs a repeated gait up the rungs
+LONG_CLIMB_MIN_LENGTH_M = 1.4
 _CYL_QUAT_Y = (math.sqrt(0.5), -math.sqrt(0.5), 0.0, 0.0)  # turns a cylinder's z axis onto world y
 
 

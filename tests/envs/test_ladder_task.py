@@ -633,13 +633,14 @@ def test_ladder_assist_world_share_helps_that_share_of_episodes_and_logs_the_unh
     fresh episode; a resumed one keeps its draw), and the full climbs on the paper's ladders without it log their
     goals apart."""
     from legged_ladder.envs.ladder_config import LadderAssistSection
+    from legged_ladder.terrain.ladder import LONG_CLIMB_MIN_LENGTH_M
 
     env = teacher_env  # worlds 0-1 ladders, 2-3 rough
     lad = env.terrain.ladder.params
     saved = (lad.theta_deg.clone(), lad.risers.clone(), lad.length_m.clone(), env.started_on_ladder.clone())
     saved_cfg, saved_goals = env.cfg.ladder_assist, env.goal_reached_ever.clone()
     saved_resume = env.cfg.domain_rand.resume_previous_state_prob
-    unhelped = "Metrics/goal_reached_ladder_steep_unhelped"
+    unhelped, long_ = "Metrics/goal_reached_ladder_steep_unhelped", "Metrics/goal_reached_ladder_steep_long"
     try:
         lad.theta_deg[:2], lad.risers[:2], lad.length_m[:2] = 70.0, False, 1.5  # two of the paper's ladders
         env.cfg.ladder_assist = LadderAssistSection(into_ladder_fraction=0.5, min_foot_height_m=0.0, world_share=0.5)
@@ -654,7 +655,13 @@ def test_ladder_assist_world_share_helps_that_share_of_episodes_and_logs_the_unh
         env._log_episodes(torch.arange(4))
         log = env.extras["log"]
         assert log[unhelped].item() == pytest.approx(1.0)
+        assert log[long_].item() == pytest.approx(1.0)  # 1.5 m: world 0 counts among the long unhelped climbs too
         assert log["Metrics/goal_reached_ladder_steep"].item() == pytest.approx(0.5)  # both kinds together
+        lad.length_m[0] = LONG_CLIMB_MIN_LENGTH_M - 0.2  # too short to count as long: no long unhelped climb left
+        env.extras = {"log": {}}
+        env._log_episodes(torch.arange(4))
+        assert long_ not in env.extras["log"] and env.extras["log"][unhelped].item() == pytest.approx(1.0)
+        lad.length_m[0] = 1.5
         assert "Metrics/hind_foot_rise_m_ladder_steep" in log  # of the steep group, not the unhelped one
         env.assisted[:2] = True  # no unhelped climb among the ended: not logged
         env.extras = {"log": {}}
@@ -664,7 +671,13 @@ def test_ladder_assist_world_share_helps_that_share_of_episodes_and_logs_the_unh
         env.assisted[:2] = torch.tensor([False, True])
         env.extras = {"log": {}}
         env._log_episodes(torch.arange(4))
-        assert unhelped not in env.extras["log"]
+        assert unhelped not in env.extras["log"] and long_ not in env.extras["log"]  # every episode is helped
+        env.cfg.ladder_assist = LadderAssistSection()  # no help at all: every climb is unhelped, whatever its draw
+        env.assisted[:2] = True
+        env.extras = {"log": {}}
+        env._log_episodes(torch.arange(4))
+        assert env.extras["log"][long_].item() == pytest.approx(0.5) and unhelped not in env.extras["log"]
+        env.assisted[:2] = torch.tensor([False, True])
         env.cfg.ladder_assist = LadderAssistSection(into_ladder_fraction=0.5, world_share=0.0)
         env.episode_steps[:] = 0  # unscored: the resets below leave the fixture's levels where they are
         env.cfg.domain_rand.resume_previous_state_prob = 0.0  # fresh episodes all
