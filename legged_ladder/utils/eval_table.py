@@ -62,9 +62,17 @@ def cell_key(cell: dict) -> tuple[float, float]:
     return float(cell["theta_deg"]), float(cell["radius_cm"])
 
 
+def cell_name(key: tuple[float, float]) -> str:
+    return f"{key[0]:g} deg, {key[1]:g} cm"
+
+
+def goals_text(entry: dict) -> str:
+    """goals/agents of a cell or of one of its length bins (``success_rate`` x ``agents``)."""
+    return f"{round(entry['success_rate'] * entry['agents'])}/{entry['agents']}"
+
+
 def cell_text(cell: dict, failures: bool = False) -> str:
-    goals = round(cell["success_rate"] * cell["agents"])
-    text = f"{goals}/{cell['agents']}"
+    text = goals_text(cell)
     if failures:
         counts = cell.get("failures", {})
         order = [k for k in FAILURE_SHORT if k in counts] + [k for k in counts if k not in FAILURE_SHORT]
@@ -90,7 +98,7 @@ def flags_of(summary: dict) -> str:
 def markdown(rows: list[tuple[str, dict]], failures: bool = False) -> str:
     """One table: a row per (label, summary), a column per (angle, radius) cell of any of them."""
     keys = sorted({cell_key(cell) for _, summary in rows for cell in summary["cells"]})
-    head = "| | " + " | ".join(f"{t:g} deg, {r:g} cm" for t, r in keys) + " |"
+    head = "| | " + " | ".join(cell_name(k) for k in keys) + " |"
     rule = "|---" * (len(keys) + 1) + "|"
     body = []
     for label, summary in rows:
@@ -98,10 +106,6 @@ def markdown(rows: list[tuple[str, dict]], failures: bool = False) -> str:
         texts = [cell_text(by_key[k], failures) if k in by_key else "-" for k in keys]
         body.append(f"| {label} | " + " | ".join(texts) + " |")
     return "\n".join([head, rule, *body])
-
-
-def bin_text(length_bin: dict) -> str:
-    return f"{round(length_bin['success_rate'] * length_bin['agents'])}/{length_bin['agents']}"
 
 
 def length_markdown(rows: list[tuple[str, dict]]) -> str:
@@ -118,9 +122,8 @@ def length_markdown(rows: list[tuple[str, dict]]) -> str:
     for label, summary in rows:
         for cell in sorted(summary["cells"], key=cell_key):
             by_bin = {(b["from_m"], b["to_m"]): b for b in cell.get("success_by_length", [])}
-            texts = [bin_text(by_bin[k]) if k in by_bin else "-" for k in bins]
-            name = f"{float(cell['theta_deg']):g} deg, {float(cell['radius_cm']):g} cm"
-            body.append(f"| {label} | {name} | " + " | ".join(texts) + " |")
+            texts = [goals_text(by_bin[k]) if k in by_bin else "-" for k in bins]
+            body.append(f"| {label} | {cell_name(cell_key(cell))} | " + " | ".join(texts) + " |")
     return "\n".join([head, rule, *body])
 
 
