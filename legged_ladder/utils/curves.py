@@ -4,6 +4,8 @@ tensorboard events and appended to a CSV that outlives the machine (``resources/
     python -m legged_ladder.utils.curves logs/ladder_teacher/<run> --csv resources/policies/ladder_teacher/curves.csv
 
 Rows whose iteration the CSV already holds are skipped, so a run can be appended again as it grows.
+The committed CSV must stay small (<= 5 MB): ``--thin_before 10000`` keeps every second row of the early
+iterations, whose curves are long settled, so the file can keep growing.
 """
 
 from __future__ import annotations
@@ -139,13 +141,33 @@ def append_csv(rows: dict[int, dict[str, float]], path: str | Path, continue_num
     return len(new)
 
 
+def thin_csv(path: str | Path, before_iteration: int, keep_every: int = 2) -> int:
+    """Keeps only the rows whose iteration is a multiple of ``keep_every`` among those before
+    ``before_iteration`` (later rows untouched); returns how many rows were dropped."""
+    if keep_every < 1:
+        raise ValueError(f"keep_every={keep_every} must be >= 1 (1 keeps every row)")
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"no curves CSV at {path} to thin")
+    with path.open() as f:
+        reader = csv.reader(f)
+        header = next(reader)
+        lines = [line for line in reader if line]
+    kept = [line for line in lines if int(line[0]) >= before_iteration or int(line[0]) % keep_every == 0]
+    with path.open("w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(header)
+        writer.writerows(kept)
+    return len(lines) - len(kept)
+
+
 def _fmt(value) -> str:
     return "" if value is None else f"{value:.6g}"
 
 
 def main(argv=None) -> None:
     p = argparse.ArgumentParser(description="Append a run's training curves to a CSV")
-    p.add_argument("run_dir", nargs="+", help="run folder(s) with tensorboard events, oldest first")
+    p.add_argument("run_dir", nargs="*", help="run folder(s) with tensorboard events, oldest first")
     p.add_argument("--csv", required=True, help="the CSV to append to (created with a header if absent)")
     p.add_argument(
         "--continue_numbering",
@@ -153,7 +175,16 @@ def main(argv=None) -> None:
         help="the run counts its iterations from 0 again (train.py --init_from): number its rows on from the "
         "CSV's last iteration instead of skipping them",
     )
+    p.add_argument(
+        "--thin_before",
+        type=int,
+        metavar="ITERATION",
+        help="after appending, keep only every --keep_every-th row before this iteration (keeps the file small)",
+    )
+    p.add_argument("--keep_every", type=int, default=2, help="with --thin_before: keep iterations divisible by this")
     args = p.parse_args(argv)
+    if not args.run_dir and args.thin_before is None:
+        p.error("give run folder(s) to append, --thin_before to thin the CSV, or both")
     for run in args.run_dir:
         rows = read_run(run)
         n = append_csv(rows, args.csv, args.continue_numbering)
@@ -163,6 +194,9 @@ def main(argv=None) -> None:
                 f"  all {len(rows)} iterations of {run} are at or before the CSV's last one: already appended, or a "
                 "run that counts from 0 again (--init_from): then add --continue_numbering"
             )
+    if args.thin_before is not None:
+        n = thin_csv(args.csv, args.thin_before, args.keep_every)
+        print(f"{args.csv}: dropped {n} rows before iteration {args.thin_before} (kept every {args.keep_every})")
 
 
 if __name__ == "__main__":

@@ -540,6 +540,26 @@ def test_curves_csv_gains_new_columns_without_losing_rows(tmp_path):
         curves.append_csv({}, tmp_path / "alien.csv")
 
 
+def test_curves_csv_thins_early_rows_only(tmp_path, capsys):
+    """--thin_before keeps every second early row and all later ones, header intact, and appending still
+    continues after the last iteration."""
+    from legged_ladder.utils import curves
+
+    out = tmp_path / "curves.csv"
+    curves.append_csv({it: {"goal_reached_rough": it / 10} for it in range(10)}, out)
+    curves.main(["--csv", str(out), "--thin_before", "6"])
+    assert "dropped 3 rows before iteration 6" in capsys.readouterr().out
+    lines = out.read_text().splitlines()
+    assert lines[0].split(",") == curves.HEADER
+    assert [line.split(",")[0] for line in lines[1:]] == ["0", "2", "4", "6", "7", "8", "9"]
+    assert lines[2].split(",")[1] == "0.2"  # rows kept whole
+    assert curves.append_csv({9: {}, 10: {"goal_reached_rough": 1.0}}, out) == 1
+    with pytest.raises(ValueError, match="keep_every=0"):
+        curves.thin_csv(out, 6, keep_every=0)
+    with pytest.raises(SystemExit):
+        curves.main(["--csv", str(out)])  # nothing to do
+
+
 def test_curves_table_averages_stretches_of_iterations(tmp_path, capsys):
     """curves_table: means per stretch of iterations, rates as percentages, empty cells left out of the
     means ("-" where a stretch has none), and errors that name the bad column or range."""
