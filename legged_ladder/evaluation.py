@@ -352,6 +352,9 @@ def run_protocol(env, policy, p: Protocol, progress: bool = True, on_step=None) 
     alive_steps = torch.zeros(n, device=dev)
     violated_steps = torch.zeros(n, len(COST_NAMES), device=dev)  # steps beyond each IPO limit
     climb = torch.zeros(n, device=dev)  # the most the base rose above its start (m)
+    # feet off the floor at each agent's last unresolved step: where a stalled climb stands at the time-out (14704
+    # stalled on long 60 deg ladders with three feet on the rungs and one on the floor; docs/TRAINING_LOG.md)
+    feet_up_end = torch.zeros(n, dtype=torch.long, device=dev)
     steps = protocol_steps(p, env.dt)
     every, pushes = push_schedule(p, n, env.dt)
     hang = hang_steps(p, env.dt)
@@ -404,6 +407,7 @@ def run_protocol(env, policy, p: Protocol, progress: bool = True, on_step=None) 
             alive_steps += scored.float()
             violated_steps += (scored[:, None] & (env.costs > 0)).float()  # costs of this step's state
             climb = torch.where(alive, torch.maximum(climb, env.robot.base_pos[:, 2] - start_z), climb)
+            feet_up_end = torch.where(alive, (sole_z > FLOOR_CLEARANCE_M).sum(-1), feet_up_end)
             reached = alive & env.at_goal
             time_to_goal = torch.where(reached, now, time_to_goal)
             success |= reached
@@ -439,6 +443,7 @@ def run_protocol(env, policy, p: Protocol, progress: bool = True, on_step=None) 
         "ended_in_hang": ended_in_hang,
         "climb_height_m": climb,
         **{f"violation_{name}_share": violated_steps[:, k] / alive_n for k, name in enumerate(COST_NAMES)},
+        "feet_up_at_end": feet_up_end,
         "outcome": classify(success, terminated, rose),
         "time_to_goal_s": time_to_goal,
         "climb_speed_m_s": speed,
@@ -516,6 +521,10 @@ def summarize(results: dict[str, torch.Tensor], p: Protocol) -> dict:
             "hang_lost": int(results["ended_in_hang"][mask].sum()) if "ended_in_hang" in results else 0,
             "climb_speed_m_s": _speed_stats(results["climb_speed_m_s"][mask]),
         }
+        if "feet_up_at_end" in results:
+            # the failures that timed out on the ladder by their feet off the floor at the end: [0, 1, 2, 3, 4]
+            stood = results["feet_up_at_end"][mask][outcome == 1 + FAILURES.index("timed_out_on_ladder")]
+            cell["timed_out_on_ladder_by_feet_up"] = torch.bincount(stood, minlength=5)[:5].tolist()
         if "length_m" in results:
             cell["success_by_length"] = _by_length(outcome == 0, results["length_m"][mask], p)
         for name in FAILURE_SHARES:

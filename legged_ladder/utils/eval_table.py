@@ -9,8 +9,9 @@
 
 A cell prints as goals/agents (``success_rate`` x ``agents`` of ``summary.json``), with ``--failures`` followed by
 the counts of its failure kinds that are not 0 (below1: timed out below the first rung, on: timed out on the
-ladder, tip: tipped over, fell: fell off the ladder). Columns are the union of the rows' cells ("-" where a row
-lacks one), named by angle and rung radius.
+ladder, tip: tipped over, fell: fell off the ladder); where the summary has them, the time-outs on the ladder
+follow with how many feet were off the floor at the end (``on 28 [4 up 3, 3 up 25]``: the three-feet-up stall).
+Columns are the union of the rows' cells ("-" where a row lacks one), named by angle and rung radius.
 
 ``--by_length`` splits each cell by ladder length instead (the ``success_by_length`` bins of ``summary.json``): a
 row per cell, a column per length bin. Why: a cell of 1-3 m ladders can be won on its short ladders alone; all of
@@ -77,6 +78,11 @@ def cell_text(cell: dict, failures: bool = False) -> str:
         counts = cell.get("failures", {})
         order = [k for k in FAILURE_SHORT if k in counts] + [k for k in counts if k not in FAILURE_SHORT]
         kinds = [f"{FAILURE_SHORT.get(k, k)} {counts[k]}" for k in order if counts[k]]
+        by_feet = cell.get("timed_out_on_ladder_by_feet_up")  # absent in summaries before 14704's judge
+        if by_feet and counts.get("timed_out_on_ladder"):
+            spans = ", ".join(f"{k} up {by_feet[k]}" for k in range(len(by_feet) - 1, -1, -1) if by_feet[k])
+            on = f"{FAILURE_SHORT['timed_out_on_ladder']} {counts['timed_out_on_ladder']}"
+            kinds = [f"{t} [{spans}]" if t == on else t for t in kinds]
         if kinds:
             text += " (" + ", ".join(kinds) + ")"
     return text

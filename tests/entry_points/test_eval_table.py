@@ -45,6 +45,12 @@ def test_result_folders_make_one_table_over_the_union_of_their_cells(tmp_path):
     # failures in a fixed order, kinds with no agent left out
     with_failures = eval_table.tables([b], failures=True).splitlines()[2]
     assert with_failures == f"| {b} | 1/32 (below1 24, on 6, tip 1) |"
+    # the time-outs on the ladder by feet off the floor at the end, where the summary has them
+    summary = json.loads((b / "summary.json").read_text())
+    summary["cells"][0]["timed_out_on_ladder_by_feet_up"] = [0, 0, 1, 5, 0]
+    (b / "summary.json").write_text(json.dumps(summary))
+    with_feet = eval_table.tables([b], failures=True).splitlines()[2]
+    assert with_feet == f"| {b} | 1/32 (below1 24, on 6 [3 up 5, 2 up 1], tip 1) |"
 
 
 def test_suites_make_a_table_per_evaluation_with_a_row_per_suite(tmp_path):

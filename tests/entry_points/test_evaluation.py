@@ -104,6 +104,7 @@ def test_rung_starts_protocol_puts_every_agent_on_its_rungs():
     )
     res = evaluation.run_protocol(env, evaluation.HoldStartTargets(env), short, progress=False)
     assert (res["hind_foot_up_share"] > 0.8).all(), res["hind_foot_up_share"]
+    assert (res["feet_up_at_end"] >= 2).all(), res["feet_up_at_end"]  # the hind hooks still on their rungs
     with pytest.raises(ValueError, match="rung_starts='hook' must be one of"):
         Protocol(rung_starts="hook")
     with pytest.raises(ValueError, match="rung_starts need 2 rungs or more: ladders of 0.5 m"):
@@ -215,6 +216,24 @@ def test_dismount_protocol_starts_every_agent_with_its_front_feet_on_the_platfor
             Protocol(**bad)
 
 
+def test_a_cell_counts_its_time_outs_on_the_ladder_by_feet_up():
+    """The failures that timed out on the ladder, by how many feet were off the floor at the end (0-4); the
+    other outcomes do not count, and a summary without the column has no such entry."""
+    on_ladder = 1 + evaluation.FAILURES.index("timed_out_on_ladder")
+    below = 1 + evaluation.FAILURES.index("timed_out_below_first_rung")
+    res = {
+        "cell": torch.zeros(6, dtype=torch.long),
+        "outcome": torch.tensor([0, on_ladder, on_ladder, on_ladder, below, on_ladder]),
+        "feet_up_at_end": torch.tensor([4, 3, 3, 4, 0, 2]),
+        "climb_speed_m_s": torch.full((6,), math.nan),
+    }
+    p = Protocol(thetas_deg=(60.0,), radii_cm=(2.5,), num_envs=6)
+    (cell,) = evaluation.summarize(res, p)["cells"]
+    assert cell["timed_out_on_ladder_by_feet_up"] == [0, 0, 1, 2, 1]
+    del res["feet_up_at_end"]
+    assert "timed_out_on_ladder_by_feet_up" not in evaluation.summarize(res, p)["cells"][0]
+
+
 def test_a_cell_gives_its_success_per_ladder_length():
     """Bins of 0.5 m from the shortest length rounded down cover the protocol's range (the last one holds its
     upper edge); each gives its agents and their success rate, None where a bin has no agent."""
@@ -278,6 +297,7 @@ def test_success_rule_on_scripted_rollouts(eval_env):
     assert res["climb_height_m"][1].item() > 1.0  # carried up to its goal on the platform
     assert (res["climb_height_m"][2:] < 0.05).all()
     assert (res["front_foot_up_share"][2:] == 0).all() and (res["hind_foot_up_share"][2:] == 0).all()  # on the floor
+    assert (res["feet_up_at_end"][2:] == 0).all() and res["feet_up_at_end"][1].item() == 4  # carried up: all four
     for name in evaluation.VIOLATION_SHARES:  # the standing stance is inside every limit
         assert (res[name][2:] == 0).all(), name
     summary = evaluation.summarize(res, p)
@@ -367,11 +387,12 @@ def test_tiny_evaluation_writes_csv_json_png(tmp_path, tiny_training):
         "ended_in_hang",
         "climb_height_m",
         *evaluation.VIOLATION_SHARES,
+        "feet_up_at_end",
         "outcome",
         "time_to_goal_s",
         "climb_speed_m_s",
     ]
-    assert len(rows) == 5 and all(r.split(",")[17] in evaluation.OUTCOMES for r in rows[1:])
+    assert len(rows) == 5 and all(r.split(",")[18] in evaluation.OUTCOMES for r in rows[1:])
     assert all(r.split(",")[11] == r.split(",")[12] == "0" for r in rows[1:])  # the paper's start: no trap, no hang
     saved = json.loads((out / "summary.json").read_text())
     assert saved["mode"] == "noise_free" and len(saved["cells"]) == 2 and saved == {**saved, **summary}
