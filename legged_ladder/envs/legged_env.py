@@ -173,6 +173,13 @@ class LeggedEnv(VecEnv):
         self.step_up_foot_weight = torch.ones(4, device=dev)
         self.step_up_foot_weight[self.hind_feet] = self.cfg.rewards.step_up_hind_weight
         self.foot_step_up_m = z(n)
+        # rewards.stall_window_s > 0: the base positions of the last window's steps (a ring, refilled with the start
+        # position on reset) and how far the base moved over that window (m), which the stalling term reads
+        window_s = self.cfg.rewards.stall_window_s
+        self.stall_window_steps = max(1, round(window_s / self.dt)) if window_s > 0 else 0
+        self._stall_ring = z(self.stall_window_steps, n, 3) if window_s > 0 else None
+        self._stall_slot = 0  # the ring's oldest entry (a Python int: no device read)
+        self.base_moved_window_m = z(n)
         self.foot_friction = torch.ones(n, 4, device=dev)
         self.added_base_mass = z(n)
         self.external_wrench_base = z(n, 6)
@@ -287,6 +294,15 @@ class LeggedEnv(VecEnv):
             self.foot_best_z[ids] = torch.where(ok[:, None], best, self.foot_best_z[ids])
             first = self.foot_first_z[ids]
             self.foot_first_z[ids] = torch.where(first.isnan() & standing & ok[:, None], z_feet, first)
+        if self._stall_ring is not None:
+            if env_ids is None:  # one step on: the displacement over the window, then this step replaces the oldest
+                oldest = self._stall_ring[self._stall_slot]
+                self.base_moved_window_m = (self.robot.base_pos - oldest).norm(dim=-1)
+                self._stall_ring[self._stall_slot] = self.robot.base_pos
+                self._stall_slot = (self._stall_slot + 1) % self.stall_window_steps
+            else:  # a fresh episode: its window starts at the start position
+                self._stall_ring[:, env_ids] = self.robot.base_pos[env_ids]
+                self.base_moved_window_m[env_ids] = 0.0
         if self.end_after_goal_steps is not None:  # counted only where env.end_after_goal_s reads it
             since = self.steps_since_goal[ids]
             self.steps_since_goal[ids] = torch.where(self.goal_reached_ever[ids], since + 1, 0)

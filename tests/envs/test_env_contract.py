@@ -75,6 +75,49 @@ def test_stalling_marks_slow_bases_away_from_the_goal():
         assert get_cfgs(task)[0].rewards.scales.stalling == 0.0, task
 
 
+def test_stalling_over_a_window_counts_swaying_in_place():
+    """rewards.stall_window_s > 0: stalled where the base moved less than stall_speed_m_s x window over the last
+    window, a full window into the episode, whatever its speed now; the env keeps the window's displacement,
+    restarted at each episode's start position; a negative window is an error naming it."""
+    from types import SimpleNamespace
+
+    from legged_ladder.envs.base_config import RewardsSection
+    from legged_ladder.envs.mdp.rewards import REWARDS
+
+    env = SimpleNamespace(
+        robot=SimpleNamespace(base_lin_vel_b=torch.tensor([[0.5, 0.0, 0.0]]).repeat(5, 1)),  # all fast now
+        goal_dist=torch.tensor([2.0, 2.0, 2.0, 0.3, 2.0]),
+        base_moved_window_m=torch.tensor([0.03, 0.3, 0.03, 0.03, 0.09]),
+        episode_steps=torch.tensor([60, 60, 10, 60, 50]),
+        stall_window_steps=50,
+        cfg=SimpleNamespace(rewards=RewardsSection(stall_window_s=1.0)),
+    )
+    # swaying in place, climbing 0.3 m/s, a young episode, near the goal, 9 cm in the window (under 0.1 m)
+    assert REWARDS["stalling"](env).tolist() == [1.0, 0.0, 0.0, 0.0, 1.0]
+    with pytest.raises(ValueError, match="rewards.stall_window_s must be >= 0"):
+        RewardsSection(stall_window_s=-1.0)
+
+    cfg, _ = get_cfgs("anymal_d_rough")
+    cfg.env.num_envs, cfg.sim.device = 2, "cpu"
+    cfg.rewards.scales.stalling, cfg.rewards.stall_window_s = -1.0, 0.1  # 5 policy steps
+    env = make_env("anymal_d_rough", cfg, device="cpu")
+    assert env.stall_window_steps == 5
+    positions = [env.robot.base_pos.clone()]
+    for _ in range(8):
+        _, _, dones, _ = env.step(torch.ones(2, 12) * 0.3)
+        assert not dones.any()
+        positions.append(env.robot.base_pos.clone())
+    moved = (positions[-1] - positions[-6]).norm(dim=-1)
+    assert torch.allclose(env.base_moved_window_m, moved, atol=1e-6) and (moved > 0).all()
+    env.reset_worlds(torch.tensor([0]))
+    fresh = env.robot.base_pos[0].clone()
+    assert env.base_moved_window_m[0] == 0.0
+    env.step(torch.zeros(2, 12))
+    # one step on, world 0's window reaches back to its start position alone, world 1's still 5 steps
+    assert env.base_moved_window_m[0].item() == pytest.approx((env.robot.base_pos[0] - fresh).norm().item(), abs=1e-6)
+    assert env.base_moved_window_m[1].item() == pytest.approx((env.robot.base_pos[1] - positions[-5][1]).norm().item())
+
+
 def test_step_up_pays_each_foots_new_heights_standing_once():
     """step_up (ours): a standing foot gains what it rose above the highest it stood on this episode (the start's
     heights after a reset); a rise in the air, a step down and back up earn nothing; the env keeps that height per

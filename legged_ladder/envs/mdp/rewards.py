@@ -118,8 +118,14 @@ def stalling(env) -> torch.Tensor:
     # rewards.stall_speed_m_s farther than rewards.stall_goal_distance_m from the goal. Table I pays a robot that
     # stands still before or on a ladder (Base Motion, up to 0.4 /s) and nothing takes that away, so the stuck
     # teachers stand ~80% of their failed climbs (docs/TRAINING_LOG.md). Scale 0 (the default): off
+    # rewards.stall_window_s > 0: slow over that window (the base moved under stall_speed_m_s x window since its
+    # start, a full window into the episode), so that swaying in place is stalling too
     r = env.cfg.rewards
-    slow = env.robot.base_lin_vel_b.norm(dim=-1) < r.stall_speed_m_s
+    if r.stall_window_s > 0:
+        full = env.episode_steps >= env.stall_window_steps
+        slow = full & (env.base_moved_window_m < r.stall_speed_m_s * r.stall_window_s)
+    else:
+        slow = env.robot.base_lin_vel_b.norm(dim=-1) < r.stall_speed_m_s
     return (slow & (env.goal_dist > r.stall_goal_distance_m)).float()
 
 
