@@ -387,7 +387,8 @@ def run_protocol(env, policy, p: Protocol, progress: bool = True, on_step=None) 
             # the state of this step (worlds that ended were reset already: skip them)
             feet = env.sim.xpos[:, env.foot_ids]
             sole_z = feet[..., 2] - env.sole_offset_m if hasattr(env, "sole_offset_m") else feet[..., 2]
-            up = env.robot.foot_contact & (sole_z > FLOOR_CLEARANCE_M)
+            off_floor = sole_z > FLOOR_CLEARANCE_M
+            up = env.robot.foot_contact & off_floor
             ended_ever |= dones
             watch = alive | (success & ~ended_ever)  # successes are watched on until their feet land
             first_contact = torch.where(watch & (tp >= 0) & up.any(-1) & first_contact.isnan(), now, first_contact)
@@ -407,7 +408,7 @@ def run_protocol(env, policy, p: Protocol, progress: bool = True, on_step=None) 
             alive_steps += scored.float()
             violated_steps += (scored[:, None] & (env.costs > 0)).float()  # costs of this step's state
             climb = torch.where(alive, torch.maximum(climb, env.robot.base_pos[:, 2] - start_z), climb)
-            feet_up_end = torch.where(alive, (sole_z > FLOOR_CLEARANCE_M).sum(-1), feet_up_end)
+            feet_up_end = torch.where(alive, off_floor.sum(-1), feet_up_end)
             reached = alive & env.at_goal
             time_to_goal = torch.where(reached, now, time_to_goal)
             success |= reached
@@ -523,7 +524,7 @@ def summarize(results: dict[str, torch.Tensor], p: Protocol) -> dict:
         }
         if "feet_up_at_end" in results:
             # the failures that timed out on the ladder by their feet off the floor at the end: [0, 1, 2, 3, 4]
-            stood = results["feet_up_at_end"][mask][outcome == 1 + FAILURES.index("timed_out_on_ladder")]
+            stood = results["feet_up_at_end"][mask][outcome == OUTCOMES.index("timed_out_on_ladder")]
             cell["timed_out_on_ladder_by_feet_up"] = torch.bincount(stood, minlength=5)[:5].tolist()
         if "length_m" in results:
             cell["success_by_length"] = _by_length(outcome == 0, results["length_m"][mask], p)

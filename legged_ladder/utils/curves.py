@@ -105,6 +105,14 @@ def read_run(run_dir: str | Path) -> dict[int, dict[str, float]]:
     return rows
 
 
+def _read_csv(path: Path) -> tuple[list[str], list[list[str]]]:
+    """(header, rows) of a curves CSV, blank lines left out."""
+    with path.open() as f:
+        reader = csv.reader(f)
+        header = next(reader)
+        return header, [line for line in reader if line]
+
+
 def append_csv(rows: dict[int, dict[str, float]], path: str | Path, continue_numbering: bool = False) -> int:
     """Appends the rows of iterations past the CSV's last one; returns how many were written.
     ``continue_numbering``: a run that counts from 0 again (``train.py --init_from``: fresh iteration counter)
@@ -112,10 +120,7 @@ def append_csv(rows: dict[int, dict[str, float]], path: str | Path, continue_num
     path = Path(path)
     last = -1
     if path.is_file() and path.stat().st_size:
-        with path.open() as f:
-            reader = csv.reader(f)
-            header = next(reader)
-            lines = [line for line in reader if line]
+        header, lines = _read_csv(path)
         if header != HEADER:
             if not set(header) <= set(HEADER):
                 raise ValueError(f"{path} has columns {header}; this version writes {HEADER}")
@@ -149,10 +154,7 @@ def thin_csv(path: str | Path, before_iteration: int, keep_every: int = 2) -> in
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"no curves CSV at {path} to thin")
-    with path.open() as f:
-        reader = csv.reader(f)
-        header = next(reader)
-        lines = [line for line in reader if line]
+    header, lines = _read_csv(path)
     kept = [line for line in lines if int(line[0]) >= before_iteration or int(line[0]) % keep_every == 0]
     with path.open("w", newline="") as f:
         writer = csv.writer(f)

@@ -77,12 +77,13 @@ def cell_text(cell: dict, failures: bool = False) -> str:
     if failures:
         counts = cell.get("failures", {})
         order = [k for k in FAILURE_SHORT if k in counts] + [k for k in counts if k not in FAILURE_SHORT]
-        kinds = [f"{FAILURE_SHORT.get(k, k)} {counts[k]}" for k in order if counts[k]]
-        by_feet = cell.get("timed_out_on_ladder_by_feet_up")  # absent in summaries before 14704's judge
-        if by_feet and counts.get("timed_out_on_ladder"):
-            spans = ", ".join(f"{k} up {by_feet[k]}" for k in range(len(by_feet) - 1, -1, -1) if by_feet[k])
-            on = f"{FAILURE_SHORT['timed_out_on_ladder']} {counts['timed_out_on_ladder']}"
-            kinds = [f"{t} [{spans}]" if t == on else t for t in kinds]
+        by_feet = cell.get("timed_out_on_ladder_by_feet_up") or []  # absent in summaries before 14704's judge
+        feet = ", ".join(f"{k} up {by_feet[k]}" for k in range(len(by_feet) - 1, -1, -1) if by_feet[k])
+        kinds = [
+            f"{FAILURE_SHORT.get(k, k)} {counts[k]}" + (f" [{feet}]" if feet and k == "timed_out_on_ladder" else "")
+            for k in order
+            if counts[k]
+        ]
         if kinds:
             text += " (" + ", ".join(kinds) + ")"
     return text
