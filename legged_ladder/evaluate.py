@@ -30,6 +30,8 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 if __package__ in (None, ""):  # run as a file path: make the repository importable
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+import torch
+
 from legged_ladder import evaluation
 from legged_ladder.envs.ladder_config import RUNG_HOLDS
 from legged_ladder.utils import cli
@@ -111,6 +113,15 @@ def parse_args(argv=None) -> argparse.Namespace:
         help="diagnostics, no policy: every agent holds the joint targets of its start state "
         "(evaluation.HoldStartTargets), to see whether the start states stand, e.g. with --rung_starts",
     )
+    p.add_argument(
+        "--reward_terms_from",
+        type=float,
+        metavar="SECONDS",
+        help="diagnostics: from SECONDS of the policy's time on, each agent's reward per second by term under the "
+        "env's reward config (pass the training's overrides, e.g. rewards.scales.stalling=-1.0): agents.csv's "
+        "reward_per_s_* columns, summary.json's per-cell medians by outcome, and the medians printed, to see "
+        "what a behaviour (a stall at the time-out) earns",
+    )
     p.add_argument("--out", help="output folder (default: eval_<protocol|noise_free> next to the checkpoint)")
     p.add_argument(
         "--compare",
@@ -155,6 +166,7 @@ def protocol_from_args(a: argparse.Namespace) -> evaluation.Protocol:
         dismount=a.dismount,
         trap_starts=a.trap_starts,
         hang_s=a.hang,
+        reward_terms_from_s=a.reward_terms_from,
     )
 
 
@@ -260,6 +272,8 @@ def evaluate_one(
         "command": " ".join(sys.argv),
     }
     write_results(results, summary, protocol, out, meta)
+    if protocol.reward_terms_from_s is not None:
+        print_reward_rates(results, protocol.reward_terms_from_s)
     best = max(summary["cells"], key=lambda c: c["success_rate"])
     print(
         f"success {100 * summary['mean_success_rate']:.1f}% ({mode}) over {protocol.num_cells} cells; best "
@@ -267,6 +281,16 @@ def evaluate_one(
         f"{wall:.0f} s; results in {out}"
     )
     return {**meta, **summary}
+
+
+def print_reward_rates(results: dict, from_s: float) -> None:
+    """The medians over all agents of each outcome: reward per second by term from ``from_s`` s on."""
+    every = torch.ones(len(results["cell"]), dtype=torch.bool)
+    print(f"reward per second from {from_s:g} s on (medians; summary.json has them per cell):")
+    for outcome, rates in evaluation.reward_medians(results, every).items():
+        agents, total = rates.pop("agents"), rates.pop("total")
+        terms = ", ".join(f"{k} {v:+.3f}" for k, v in sorted(rates.items(), key=lambda kv: kv[1]) if v != 0)
+        print(f"  {outcome} ({agents} agents): total {total:+.3f}; {terms}")
 
 
 def main(argv=None) -> dict:

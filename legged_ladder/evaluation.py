@@ -93,6 +93,12 @@ class Protocol:
     # The shares, pushes and climbing speed count from the handover, the climb height and the time to the goal from
     # the start; an agent lost during the hang fails (its cell's hang_lost counts them). 0: the policy acts at once
     hang_s: float = 0.0
+    # diagnostics: from this many seconds of the policy's time on, sum each reward term of the env's config (the
+    # task's scales plus the command's overrides: pass the training's) over each agent's unresolved steps, as
+    # reward per second (results' reward_per_s_<term> and reward_per_s_total; per cell the medians by outcome).
+    # What a behaviour earns: 14704's three-feet-up stall on long 60 deg ladders netted -0.12/s, the stalling
+    # term 0.09/s of its 1.0 (docs/TRAINING_LOG.md, fourteenth session). None: off
+    reward_terms_from_s: float | None = None
 
     def __post_init__(self):
         errors = []
@@ -134,6 +140,10 @@ class Protocol:
             errors.append("dismount starts are rung starts at the top: only with rung_starts and without rung_where")
         if self.trap_starts and (self.risers or self.rung_starts is not None):
             errors.append("trap_starts start under rung 1 of open ladders: not with risers or rung_starts")
+        if self.reward_terms_from_s is not None and not 0.0 <= self.reward_terms_from_s < self.time_limit_s:
+            errors.append(
+                f"reward_terms_from_s={self.reward_terms_from_s} must lie in [0, time_limit_s={self.time_limit_s}) s"
+            )
         if self.hang_s < 0 or (self.hang_s > 0 and (self.rung_starts != "pocket" or self.dismount)):
             errors.append(
                 f"hang_s={self.hang_s} must be >= 0, and nonzero only with rung_starts='pocket' (HANG_OFFSET holds "
@@ -355,6 +365,10 @@ def run_protocol(env, policy, p: Protocol, progress: bool = True, on_step=None) 
     # feet off the floor at each agent's last unresolved step: where a stalled climb stands at the time-out (14704
     # stalled on long 60 deg ladders with three feet on the rungs and one on the floor; docs/TRAINING_LOG.md)
     feet_up_end = torch.zeros(n, dtype=torch.long, device=dev)
+    # with p.reward_terms_from_s: each reward term (scaled, times dt) summed over the counted steps
+    reward_sums: dict[str, torch.Tensor] = {}
+    reward_steps = torch.zeros(n, device=dev)
+    reward_from = None if p.reward_terms_from_s is None else round(p.reward_terms_from_s / env.dt)
     steps = protocol_steps(p, env.dt)
     every, pushes = push_schedule(p, n, env.dt)
     hang = hang_steps(p, env.dt)
@@ -409,6 +423,11 @@ def run_protocol(env, policy, p: Protocol, progress: bool = True, on_step=None) 
             violated_steps += (scored[:, None] & (env.costs > 0)).float()  # costs of this step's state
             climb = torch.where(alive, torch.maximum(climb, env.robot.base_pos[:, 2] - start_z), climb)
             feet_up_end = torch.where(alive, off_floor.sum(-1), feet_up_end)
+            if reward_from is not None:
+                counted = scored & (tp >= reward_from)
+                reward_steps += counted.float()
+                for name, term in env.reward_terms.items():  # this step's terms, before any reset of ended worlds
+                    reward_sums[name] = reward_sums.get(name, 0.0) + torch.where(counted, term, 0.0)
             reached = alive & env.at_goal
             time_to_goal = torch.where(reached, now, time_to_goal)
             success |= reached
@@ -445,11 +464,28 @@ def run_protocol(env, policy, p: Protocol, progress: bool = True, on_step=None) 
         "climb_height_m": climb,
         **{f"violation_{name}_share": violated_steps[:, k] / alive_n for k, name in enumerate(COST_NAMES)},
         "feet_up_at_end": feet_up_end,
+        **reward_rates(reward_sums, reward_steps, env.dt, reward_from is not None),
         "outcome": classify(success, terminated, rose),
         "time_to_goal_s": time_to_goal,
         "climb_speed_m_s": speed,
     }
     return {k: v.detach().cpu() for k, v in out.items()}
+
+
+REWARD_PREFIX = "reward_per_s_"
+
+
+def reward_rates(sums: dict[str, torch.Tensor], steps: torch.Tensor, dt: float, on: bool) -> dict:
+    """Per agent ``reward_per_s_<term>`` and ``reward_per_s_total`` (NaN for an agent with no counted step);
+    nothing when off."""
+    if not on:
+        return {}
+    secs = steps * dt
+    rate = lambda v: torch.where(steps > 0, v / secs.clamp(min=dt), torch.full_like(secs, math.nan))
+    out = {f"{REWARD_PREFIX}{name}": rate(v) for name, v in sums.items()}
+    total = sum(sums.values()) if sums else torch.zeros_like(secs)
+    out[f"{REWARD_PREFIX}total"] = rate(total)
+    return out
 
 
 def _speed_stats(speed: torch.Tensor) -> dict:
@@ -532,6 +568,8 @@ def summarize(results: dict[str, torch.Tensor], p: Protocol) -> dict:
             cell[f"{name}_failures"] = _mean_or_none(results[name][mask][outcome != 0]) if name in results else None
         for name in VIOLATION_SHARES:
             cell[name] = _mean_or_none(results[name][mask]) if name in results else None
+        if f"{REWARD_PREFIX}total" in results:
+            cell["reward_per_s_by_outcome"] = reward_medians(results, mask)
         cells.append(cell)
     return {
         "mean_success_rate": sum(c["success_rate"] for c in cells) / len(cells),
@@ -539,6 +577,20 @@ def summarize(results: dict[str, torch.Tensor], p: Protocol) -> dict:
         "climb_speed_m_s": _speed_stats(results["climb_speed_m_s"]),
         "noise_free": p.noise_free,
     }
+
+
+def reward_medians(results: dict[str, torch.Tensor], mask: torch.Tensor) -> dict:
+    """{outcome: {"agents": k, term: median reward per second}} over the masked agents with counted steps, for
+    each outcome that occurs (run_protocol with reward_terms_from_s)."""
+    names = [k for k in results if k.startswith(REWARD_PREFIX)]
+    counted = mask & ~results[f"{REWARD_PREFIX}total"].isnan()
+    out = {}
+    for k, outcome in enumerate(OUTCOMES):
+        sel = counted & (results["outcome"] == k)
+        if sel.any():
+            rates = {n[len(REWARD_PREFIX) :]: round(float(results[n][sel].median()), 4) for n in names}
+            out[outcome] = {"agents": int(sel.sum()), **rates}
+    return out
 
 
 def _mean_or_none(x: torch.Tensor):

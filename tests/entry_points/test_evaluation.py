@@ -343,6 +343,58 @@ def test_standing_still_counts_as_stalled():
     assert cell["stalled_share_failures"] == pytest.approx(share.mean().item(), abs=1e-3)
 
 
+def test_reward_terms_per_second_from_a_time_on(eval_env):
+    """reward_terms_from_s: each agent's reward per second by term over its unresolved steps from that time on
+    (here all four stand to the time limit), with the total; per cell the medians by outcome. Off by default; an
+    agent with no counted step gets NaN."""
+    import dataclasses
+
+    env, p = eval_env
+    zero = torch.zeros(env.num_envs, 12)
+    off = evaluation.run_protocol(env, lambda o: zero, p, progress=False)
+    assert not any(k.startswith(evaluation.REWARD_PREFIX) for k in off)
+    seen = []
+    q = dataclasses.replace(p, reward_terms_from_s=0.2)
+    res = evaluation.run_protocol(
+        env, lambda o: zero, q, progress=False, on_step=lambda: seen.append(dict(env.reward_terms))
+    )
+    assert (res["outcome"] == evaluation.OUTCOMES.index("timed_out_below_first_rung")).all()
+    counted = seen[round(0.2 / env.dt) :]  # from 0.2 s on (the protocol ends the episodes, not the env)
+    assert len(counted) == 10 and set(env.reward_terms) == set(seen[0])
+    total = torch.zeros(env.num_envs)
+    for name in env.reward_terms:
+        want = torch.stack([s[name] for s in counted]).sum(0) / (len(counted) * env.dt)
+        assert torch.allclose(res[f"reward_per_s_{name}"], want, atol=1e-5), name
+        total += want
+    assert torch.allclose(res["reward_per_s_total"], total, atol=1e-5)
+    assert (res["reward_per_s_total"] != 0).all()  # the terms act on a standing robot (joints, Base Motion, ...)
+    cell = evaluation.summarize(res, q)["cells"][1]
+    rates = cell["reward_per_s_by_outcome"]["timed_out_below_first_rung"]
+    assert list(cell["reward_per_s_by_outcome"]) == ["timed_out_below_first_rung"] and rates["agents"] == 2
+    assert rates["total"] == pytest.approx(res["reward_per_s_total"][2:].median().item(), abs=1e-4)
+    late = evaluation.run_protocol(
+        env, lambda o: zero, dataclasses.replace(p, reward_terms_from_s=0.39), progress=False
+    )
+    assert late["reward_per_s_total"].isnan().all()  # from step 20 of 20: nothing counted
+    assert evaluation.summarize(late, p)["cells"][0]["reward_per_s_by_outcome"] == {}
+
+
+def test_evaluate_prints_what_standing_earns_under_the_given_reward_overrides(tmp_path, capsys):
+    out = tmp_path / "hold"
+    args = ["--task=ladder_teacher", "--hold_start", "--thetas", "90", "--radii", "2.5", "--ladders", "1"]
+    args += ["--num_envs", "1", "--time_limit", "0.6", "--device", "cpu", "--out", str(out)]
+    summary = evaluate.main(args + ["--reward_terms_from", "0.1", "rewards.scales.stalling=-1.0"])
+    printed = capsys.readouterr().out
+    assert "reward per second from 0.1 s on" in printed and "timed_out_below_first_rung (1 agents): total" in printed
+    header = (out / "agents.csv").read_text().splitlines()[0].split(",")
+    assert "reward_per_s_stalling" in header and "reward_per_s_total" in header
+    assert header[-3:] == ["outcome", "time_to_goal_s", "climb_speed_m_s"]
+    rates = summary["cells"][0]["reward_per_s_by_outcome"]["timed_out_below_first_rung"]
+    assert "stalling" in rates and rates["stalling"] <= 0  # charged, never paid
+    with pytest.raises(ValueError, match=r"reward_terms_from_s=0.6 must lie in \[0, time_limit_s=0.6\) s"):
+        evaluate.main(args + ["--reward_terms_from", "0.6"])
+
+
 def test_tiny_evaluation_writes_csv_json_png(tmp_path, tiny_training):
     run = tiny_training("ladder_teacher")
     out = tmp_path / "eval"
