@@ -10,7 +10,8 @@
 Writes ``agents.csv`` (one row per agent), ``summary.json`` (per cell: success rate, failures, climbing
 speed; their means) and ``success.png`` (the grid) to --out (with --compare: a/ and b/ of those,
 ``compare.png`` with both grids and their difference, ``compare.json``) (default: ``eval_<mode>`` next to the
-checkpoint), prints a progress bar and a one-line summary.
+checkpoint), prints a progress bar and a one-line summary (with --reward_terms_from S also each agent's reward per
+second by term in ``agents.csv``, their medians per cell and outcome in ``summary.json``, printed per outcome).
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import math
 import os
 import sys
 import time
@@ -29,8 +31,6 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 if __package__ in (None, ""):  # run as a file path: make the repository importable
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-import torch
 
 from legged_ladder import evaluation
 from legged_ladder.envs.ladder_config import RUNG_HOLDS
@@ -120,7 +120,7 @@ def parse_args(argv=None) -> argparse.Namespace:
         help="diagnostics: from SECONDS of the policy's time on, each agent's reward per second by term under the "
         "env's reward config (pass the training's overrides, e.g. rewards.scales.stalling=-1.0): agents.csv's "
         "reward_per_s_* columns, summary.json's per-cell medians by outcome, and the medians printed, to see "
-        "what a behaviour (a stall at the time-out) earns",
+        "what a behaviour (a stall at the time-out) earns (evaluation.Protocol.reward_terms_from_s)",
     )
     p.add_argument("--out", help="output folder (default: eval_<protocol|noise_free> next to the checkpoint)")
     p.add_argument(
@@ -184,6 +184,12 @@ def load_policy(env, train_cfg, path: Path):
     return load_runner(env, train_cfg, path).get_inference_policy(device=str(env.device))
 
 
+def _number(v) -> str:
+    """A CSV cell: 6 significant digits, empty for NaN (an agent a rate was not measured for)."""
+    v = float(v)
+    return "" if math.isnan(v) else f"{v:.6g}"
+
+
 def write_results(results: dict, summary: dict, p: evaluation.Protocol, out: Path, meta: dict) -> None:
     out.mkdir(parents=True, exist_ok=True)
     cols = list(results)
@@ -191,7 +197,7 @@ def write_results(results: dict, summary: dict, p: evaluation.Protocol, out: Pat
         w = csv.writer(f)
         w.writerow(cols[:-3] + ["outcome", "time_to_goal_s", "climb_speed_m_s"])
         for i in range(len(results["cell"])):
-            row = [f"{float(results[c][i]):.6g}" for c in cols[:-3]]
+            row = [_number(results[c][i]) for c in cols[:-3]]
             row += [evaluation.OUTCOMES[int(results["outcome"][i])]]
             row += ["" if results[c][i].isnan() else f"{float(results[c][i]):.4g}" for c in cols[-2:]]
             w.writerow(row)
@@ -285,12 +291,11 @@ def evaluate_one(
 
 def print_reward_rates(results: dict, from_s: float) -> None:
     """The medians over all agents of each outcome: reward per second by term from ``from_s`` s on."""
-    every = torch.ones(len(results["cell"]), dtype=torch.bool)
-    print(f"reward per second from {from_s:g} s on (medians; summary.json has them per cell):")
-    for outcome, rates in evaluation.reward_medians(results, every).items():
+    print(f"reward per second from {from_s:g} s on, medians per column (the terms need not add up to the total):")
+    for outcome, rates in evaluation.reward_medians(results).items():
         agents, total = rates.pop("agents"), rates.pop("total")
         terms = ", ".join(f"{k} {v:+.3f}" for k, v in sorted(rates.items(), key=lambda kv: kv[1]) if v != 0)
-        print(f"  {outcome} ({agents} agents): total {total:+.3f}; {terms}")
+        print(f"  {outcome} ({agents} agent{'' if agents == 1 else 's'}): total {total:+.3f}; {terms}")
 
 
 def main(argv=None) -> dict:
@@ -305,6 +310,8 @@ def main(argv=None) -> dict:
             f"--hang {args.hang} hands a policy the hang: not with --hold_start (scripts/hang_bank.py holds the "
             "hang alone) or --perturb (its own rollout)"
         )
+    if args.reward_terms_from is not None and args.perturb:
+        raise SystemExit(f"--reward_terms_from {args.reward_terms_from} sums a protocol's rewards: not with --perturb")
     protocol = protocol_from_args(args)
     mode = protocol.mode
     if args.compare:

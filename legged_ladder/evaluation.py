@@ -18,7 +18,8 @@ the iteration-2922 teacher fails on long ladders, docs/TRAINING_LOG.md); ``front
 ``hind_foot_up_share``, a front (hind) foot in contact higher than FLOOR_CLEARANCE_M above the floor (on a rung or
 the platform): which step of the climb a failure never made. ``climb_height_m`` is the most its
 base rose above its start, and ``violation_<limit>_share`` (one per IPO constraint, ``COST_NAMES``) the share
-of that time spent beyond the limit: do the soft joint ranges bind where a climb stops?
+of that time spent beyond the limit: do the soft joint ranges bind where a climb stops? With
+``reward_terms_from_s``, ``reward_per_s_<term>`` and ``reward_per_s_total``: what each agent earned per second.
 """
 
 from __future__ import annotations
@@ -93,11 +94,13 @@ class Protocol:
     # The shares, pushes and climbing speed count from the handover, the climb height and the time to the goal from
     # the start; an agent lost during the hang fails (its cell's hang_lost counts them). 0: the policy acts at once
     hang_s: float = 0.0
-    # diagnostics: from this many seconds of the policy's time on, sum each reward term of the env's config (the
-    # task's scales plus the command's overrides: pass the training's) over each agent's unresolved steps, as
-    # reward per second (results' reward_per_s_<term> and reward_per_s_total; per cell the medians by outcome).
-    # What a behaviour earns: 14704's three-feet-up stall on long 60 deg ladders netted -0.12/s, the stalling
-    # term 0.09/s of its 1.0 (docs/TRAINING_LOG.md, fourteenth session). None: off
+    # diagnostics: from this many seconds of the policy's time on (rounded up to whole steps), sum each reward term
+    # of the env's config (the task's scales plus the command's overrides: pass the training's) over each agent's
+    # steps until it is resolved, the step that ends its episode included (a tip-over's termination term), as reward
+    # per second: results' reward_per_s_<term> and reward_per_s_total (the sum of the terms, before any
+    # only_positive_rewards clip), per cell the medians by outcome. What a behaviour earns: 15256's three-feet-up
+    # stall on long 60 deg ladders, under the training's rewards, nets a median -0.64/s, the stalling term -0.90/s
+    # (docs/TRAINING_LOG.md, fifteenth session). None: off
     reward_terms_from_s: float | None = None
 
     def __post_init__(self):
@@ -161,7 +164,12 @@ class Protocol:
 
     @property
     def mode(self) -> str:
-        """The protocol's name in output folders and titles: noise_free or protocol, and its start."""
+        """The protocol's name in output folders and titles: noise_free or protocol, its start, and _rewards<S>s
+        with reward_terms_from_s (a diagnostic run does not overwrite the plain one's folder)."""
+        suffix = "" if self.reward_terms_from_s is None else f"_rewards{self.reward_terms_from_s:g}s"
+        return self._start_mode() + suffix
+
+    def _start_mode(self) -> str:
         base = "noise_free" if self.noise_free else "protocol"
         if self.trap_starts:
             return f"{base}_trap_starts"
@@ -368,8 +376,13 @@ def run_protocol(env, policy, p: Protocol, progress: bool = True, on_step=None) 
     # with p.reward_terms_from_s: each reward term (scaled, times dt) summed over the counted steps
     reward_sums: dict[str, torch.Tensor] = {}
     reward_steps = torch.zeros(n, device=dev)
-    reward_from = None if p.reward_terms_from_s is None else round(p.reward_terms_from_s / env.dt)
+    reward_from = None if p.reward_terms_from_s is None else math.ceil(p.reward_terms_from_s / env.dt - 1e-6)
     steps = protocol_steps(p, env.dt)
+    if reward_from is not None and reward_from >= round(p.time_limit_s / env.dt):
+        raise ValueError(
+            f"reward_terms_from_s={p.reward_terms_from_s} starts at step {reward_from}: the policy acts for "
+            f"{round(p.time_limit_s / env.dt)} steps of {env.dt} s (time_limit_s={p.time_limit_s})"
+        )
     every, pushes = push_schedule(p, n, env.dt)
     hang = hang_steps(p, env.dt)
     ended_in_hang = torch.zeros(n, dtype=torch.bool, device=dev)
@@ -424,9 +437,9 @@ def run_protocol(env, policy, p: Protocol, progress: bool = True, on_step=None) 
             climb = torch.where(alive, torch.maximum(climb, env.robot.base_pos[:, 2] - start_z), climb)
             feet_up_end = torch.where(alive, off_floor.sum(-1), feet_up_end)
             if reward_from is not None:
-                counted = scored & (tp >= reward_from)
+                counted = active & (tp >= reward_from)  # unresolved before this step: its ending step counts
                 reward_steps += counted.float()
-                for name, term in env.reward_terms.items():  # this step's terms, before any reset of ended worlds
+                for name, term in env.reward_terms.items():  # this step's terms, computed before ended worlds reset
                     reward_sums[name] = reward_sums.get(name, 0.0) + torch.where(counted, term, 0.0)
             reached = alive & env.at_goal
             time_to_goal = torch.where(reached, now, time_to_goal)
@@ -579,16 +592,19 @@ def summarize(results: dict[str, torch.Tensor], p: Protocol) -> dict:
     }
 
 
-def reward_medians(results: dict[str, torch.Tensor], mask: torch.Tensor) -> dict:
-    """{outcome: {"agents": k, term: median reward per second}} over the masked agents with counted steps, for
-    each outcome that occurs (run_protocol with reward_terms_from_s)."""
+def reward_medians(results: dict[str, torch.Tensor], mask: torch.Tensor | None = None) -> dict:
+    """{outcome: {"agents": k, term: median reward per second}} over the masked (default: all) agents with counted
+    steps, for each outcome that occurs (run_protocol with reward_terms_from_s). Medians per column: the terms'
+    need not add up to the total's."""
     names = [k for k in results if k.startswith(REWARD_PREFIX)]
-    counted = mask & ~results[f"{REWARD_PREFIX}total"].isnan()
+    counted = ~results[f"{REWARD_PREFIX}total"].isnan()
+    if mask is not None:
+        counted &= mask
     out = {}
     for k, outcome in enumerate(OUTCOMES):
         sel = counted & (results["outcome"] == k)
         if sel.any():
-            rates = {n[len(REWARD_PREFIX) :]: round(float(results[n][sel].median()), 4) for n in names}
+            rates = {n[len(REWARD_PREFIX) :]: round(float(results[n][sel].quantile(0.5)), 4) for n in names}
             out[outcome] = {"agents": int(sel.sum()), **rates}
     return out
 

@@ -371,12 +371,58 @@ def test_reward_terms_per_second_from_a_time_on(eval_env):
     cell = evaluation.summarize(res, q)["cells"][1]
     rates = cell["reward_per_s_by_outcome"]["timed_out_below_first_rung"]
     assert list(cell["reward_per_s_by_outcome"]) == ["timed_out_below_first_rung"] and rates["agents"] == 2
-    assert rates["total"] == pytest.approx(res["reward_per_s_total"][2:].median().item(), abs=1e-4)
-    late = evaluation.run_protocol(
-        env, lambda o: zero, dataclasses.replace(p, reward_terms_from_s=0.39), progress=False
-    )
-    assert late["reward_per_s_total"].isnan().all()  # from step 20 of 20: nothing counted
-    assert evaluation.summarize(late, p)["cells"][0]["reward_per_s_by_outcome"] == {}
+    assert rates["total"] == pytest.approx(res["reward_per_s_total"][2:].mean().item(), abs=1e-4)  # of two: their mean
+    assert q.mode == "protocol_rewards0.2s"  # a diagnostic run has its own default folder
+    late = dataclasses.replace(p, reward_terms_from_s=0.39)  # from step 20 (rounded up) of 20
+    with pytest.raises(ValueError, match=r"reward_terms_from_s=0.39 starts at step 20: the policy acts for 20 steps"):
+        evaluation.run_protocol(env, lambda o: zero, late, progress=False)
+
+
+def test_reward_terms_count_each_agent_to_the_step_that_resolves_it(eval_env):
+    """The scripted rollout of test_success_rule_on_scripted_rollouts: agent 0 tips over and agent 1 reaches its
+    goal on the third step, which still counts (the tip-over's termination term with it); agents 2-3 stand to the
+    time limit. From 0.1 s on, the first two have no counted step (NaN) and their cell no medians."""
+    import dataclasses
+
+    env, p = eval_env
+    zero = torch.zeros(env.num_envs, 12)
+
+    def rollout(from_s):
+        calls, seen = [0], []
+
+        def scripted(obs):
+            calls[0] += 1
+            if calls[0] == 3:
+                q = env.sim.qpos[0].clone()
+                q[3:7] = torch.tensor([0.0, 1.0, 0.0, 0.0])  # upside down
+                q[2] = 1.0
+                env.sim.reset(torch.tensor([0]), q)
+                q = env.sim.qpos[1].clone()
+                q[:3] = env.goal_pos_w[1] + torch.tensor([0.0, 0.0, 0.02])
+                q[3:7] = torch.tensor([1.0, 0.0, 0.0, 0.0])
+                q[7:] = env.default_joint_pos
+                env.sim.reset(torch.tensor([1]), q)
+            return zero
+
+        q = dataclasses.replace(p, reward_terms_from_s=from_s)
+        grab = lambda: seen.append(dict(env.reward_terms))
+        return evaluation.run_protocol(env, scripted, q, progress=False, on_step=grab), seen, q
+
+    res, seen, q = rollout(0.0)
+    names = [evaluation.OUTCOMES[i] for i in res["outcome"]]
+    assert names == ["tipped_over", "success", "timed_out_below_first_rung", "timed_out_below_first_rung"]
+    steps = torch.tensor([3, 3, len(seen), len(seen)])
+    for name in env.reward_terms:
+        per_step = torch.stack([s[name] for s in seen])  # [steps, agents]
+        want = torch.stack([per_step[: steps[i], i].sum() for i in range(4)]) / (steps * env.dt)
+        assert torch.allclose(res[f"reward_per_s_{name}"], want, atol=1e-5), name
+    if "termination" in env.reward_terms:
+        assert res["reward_per_s_termination"][0] < 0 and (res["reward_per_s_termination"][1:] == 0).all()
+    assert list(evaluation.reward_medians(res)) == ["success", "tipped_over", "timed_out_below_first_rung"]
+    late, _, q = rollout(0.1)
+    assert late["reward_per_s_total"][:2].isnan().all() and not late["reward_per_s_total"][2:].isnan().any()
+    cells = evaluation.summarize(late, q)["cells"]
+    assert cells[0]["reward_per_s_by_outcome"] == {} and cells[1]["reward_per_s_by_outcome"]
 
 
 def test_evaluate_prints_what_standing_earns_under_the_given_reward_overrides(tmp_path, capsys):
@@ -385,14 +431,17 @@ def test_evaluate_prints_what_standing_earns_under_the_given_reward_overrides(tm
     args += ["--num_envs", "1", "--time_limit", "0.6", "--device", "cpu", "--out", str(out)]
     summary = evaluate.main(args + ["--reward_terms_from", "0.1", "rewards.scales.stalling=-1.0"])
     printed = capsys.readouterr().out
-    assert "reward per second from 0.1 s on" in printed and "timed_out_below_first_rung (1 agents): total" in printed
+    assert "reward per second from 0.1 s on" in printed and "timed_out_below_first_rung (1 agent): total" in printed
     header = (out / "agents.csv").read_text().splitlines()[0].split(",")
     assert "reward_per_s_stalling" in header and "reward_per_s_total" in header
     assert header[-3:] == ["outcome", "time_to_goal_s", "climb_speed_m_s"]
     rates = summary["cells"][0]["reward_per_s_by_outcome"]["timed_out_below_first_rung"]
     assert "stalling" in rates and rates["stalling"] <= 0  # charged, never paid
+    assert summary["mode"] == "protocol_rewards0.1s"
     with pytest.raises(ValueError, match=r"reward_terms_from_s=0.6 must lie in \[0, time_limit_s=0.6\) s"):
         evaluate.main(args + ["--reward_terms_from", "0.6"])
+    with pytest.raises(SystemExit, match="--reward_terms_from 1.0 sums a protocol's rewards: not with --perturb"):
+        evaluate.main(["--task=ladder_teacher", "--perturb", "--reward_terms_from", "1"])
 
 
 def test_tiny_evaluation_writes_csv_json_png(tmp_path, tiny_training):
