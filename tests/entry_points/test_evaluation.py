@@ -266,10 +266,9 @@ def eval_env():
     return make_env("ladder_teacher", cfg, device="cpu"), p
 
 
-def test_success_rule_on_scripted_rollouts(eval_env):
-    """Agent 0 is flipped over (a tip-over), agent 1 is carried up beside its goal (a success with its
-    time), agents 2-3 stand still until the time limit (timed out below the first rung)."""
-    env, p = eval_env
+def _tip_and_carry_to_goal(env):
+    """A scripted policy of zero actions that, before the third step, flips agent 0 upside down (a tip-over) and
+    puts agent 1's base at its goal, standing on the platform (a success); agents 2-3 stand."""
     zero = torch.zeros(env.num_envs, 12)
     calls = [0]
 
@@ -281,13 +280,20 @@ def test_success_rule_on_scripted_rollouts(eval_env):
             q[2] = 1.0
             env.sim.reset(torch.tensor([0]), q)
             q = env.sim.qpos[1].clone()
-            q[:3] = env.goal_pos_w[1] + torch.tensor([0.0, 0.0, 0.02])  # the base at its goal, standing on the platform
+            q[:3] = env.goal_pos_w[1] + torch.tensor([0.0, 0.0, 0.02])
             q[3:7] = torch.tensor([1.0, 0.0, 0.0, 0.0])
             q[7:] = env.default_joint_pos
             env.sim.reset(torch.tensor([1]), q)
         return zero
 
-    res = evaluation.run_protocol(env, scripted, p, progress=False)
+    return scripted
+
+
+def test_success_rule_on_scripted_rollouts(eval_env):
+    """Agent 0 is flipped over (a tip-over), agent 1 is carried up beside its goal (a success with its
+    time), agents 2-3 stand still until the time limit (timed out below the first rung)."""
+    env, p = eval_env
+    res = evaluation.run_protocol(env, _tip_and_carry_to_goal(env), p, progress=False)
     names = [evaluation.OUTCOMES[i] for i in res["outcome"]]
     assert names == ["tipped_over", "success", "timed_out_below_first_rung", "timed_out_below_first_rung"]
     assert res["time_to_goal_s"][1].item() == pytest.approx(3 * env.dt)
@@ -379,34 +385,18 @@ def test_reward_terms_per_second_from_a_time_on(eval_env):
 
 
 def test_reward_terms_count_each_agent_to_the_step_that_resolves_it(eval_env):
-    """The scripted rollout of test_success_rule_on_scripted_rollouts: agent 0 tips over and agent 1 reaches its
+    """The scripted rollout of _tip_and_carry_to_goal: agent 0 tips over and agent 1 reaches its
     goal on the third step, which still counts (the tip-over's termination term with it); agents 2-3 stand to the
     time limit. From 0.1 s on, the first two have no counted step (NaN) and their cell no medians."""
     import dataclasses
 
     env, p = eval_env
-    zero = torch.zeros(env.num_envs, 12)
 
     def rollout(from_s):
-        calls, seen = [0], []
-
-        def scripted(obs):
-            calls[0] += 1
-            if calls[0] == 3:
-                q = env.sim.qpos[0].clone()
-                q[3:7] = torch.tensor([0.0, 1.0, 0.0, 0.0])  # upside down
-                q[2] = 1.0
-                env.sim.reset(torch.tensor([0]), q)
-                q = env.sim.qpos[1].clone()
-                q[:3] = env.goal_pos_w[1] + torch.tensor([0.0, 0.0, 0.02])
-                q[3:7] = torch.tensor([1.0, 0.0, 0.0, 0.0])
-                q[7:] = env.default_joint_pos
-                env.sim.reset(torch.tensor([1]), q)
-            return zero
-
-        q = dataclasses.replace(p, reward_terms_from_s=from_s)
+        seen, q = [], dataclasses.replace(p, reward_terms_from_s=from_s)
         grab = lambda: seen.append(dict(env.reward_terms))
-        return evaluation.run_protocol(env, scripted, q, progress=False, on_step=grab), seen, q
+        res = evaluation.run_protocol(env, _tip_and_carry_to_goal(env), q, progress=False, on_step=grab)
+        return res, seen, q
 
     res, seen, q = rollout(0.0)
     names = [evaluation.OUTCOMES[i] for i in res["outcome"]]
