@@ -26,7 +26,9 @@ export EVALUATE=${EVALUATE:-$PYTHON legged_ladder/evaluate.py}
 # platform, 30-52 deg), the dismount (front feet already on the platform, 45-60 deg), the paper's steep cells on
 # 1-3 m ladders, and the still hang at 75/90 deg handed to the policy after 2 s (evaluate.py --hang: the state of
 # training's hang bank starts), and the 1-1.5 m ladders at 70/80 deg again with training's helping hand at 0.3 of the
-# weight (ladder_assist, not the paper's: how much of the climb still leans on the help while it is taken away)
+# weight (ladder_assist, not the paper's: how much of the climb still leans on the help while it is taken away), and
+# 1.4-2.2 m ladders at 45/60/70 deg (past the 1.3-1.5 m where the 60-90 deg teachers' climbs from the floor stopped:
+# the three-feet-up stall, docs/TRAINING_LOG.md, fourteenth and fifteenth sessions)
 SUITE="start|--thetas 30 45 60 --num_envs 96
 trap|--thetas 30 45 60 --num_envs 96 --trap_starts
 rung|--thetas 30 45 60 --num_envs 96 --rung_starts pocket
@@ -40,7 +42,8 @@ top|--thetas 30 45 52 --num_envs 96 --rung_starts pocket --rung_where 1
 dismount|--thetas 45 52 60 --num_envs 96 --rung_starts pocket --dismount
 steep|--thetas 70 90 --num_envs 64
 hang|--thetas 75 90 --num_envs 64 --rung_starts pocket --hang 2
-mid_help|--lengths 1.0 1.5 --thetas 70 80 --num_envs 64 ladder_assist.into_ladder_fraction=0.3"
+mid_help|--lengths 1.0 1.5 --thetas 70 80 --num_envs 64 ladder_assist.into_ladder_fraction=0.3
+long|--lengths 1.4 2.2 --thetas 45 60 70 --num_envs 96"
 
 todo=()  # name, flags, name, flags, ...
 while IFS='|' read -r name flags; do

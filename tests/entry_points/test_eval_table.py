@@ -168,6 +168,7 @@ NAMES = [
     "steep",
     "hang",
     "mid_help",
+    "long",
 ]
 
 
