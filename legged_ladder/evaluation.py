@@ -378,13 +378,13 @@ def run_protocol(env, policy, p: Protocol, progress: bool = True, on_step=None) 
     reward_steps = torch.zeros(n, device=dev)
     reward_from = None if p.reward_terms_from_s is None else math.ceil(p.reward_terms_from_s / env.dt - 1e-6)
     steps = protocol_steps(p, env.dt)
-    if reward_from is not None and reward_from >= round(p.time_limit_s / env.dt):
-        raise ValueError(
-            f"reward_terms_from_s={p.reward_terms_from_s} starts at step {reward_from}: the policy acts for "
-            f"{round(p.time_limit_s / env.dt)} steps of {env.dt} s (time_limit_s={p.time_limit_s})"
-        )
     every, pushes = push_schedule(p, n, env.dt)
     hang = hang_steps(p, env.dt)
+    if reward_from is not None and reward_from >= steps - hang:
+        raise ValueError(
+            f"reward_terms_from_s={p.reward_terms_from_s} starts at step {reward_from}: the policy acts for "
+            f"{steps - hang} steps of {env.dt} s (time_limit_s={p.time_limit_s})"
+        )
     ended_in_hang = torch.zeros(n, dtype=torch.bool, device=dev)
     pushes = pushes.to(dev)
     active = torch.ones(n, dtype=torch.bool, device=dev)

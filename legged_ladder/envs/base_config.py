@@ -117,11 +117,12 @@ class RewardsSection:
     # under 5 cm in 1 s, 0.05 m/s; a climb at the paper's 0.44 m/s is well above)
     stall_speed_m_s: float = 0.1
     stall_goal_distance_m: float = 0.5
-    # > 0 (ours, not trained yet): the stalling term tests the base's straight-line displacement over the last
-    # this many seconds (stalled: under stall_speed_m_s x this), not its speed per step; 0 (the default, the runs
-    # through iteration 14704): the speed per step. Why: stalled on long 60 deg ladders, teacher 14704 moved its
-    # base faster than 0.1 m/s in 91% of the steps while its base moved under 5 cm per second in 54% (the
-    # evaluation's stall), so the term cost it 0.09 of its 1.0 per second (docs/TRAINING_LOG.md, fourteenth session)
+    # > 0 (ours; 1.0 in the runs from iteration 14705 on, README "Status"): the stalling term tests the base's
+    # straight-line displacement over the last this many seconds (stalled: under stall_speed_m_s x this), not its
+    # speed per step; 0 (the default, the runs through iteration 14704): the speed per step. Why: stalled on long
+    # 60 deg ladders, teacher 14704 moved its base faster than 0.1 m/s in 91% of the steps while its base moved
+    # under 5 cm per second in 54% (the evaluation's stall), so the term cost it 0.09 of its 1.0 per second
+    # (docs/TRAINING_LOG.md, fourteenth session)
     stall_window_s: float = 0.0
     # the step_up term (ours): how many times a hind foot's new height counts against a front foot's (1: alike).
     # Above 1 pays the hind legs' mount, which the steep climbs lack (docs/TRAINING_LOG.md, eighth session: at 70 deg
