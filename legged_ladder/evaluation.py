@@ -285,6 +285,14 @@ def push_schedule(p: Protocol, num_agents: int, dt: float) -> tuple[int, torch.T
     return every, torch.randn(count, num_agents, 2, generator=gen) * std
 
 
+def foot_positions(env) -> tuple[torch.Tensor, torch.Tensor]:
+    """The feet's world positions [n, 4, 3] and their soles' heights [n, 4] (m; a hooked foot's sole lies
+    ``env.sole_offset_m`` below its body): ``sole_z > FLOOR_CLEARANCE_M`` is a foot off the floor."""
+    feet = env.sim.xpos[:, env.foot_ids]
+    sole_z = feet[..., 2] - env.sole_offset_m if hasattr(env, "sole_offset_m") else feet[..., 2]
+    return feet, sole_z
+
+
 def classify(success: torch.Tensor, terminated: torch.Tensor, rose: torch.Tensor) -> torch.Tensor:
     """Outcome index into OUTCOMES per agent from its success, termination and whether its base rose
     above the first rung."""
@@ -412,8 +420,7 @@ def run_protocol(env, policy, p: Protocol, progress: bool = True, on_step=None) 
             alive = active & ~dones
             scored = alive & (tp >= 0)  # the shares count the policy's steps alone
             # the state of this step (worlds that ended were reset already: skip them)
-            feet = env.sim.xpos[:, env.foot_ids]
-            sole_z = feet[..., 2] - env.sole_offset_m if hasattr(env, "sole_offset_m") else feet[..., 2]
+            feet, sole_z = foot_positions(env)
             off_floor = sole_z > FLOOR_CLEARANCE_M
             up = env.robot.foot_contact & off_floor
             ended_ever |= dones

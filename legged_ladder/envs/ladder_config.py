@@ -167,7 +167,8 @@ class LadderStartSection:
     trap_progress: float | None = None
     # bank starts (ours, #20; envs/start_bank.py): this share of the fresh resets of every ladder world starts
     # from a state of the bank file (scripts/student_gap.py --bank: where the student stood, on its evaluation
-    # ladders; scripts/hang_bank.py: robots hanging still on 60-90 deg ladders), the world taking that state's
+    # ladders; scripts/hang_bank.py: robots hanging still on 60-90 deg ladders; scripts/climb_bank.py: mid-climb
+    # states of a policy's own successful climbs), the world taking that state's
     # ladder. Why: the student stalls 2-3 s into its climb in states that no teacher from 4682 to 8852 leaves
     # when handed the robot there (README "Status"), and no teacher yet holds on at 90 deg from its own rung
     # starts. Drawn before the other kinds of start, unscored, logged apart (Metrics/*_ladder_bank_start). 0: none
@@ -214,7 +215,7 @@ class LadderStartSection:
         if self.bank_prob > 0 and not self.bank_file:
             raise ValueError(
                 f"ladder_starts.bank_prob={self.bank_prob} needs ladder_starts.bank_file (a start bank: "
-                "scripts/student_gap.py --bank FILE or scripts/hang_bank.py --bank FILE records one)"
+                "scripts/student_gap.py, scripts/hang_bank.py or scripts/climb_bank.py --bank FILE records one)"
             )
         if self.rung_angle_curriculum and (self.rung_progress is None or self.open_prob <= 0):
             raise ValueError(

@@ -61,6 +61,10 @@ class StartBank:
             dict(meta),
         )
 
+    def take(self, idx: torch.Tensor) -> StartBank:
+        """The states at ``idx`` (indices or a mask), with their ladders."""
+        return StartBank(self.qpos[idx], self.qvel[idx], self.start_base_z[idx], self.ladders.take(idx), self.meta)
+
     def to(self, device) -> StartBank:
         lad = self.ladders.map(lambda v: v.to(device))
         return StartBank(self.qpos.to(device), self.qvel.to(device), self.start_base_z.to(device), lad, self.meta)
@@ -82,8 +86,8 @@ class StartBank:
         what = f"ladder_starts.bank_file={str(path)!r}"
         if not path.is_file():
             raise FileNotFoundError(
-                f"{what}: no such file (record one with scripts/student_gap.py --bank FILE or "
-                "scripts/hang_bank.py --bank FILE)"
+                f"{what}: no such file (record one with scripts/student_gap.py --bank FILE, "
+                "scripts/hang_bank.py --bank FILE or scripts/climb_bank.py --bank FILE)"
             )
         data = torch.load(path, map_location="cpu", weights_only=True)
         if not isinstance(data, dict) or data.get("format") != FORMAT:

@@ -899,6 +899,51 @@ def test_hang_bank_keeps_the_rung_starts_that_hang_on_90_deg_ladders(load_script
         module.parse_args(["--bank", "b.pt", "ladder_assist.into_ladder_fraction=0.3"])
 
 
+def test_climb_bank_keeps_the_mid_climb_states_of_the_agents_that_reach_the_goal(load_script, tmp_path, capsys):
+    """scripts/climb_bank.py: the committed teacher's climbs of short 30 deg ladders are snapshot with every foot off
+    the floor, before the goal, in the agents' first episode; the success-only bank holds the successes' snapshots of
+    the any-outcome bank and loads as a start bank with its ladders and floor starts; too few feet or no success
+    writes nothing; flags that would change the rollouts, a missing --policy and bad values are refused."""
+    import mujoco
+
+    from legged_ladder.envs.start_bank import StartBank
+    from legged_ladder.evaluation import FLOOR_CLEARANCE_M
+    from legged_ladder.robots.anymal_d import ANYMAL_D_XML, FOOT_BODIES
+    from legged_ladder.utils.cli import REPO_ROOT
+
+    module = load_script("climb_bank")
+    teacher = str(REPO_ROOT / "resources/policies/ladder_teacher/latest.pt")
+    args = ["--device", "cpu", "--policy", teacher, "--radii", "2.5", "--ladders", "2", "--num_envs", "4"]
+    args += ["--lengths", "0.5", "0.9", "--time_limit", "6", "--noise_free", "--thetas", "30"]
+    every = module.main([*args, "--outcome", "any", "--bank", str(tmp_path / "any.pt")])
+    assert "agents reach the goal" in capsys.readouterr().out
+    kept = module.main([*args, "--bank", str(tmp_path / "climbs.pt")])
+    bank = StartBank.load(tmp_path / "climbs.pt", "cpu", every.qpos.shape[1], every.qvel.shape[1])
+    assert 0 < len(bank) == len(kept) <= len(every)
+    assert torch.equal(bank.qpos, kept.qpos.cpu())
+    # the rollouts repeat (one seed): each kept state is one of the any-outcome bank's
+    assert all((every.qpos == q).all(-1).any() for q in bank.qpos)
+    assert torch.allclose(bank.ladders.theta_deg, torch.full((len(bank),), 30.0))
+    assert ((bank.ladders.length_m >= 0.5 - 1e-6) & (bank.ladders.length_m <= 0.9 + 1e-6)).all()
+    assert (bank.qpos[:, 2] > bank.start_base_z).all()  # up the ladder, counted from the floor start
+    assert bank.meta["outcome"] == "success" and bank.meta["min_feet_up"] == 4 and bank.meta["policy"] == teacher
+    m = mujoco.MjModel.from_xml_path(str(ANYMAL_D_XML))
+    d = mujoco.MjData(m)
+    for q in bank.qpos.double().numpy():  # every foot off the floor (the foot bodies; their soles lie lower)
+        d.qpos[:] = q
+        mujoco.mj_kinematics(m, d)
+        assert min(d.xpos[m.body(b).id][2] for b in FOOT_BODIES) > FLOOR_CLEARANCE_M
+    with pytest.raises(SystemExit, match="had the outcome 'success'; no bank written"):  # none reaches it in 1 s
+        module.main([*args, "--time_limit", "1", "--min_feet_up", "1", "--bank", str(tmp_path / "none.pt")])
+    assert not (tmp_path / "none.pt").exists()
+    refused = (["--video", "v.mp4"], ["--hang", "2"], ["--perturb"], ["--min_feet_up", "5"], ["--record_every_s", "0"])
+    for bad in refused:
+        with pytest.raises(SystemExit):
+            module.parse_args(["--bank", "b.pt", "--policy", teacher, *bad])
+    with pytest.raises(SystemExit):
+        module.parse_args(["--bank", "b.pt", "--thetas", "60"])  # whose climbs: no --policy
+
+
 def test_resuming_under_other_ladder_ranges_warns_with_the_overrides_that_continue(capsys):
     """A checkpoint keeps the ladder ranges its levels were trained on; resumed (or distilled from) under other
     ranges, train.py names the checkpoint's values as overrides, which restore them."""
