@@ -16,8 +16,8 @@ feet off the floor and not yet at the goal, and keeps the snapshots of the agent
 
 Every other flag is ``legged_ladder/evaluate.py``'s (the policy, the ladders and the time limit of its
 protocol; ``--task`` defaults to ladder_teacher), and so are config overrides (``ladder_assist.*`` records helped
-climbs: the bank's meta keeps the overrides). A bank start's climb counts from the floor the recorded agent
-started on (``start_base_z``).
+climbs: the bank's meta keeps the overrides). A bank start's climb counts from where the recorded agent's episode
+began (``start_base_z``: the floor, or the rung start's height with ``--rung_starts``).
 """
 
 from __future__ import annotations
@@ -123,7 +123,7 @@ def record(own: argparse.Namespace, args: argparse.Namespace, overrides: list[st
         thetas=list(args.thetas),
         lengths=list(args.lengths),
         overrides=overrides,
-        start_base_z="the recorded agent's floor start",
+        start_base_z="the recorded episode's start",
     )
     bank = StartBank.cat(snaps.banks).take(kept.to(env.device))
     bank.meta = meta
