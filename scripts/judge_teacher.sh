@@ -28,7 +28,8 @@ export EVALUATE=${EVALUATE:-$PYTHON legged_ladder/evaluate.py}
 # training's hang bank starts), and the 1-1.5 m ladders at 70/80 deg again with training's helping hand at 0.3 of the
 # weight (ladder_assist, not the paper's: how much of the climb still leans on the help while it is taken away), and
 # 1.4-2.2 m ladders at 45/60/70 deg (past the 1.3-1.5 m where the 60-90 deg teachers' climbs from the floor stopped:
-# the three-feet-up stall, docs/TRAINING_LOG.md, fourteenth and fifteenth sessions)
+# the three-feet-up stall, docs/TRAINING_LOG.md, fourteenth and fifteenth sessions), and 0.5-0.9 m ladders at 80/90
+# deg (the short end of the paper's steepest angles, which the 60-90 deg curriculum had hardly drawn: seventeenth)
 SUITE="start|--thetas 30 45 60 --num_envs 96
 trap|--thetas 30 45 60 --num_envs 96 --trap_starts
 rung|--thetas 30 45 60 --num_envs 96 --rung_starts pocket
@@ -43,7 +44,8 @@ dismount|--thetas 45 52 60 --num_envs 96 --rung_starts pocket --dismount
 steep|--thetas 70 90 --num_envs 64
 hang|--thetas 75 90 --num_envs 64 --rung_starts pocket --hang 2
 mid_help|--lengths 1.0 1.5 --thetas 70 80 --num_envs 64 ladder_assist.into_ladder_fraction=0.3
-long|--lengths 1.4 2.2 --thetas 45 60 70 --num_envs 96"
+long|--lengths 1.4 2.2 --thetas 45 60 70 --num_envs 96
+short_vertical|--lengths 0.5 0.9 --thetas 80 90 --num_envs 64"
 
 todo=()  # name, flags, name, flags, ...
 while IFS='|' read -r name flags; do

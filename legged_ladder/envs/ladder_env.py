@@ -34,6 +34,7 @@ from legged_ladder.terrain.height_scan import HeightScanner
 from legged_ladder.terrain.ladder import (
     LONG_CLIMB_MIN_LENGTH_M,
     PAPER_MIN_THETA_DEG,
+    VERTICAL_MIN_THETA_DEG,
     climbed_too_little,
     front_feet_under_rung,
 )
@@ -371,6 +372,9 @@ class LadderEnv(LeggedEnv):
         unhelped = steep & ~self.assisted[env_ids] if help_.active else steep
         # the unhelped climbs that the platform cannot be reached on from the lowest rungs (LONG_CLIMB_MIN_LENGTH_M)
         ends.append(unhelped & (self.terrain.ladder.params.length_m[env_ids] >= LONG_CLIMB_MIN_LENGTH_M))
+        # the unhelped full climbs at VERTICAL_MIN_THETA_DEG or steeper, of any length and staircases included
+        vertical = full & (self.terrain.ladder.params.theta_deg[env_ids] >= VERTICAL_MIN_THETA_DEG)
+        ends.append(vertical & ~self.assisted[env_ids] if help_.active else vertical)
         if help_.split:  # and those of the paper's ladders without the helping hand (ladder_assist.world_share)
             ends.append(unhelped)
         groups = torch.stack(masks + ends).float()  # [8-13, m]
@@ -381,9 +385,13 @@ class LadderEnv(LeggedEnv):
         if steep_count:  # do the hind legs mount the paper's ladders? (a front-foot climb tops only short ones)
             rise = groups[len(masks) + 2] @ self.hind_foot_rise_m(env_ids)
             log["Metrics/hind_foot_rise_m_ladder_steep"] = rise / steep_count
-        goals = groups[len(masks) + 3 :] @ self.goal_reached_ever[env_ids].float()  # long (and unhelped)
-        if long_count and (not help_.active or help_.split):  # unhelped climbs exist: with the help split or off
-            log["Metrics/goal_reached_ladder_steep_long"] = goals[0] / long_count
+        goals = groups[len(masks) + 3 :] @ self.goal_reached_ever[env_ids].float()  # long, vertical (and unhelped)
+        vertical_count = sums[len(masks) + 4]
+        if not help_.active or help_.split:  # unhelped climbs exist: with the help split or off
+            if long_count:
+                log["Metrics/goal_reached_ladder_steep_long"] = goals[0] / long_count
+            if vertical_count:
+                log["Metrics/goal_reached_ladder_vertical"] = goals[1] / vertical_count
         if help_.split and sums[-1]:  # the climb the judge sees, while the help is taken away
             log["Metrics/goal_reached_ladder_steep_unhelped"] = goals[-1] / sums[-1]
         groups = groups[: len(masks)]
@@ -862,8 +870,12 @@ class LadderEnv(LeggedEnv):
         return climbed_too_little(self.cfg.terrain, self.height_gained(env_ids), climb)
 
     def _scored(self, env_ids: torch.Tensor) -> torch.Tensor:
-        """Episodes that started on the ladder say nothing about the full climb: not scored."""
-        return super()._scored(env_ids) & self._from_the_start(env_ids)
+        """Episodes that started on the ladder say nothing about the full climb, and those on a ladder whose angle
+        was drawn off the world's level (terrain.ladder.theta_free_share) nothing about that level: not scored."""
+        scored = super()._scored(env_ids) & self._from_the_start(env_ids)
+        if self.terrain.has_ladders and self.cfg.terrain.ladder.theta_free_share > 0:
+            scored &= ~self.terrain.ladder.theta_free[env_ids]  # (False where no ladder stands: park)
+        return scored
 
     def _resume_previous_state(self, env_ids: torch.Tensor) -> None:
         """Same terrain and goal; the robot restarts from its snapshot with randomized base and joint

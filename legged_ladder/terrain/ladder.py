@@ -42,6 +42,9 @@ PAPER_MIN_THETA_DEG = 60.0
 # iteration 14099 reached no goal at 60 deg or steeper on a ladder of 1.4 m or more (its goals came where the front
 # feet reach the platform from the lowest rungs), so a goal here needs a repeated gait up the rungs
 LONG_CLIMB_MIN_LENGTH_M = 1.4
+# and the unhelped full climbs at this angle or steeper, of any length (Metrics/goal_reached_ladder_vertical): the
+# paper's hardest ladders (90 deg), which the committed teacher of iteration 15841 had not yet climbed past 0.63 m
+VERTICAL_MIN_THETA_DEG = 80.0
 _CYL_QUAT_Y = (math.sqrt(0.5), -math.sqrt(0.5), 0.0, 0.0)  # turns a cylinder's z axis onto world y
 
 
@@ -194,6 +197,14 @@ class LadderRanges:
     # start, the trap or rung starts (docs/TRAINING_LOG.md). Below 1 (ours, a candidate) long ladders come
     # before steep ones; on the riser levels that leaves fewer ladders short enough for boards (riser_rungs)
     length_grow_until_progress: float = 1.0
+    # the share of the curriculum's floor-start ladders whose angle is drawn uniformly over all of theta_deg
+    # instead of at the world's progress; their length, rungs and spacing stay at the world's level, and their
+    # episodes do not move it (LadderTerrain.theta_free: unscored, so the levels stay on the ladders they draw).
+    # 0 (the default, the paper's "longer, steeper" on one scale). Why (ours, a candidate): under 60-90 deg the
+    # committed teacher of iteration 15841 held 1% of its ladder worlds at level 8-9, so about 1.2% of its ladders
+    # were 80 deg or steeper, and all of those 1.7-3 m long; it reached 7 of 32 goals on 0.5-0.9 m ladders at 90 deg
+    # and 18 of 32 at 80 deg, and no 90 deg goal on 1-3 m (docs/TRAINING_LOG.md, seventeenth session)
+    theta_free_share: float = 0.0
 
     def __post_init__(self):
         for name in ("theta_deg", "length_m", "rung_major_m", "width_m", "spacing_m", "foot_x_m"):
@@ -205,7 +216,7 @@ class LadderRanges:
                 raise ValueError(f"ladder.{name}={getattr(self, name)} must be a range 0 < lo <= hi")
         if not (0.0 < min(self.theta_deg) and max(self.theta_deg) <= 90.0):
             raise ValueError(f"ladder.theta_deg={self.theta_deg} must lie in (0, 90]")
-        for name in ("theta_draw_span", "length_draw_span"):
+        for name in ("theta_draw_span", "length_draw_span", "theta_free_share"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"ladder.{name}={getattr(self, name)} must lie in [0, 1]")
         if not 0.0 < self.rung_shrink_until_progress <= 1.0:
@@ -404,11 +415,17 @@ def front_feet_under_rung(
 
 
 def sample_ladders(
-    ranges: LadderRanges, progress: torch.Tensor, gen: torch.Generator, angle_progress: torch.Tensor | None = None
+    ranges: LadderRanges,
+    progress: torch.Tensor,
+    gen: torch.Generator,
+    angle_progress: torch.Tensor | None = None,
+    theta_free: torch.Tensor | None = None,
 ) -> LadderBatch:
     """Training ladders for curriculum progress ``progress`` [m] in [0, 1]; ``angle_progress`` [m] (NaN: the
     world's ``progress``) draws the angle at another progress than the rest of the ladder (the rung-start
-    angle curriculum, LadderStartSection.rung_angle_curriculum)."""
+    angle curriculum, LadderStartSection.rung_angle_curriculum); where ``theta_free`` [m] (bool) is set, the angle
+    is drawn uniformly over all of ``ranges.theta_deg`` (LadderRanges.theta_free_share), after every other draw, so
+    that the other ladders and fields are those drawn without it."""
     dev, m = progress.device, progress.shape[0]
     u = lambda: torch.rand(m, device=dev, generator=gen)
     lerp = lambda lo_hi, p: lo_hi[0] + (lo_hi[1] - lo_hi[0]) * p
@@ -420,7 +437,6 @@ def sample_ladders(
     length = lerp(ranges.length_m, upper(ranges.length_draw_span, p_length))
     spacing_hi = lerp((ranges.spacing_easy_max_m, ranges.spacing_m[1]), p)
     spacing = ranges.spacing_m[0] + (spacing_hi - ranges.spacing_m[0]) * u()
-    gap_lo = min_platform_clearance_m(theta, ranges.clearance_at_90_m)
     length = torch.maximum(length, spacing * 1.01 + 1e-3)
     open_ = torch.zeros(m, device=dev)
     if ranges.has_risers:  # and only where a board fits under every rung
@@ -433,15 +449,19 @@ def sample_ladders(
             open_ = torch.where(risers, fade, open_)
     else:
         risers = torch.zeros(m, dtype=torch.bool, device=dev)
+    width, gap_u, foot_x = lerp(ranges.width_m, u()), u(), lerp(ranges.foot_x_m, u())
+    if theta_free is not None:  # drawn last: the other draws stay those of the ladders without it
+        theta = torch.where(theta_free, lerp(ranges.theta_deg, u()), theta)
+    gap_lo = min_platform_clearance_m(theta, ranges.clearance_at_90_m)
     return LadderBatch(
         length_m=length,
         theta_deg=theta,
-        width_m=lerp(ranges.width_m, u()),
+        width_m=width,
         spacing_m=spacing,
         rung_major_m=lerp(ranges.rung_major_m, (p / ranges.rung_shrink_until_progress).clamp(max=1.0)),
         rung_minor_m=torch.full((m,), ranges.rung_minor_m, device=dev),
-        platform_gap_m=gap_lo + (MAX_PLATFORM_GAP_M - gap_lo) * u(),
-        foot_x_m=lerp(ranges.foot_x_m, u()),
+        platform_gap_m=gap_lo + (MAX_PLATFORM_GAP_M - gap_lo) * gap_u,
+        foot_x_m=foot_x,
         risers=risers,
         riser_open=open_,
     )
@@ -492,6 +512,9 @@ class LadderTerrain:
         # next ladder comes from (-1: none); set by the env for its bank starts
         self.bank_ladders: LadderBatch | None = None
         self.bank_pick = torch.full((n,), -1, dtype=torch.long, device=dev)
+        # per world, whether its ladder's angle was drawn over the whole range (LadderRanges.theta_free_share): such
+        # an episode does not move the world's level
+        self.theta_free = torch.zeros(n, dtype=torch.bool, device=dev)
         # made once: a tensor from Python data on a GPU is a copy from the host that waits for the stream
         self._parked_pos = torch.tensor([0.0, 0.0, PARKED_Z_M], device=dev)
         self._identity_quat = torch.tensor([1.0, 0.0, 0.0, 0.0], device=dev)
@@ -503,14 +526,23 @@ class LadderTerrain:
         """A ladder from the curriculum (or the world's fixed one), the goal on its platform facing on, the
         spawn facing the ladder within ladder_spawn_yaw_deg."""
         cfg = self.cfg
+        free = None
         if self.fixed is None:
             angle = None if self.angle_progress is None else self.angle_progress[env_ids]
-            batch = sample_ladders(cfg.ladder, progress, self.gen, angle)
+            share = cfg.ladder.theta_free_share
+            if share > 0:  # floor starts alone: the rung starts' angles keep their own curriculum
+                free = torch.rand(len(env_ids), device=self.sim.device, generator=self.gen) < share
+                if angle is not None:
+                    free &= angle.isnan()
+            batch = sample_ladders(cfg.ladder, progress, self.gen, angle, free)
         else:
             batch = self.fixed.take(env_ids)
         if self.bank_ladders is not None:  # a bank start's world takes its state's ladder (no host wait)
             pick = self.bank_pick[env_ids]
             batch = self.bank_ladders.take(pick.clamp(min=0)).where(pick >= 0, batch)
+            if free is not None:
+                free &= pick < 0
+        self.theta_free[env_ids] = False if free is None else free
         self.place(env_ids, batch)
         plat = batch.platform_top_point(cfg.ladder_goal_past_edge_m)
         plat[:, 2] += goals.pos_w[rows, 2]  # the goal's base height above the platform top
@@ -560,7 +592,7 @@ class LadderTerrain:
         return open_, long_, long_ & (self.params.theta_deg[env_ids] >= PAPER_MIN_THETA_DEG)
 
     def park(self, env_ids: torch.Tensor) -> None:
-        self.present[env_ids] = False
+        self.present[env_ids] = self.theta_free[env_ids] = False
         ids = env_ids[:, None].expand(-1, len(self.geom_ids))
         self.geom_pos[ids, self.geom_ids[None].expand_as(ids), 2] = PARKED_Z_M
 

@@ -63,6 +63,8 @@ COLUMNS = (
     ("goal_reached_ladder_steep_unhelped", "Metrics/goal_reached_ladder_steep_unhelped"),
     # of the unhelped ones (all, without the help), on ladders of LONG_CLIMB_MIN_LENGTH_M (1.4 m) or more
     ("goal_reached_ladder_steep_long", "Metrics/goal_reached_ladder_steep_long"),
+    # of the unhelped full climbs, those at VERTICAL_MIN_THETA_DEG (80 deg) or steeper, of any length
+    ("goal_reached_ladder_vertical", "Metrics/goal_reached_ladder_vertical"),
     ("ended_in_trap_ladder", "Metrics/ended_in_trap_ladder"),  # full climbs that end with a front foot under rung 1
     # the share of the ladder steps by kind of start (LadderEnv.start_kinds): the full climbs (from the paper's start),
     # the staircase, rung, trap and bank starts, and unplaced ones (a rung or trap ladder that took no such start)

@@ -169,6 +169,7 @@ NAMES = [
     "hang",
     "mid_help",
     "long",
+    "short_vertical",
 ]
 
 

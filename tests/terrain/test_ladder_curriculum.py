@@ -113,6 +113,90 @@ def test_lengths_can_reach_their_hard_end_before_the_angles(p):
             LadderRanges(length_grow_until_progress=bad)
 
 
+@pytest.mark.parametrize("p", [0.0, 0.37, 1.0])
+def test_free_angles_draw_the_whole_angle_range_at_any_level(p):
+    """theta_free: where set, the angle is uniform over all of theta_deg whatever the level (the 80-90 deg
+    ladders of the paper's range at the lengths of a low level); the other ladders, and every draw without it,
+    are as before."""
+    r = LadderRanges(theta_deg=(60.0, 90.0), risers_until_progress=0.0)
+    n, gen = 4000, lambda: torch.Generator().manual_seed(0)
+    free = torch.arange(n) % 2 == 0
+    base = sample_ladders(r, torch.full((n,), p), gen())
+    none = sample_ladders(r, torch.full((n,), p), gen(), None, torch.zeros(n, dtype=torch.bool))
+    b = sample_ladders(r, torch.full((n,), p), gen(), None, free)
+    assert torch.equal(none.theta_deg, base.theta_deg)  # none free: the level's angles
+    assert torch.equal(b.theta_deg[~free], base.theta_deg[~free])
+    for name in ("length_m", "spacing_m", "width_m", "rung_major_m", "foot_x_m"):  # drawn before the free angles
+        assert torch.equal(getattr(b, name), getattr(base, name)), name
+    t = b.theta_deg[free]
+    assert (t >= 60.0).all() and (t <= 90.0).all()
+    assert ((t >= 80.0).float().mean() - 1 / 3).abs() < 0.03  # uniform: a third at 80-90 deg
+    if p == 0.0:
+        assert (base.theta_deg == 60.0).all()  # the level alone never leaves the easy end
+    assert LadderRanges().theta_free_share == 0.0  # off by default
+    for bad in (-0.1, 1.5):
+        with pytest.raises(ValueError, match=rf"theta_free_share={bad} must lie in \[0, 1\]"):
+            LadderRanges(theta_free_share=bad)
+
+
+def test_episodes_on_free_angle_ladders_leave_the_levels_where_they_are(teacher_env):
+    """terrain.ladder.theta_free_share: a ladder world resets to a free-angle ladder in that share of its fresh
+    episodes, and such an episode, when it ends, is not scored for the curriculum."""
+    env = teacher_env  # worlds 0-1 ladders, 2-3 rough
+    lad, cur, cfg = env.terrain.ladder, env.terrain.curriculum, env.cfg.terrain.ladder
+    saved = (cur.level.clone(), lad.theta_free.clone(), cfg.theta_free_share, env.episode_steps.clone())
+    saved_len = env.episode_length_buf.clone()
+    try:
+        cfg.theta_free_share = 1.0
+        env.episode_steps[:] = env.episode_length_buf[:] = 5  # simulated from their start: scored as a rule
+        lad.theta_free[:2] = torch.tensor([True, False])
+        assert env._scored(torch.arange(4)).tolist() == [False, True, True, True]
+        cfg.theta_free_share = 0.0  # off: every ladder is scored, whatever its flag
+        assert env._scored(torch.arange(4)).all()
+        cfg.theta_free_share = 1.0
+        env.episode_steps[:] = 0  # the resets below score nothing
+        cur.level[:2] = 0  # where the level alone gives the easy end's angle, theta_deg[0]
+        env.reset_idx(torch.arange(4))
+        assert lad.theta_free.tolist() == [True, True, False, False]  # the ladder worlds' new ladders, all free
+        assert (lad.params.theta_deg[:2] != cfg.theta_deg[0]).all() and cur.level[:2].tolist() == [0, 0]
+        cfg.theta_free_share = 0.0
+        env.reset_idx(torch.arange(4))
+        assert not lad.theta_free.any() and (lad.params.theta_deg[:2] == cfg.theta_deg[0]).all()
+    finally:
+        cfg.theta_free_share = saved[2]
+        env.episode_steps[:] = 0
+        env.reset_idx(torch.arange(4))
+        cur.level[:], lad.theta_free[:], _, env.episode_steps[:] = saved
+        env.episode_length_buf[:] = saved_len
+
+
+def test_goals_on_ladders_of_80_deg_and_steeper_are_logged_apart(teacher_env):
+    """Metrics/goal_reached_ladder_vertical: the goals of the full climbs at VERTICAL_MIN_THETA_DEG or steeper,
+    of any length, staircases included; absent when none of them ended."""
+    from legged_ladder.terrain.ladder import VERTICAL_MIN_THETA_DEG
+
+    env, name = teacher_env, "Metrics/goal_reached_ladder_vertical"
+    lad = env.terrain.ladder.params
+    saved = (lad.theta_deg.clone(), lad.length_m.clone(), env.started_on_ladder.clone(), env.goal_reached_ever.clone())
+    try:
+        lad.theta_deg[:2], lad.length_m[:2] = VERTICAL_MIN_THETA_DEG + 5.0, 0.6  # short: no long or steep climb
+        env.started_on_ladder[:], env.goal_reached_ever[:] = False, torch.tensor([True, False, True, True])
+        env.extras = {"log": {}}
+        env._log_episodes(torch.arange(4))
+        assert env.extras["log"][name].item() == pytest.approx(0.5)  # the ladder worlds alone
+        assert "Metrics/goal_reached_ladder_steep" not in env.extras["log"]
+        env.started_on_ladder[0] = True  # a start on the ladder is no full climb
+        env.extras = {"log": {}}
+        env._log_episodes(torch.arange(4))
+        assert env.extras["log"][name].item() == pytest.approx(0.0)
+        lad.theta_deg[:2] = VERTICAL_MIN_THETA_DEG - 5.0
+        env.extras = {"log": {}}
+        env._log_episodes(torch.arange(4))
+        assert name not in env.extras["log"]
+    finally:
+        lad.theta_deg[:], lad.length_m[:], env.started_on_ladder[:], env.goal_reached_ever[:] = saved
+
+
 def test_risers_can_be_switched_off():
     r = LadderRanges(risers_until_progress=0.0)
     assert not r.has_risers and not _sample(0.0, ranges=r).risers.any()
