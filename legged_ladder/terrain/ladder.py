@@ -201,9 +201,10 @@ class LadderRanges:
     # instead of at the world's progress; their length, rungs and spacing stay at the world's level, and their
     # episodes do not move it (LadderTerrain.theta_free: unscored, so the levels stay on the ladders they draw).
     # 0 (the default, the paper's "longer, steeper" on one scale). Why (ours, a candidate): under 60-90 deg the
-    # committed teacher of iteration 15841 held 1% of its ladder worlds at level 8-9, so about 1.2% of its ladders
-    # were 80 deg or steeper, and all of those 1.7-3 m long; it reached 7 of 32 goals on 0.5-0.9 m ladders at 90 deg
-    # and 18 of 32 at 80 deg, and no 90 deg goal on 1-3 m (docs/TRAINING_LOG.md, seventeenth session)
+    # committed teacher of iteration 15841 held 3% of its ladder worlds at levels 7-9, so 1.2% of its ladders were
+    # 80 deg or steeper, and all of those 1.5 m or longer; it reached 7 of 32 goals on 0.5-0.9 m ladders at 90 deg
+    # (0.5-0.6 m ones, mounted with the front feet) and 18 of 32 at 80 deg, and no 90 deg goal on 1-3 m
+    # (docs/TRAINING_LOG.md, seventeenth session)
     theta_free_share: float = 0.0
 
     def __post_init__(self):
