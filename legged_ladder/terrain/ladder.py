@@ -198,7 +198,8 @@ class LadderRanges:
     # before steep ones; on the riser levels that leaves fewer ladders short enough for boards (riser_rungs)
     length_grow_until_progress: float = 1.0
     # the share of the curriculum's floor-start ladders whose angle is drawn uniformly over all of theta_deg
-    # instead of at the world's progress; their length, rungs and spacing stay at the world's level, and their
+    # instead of at the world's progress, without risers (at 90 deg their boards would stack into a wall before the
+    # rungs); their length, rungs and spacing stay at the world's level, and their
     # episodes do not move it (LadderTerrain.theta_free: unscored, so the levels stay on the ladders they draw).
     # 0 (the default, the paper's "longer, steeper" on one scale). Why (ours, a candidate): under 60-90 deg the
     # committed teacher of iteration 15841 held 3% of its ladder worlds at levels 7-9, so 1.2% of its ladders were
@@ -426,7 +427,7 @@ def sample_ladders(
     world's ``progress``) draws the angle at another progress than the rest of the ladder (the rung-start
     angle curriculum, LadderStartSection.rung_angle_curriculum); where ``theta_free`` [m] (bool) is set, the angle
     is drawn uniformly over all of ``ranges.theta_deg`` (LadderRanges.theta_free_share), after every other draw, so
-    that the other ladders and fields are those drawn without it."""
+    that the other ladders and fields are those drawn without it, and the ladder has no risers."""
     dev, m = progress.device, progress.shape[0]
     u = lambda: torch.rand(m, device=dev, generator=gen)
     lerp = lambda lo_hi, p: lo_hi[0] + (lo_hi[1] - lo_hi[0]) * p
@@ -453,6 +454,8 @@ def sample_ladders(
     width, gap_u, foot_x = lerp(ranges.width_m, u()), u(), lerp(ranges.foot_x_m, u())
     if theta_free is not None:  # drawn last: the other draws stay those of the ladders without it
         theta = torch.where(theta_free, lerp(ranges.theta_deg, u()), theta)
+        # and open: boards under the rungs of a near-vertical ladder would stack into a wall before its rungs
+        risers, open_ = risers & ~theta_free, torch.where(theta_free, 0.0, open_)
     gap_lo = min_platform_clearance_m(theta, ranges.clearance_at_90_m)
     return LadderBatch(
         length_m=length,

@@ -133,6 +133,9 @@ def test_free_angles_draw_the_whole_angle_range_at_any_level(p):
     assert ((t >= 80.0).float().mean() - 1 / 3).abs() < 0.03  # uniform: a third at 80-90 deg
     if p == 0.0:
         assert (base.theta_deg == 60.0).all()  # the level alone never leaves the easy end
+        staircase = sample_ladders(dataclasses.replace(r, risers_until_progress=0.4), torch.zeros(n), gen(), None, free)
+        assert staircase.risers[~free].all() and not staircase.risers[free].any()  # free ones open: no wall at 90 deg
+        assert not staircase.riser_open[free].any()
     assert LadderRanges().theta_free_share == 0.0  # off by default
     for bad in (-0.1, 1.5):
         with pytest.raises(ValueError, match=rf"theta_free_share={bad} must lie in \[0, 1\]"):
