@@ -377,7 +377,7 @@ class LadderEnv(LeggedEnv):
         ends.append(vertical & ~self.assisted[env_ids] if help_.active else vertical)
         if help_.split:  # and those of the paper's ladders without the helping hand (ladder_assist.world_share)
             ends.append(unhelped)
-        groups = torch.stack(masks + ends).float()  # [8-13, m]
+        groups = torch.stack(masks + ends).float()  # [9-15, m]
         sums = groups.sum(-1).tolist()
         full_count, trapped_count, steep_count, long_count = sums[len(masks) : len(masks) + 4]
         if full_count:  # is the trap at the foot what the frontier fails on?
@@ -483,6 +483,16 @@ class LadderEnv(LeggedEnv):
             )
             row = torch.randint(len(self.start_bank), (m,), device=self.device, generator=self.gen)
             self.terrain.ladder.bank_pick[env_ids] = torch.where(banked, row, -1)
+        if self.terrain.has_ladders and self.cfg.terrain.ladder.theta_free_share > 0:
+            # free angles for the floor starts alone: the starts drawn here keep their ladders (and the rung starts
+            # their angle curriculum); those drawn at spawn skip the free ladders (_spawn_states)
+            ok = torch.ones(len(env_ids), dtype=torch.bool, device=self.device)
+            if rung_off or trap_off:
+                draw = self.start_draw[env_ids]
+                ok &= ~((draw < s.open_prob) & rung_off) & ~(self._trap_drawn(draw) & trap_off)
+            if self.start_bank is not None:
+                ok &= self.terrain.ladder.bank_pick[env_ids] < 0
+            self.terrain.ladder.free_ok[env_ids] = ok
         return progress
 
     def _rest_draw(self, draw: torch.Tensor) -> torch.Tensor:
@@ -503,7 +513,7 @@ class LadderEnv(LeggedEnv):
         s = self.cfg.ladder_starts
         if (s.prob > 0 or s.open_prob > 0 or s.trap_prob > 0 or s.bank_prob > 0) and self.terrain.has_ladders:
             lad = self.terrain.ladder
-            on_ladder = self.terrain.is_ladder[env_ids] & lad.present[env_ids]
+            on_ladder = self.terrain.is_ladder[env_ids] & lad.present[env_ids] & ~lad.theta_free[env_ids]  # (floor)
             if self.start_bank is not None:  # drawn with the terrain (_terrain_progress); no other start for them
                 bank_row = lad.bank_pick[env_ids]
                 banked = on_ladder & (bank_row >= 0)

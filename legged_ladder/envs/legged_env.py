@@ -261,7 +261,9 @@ class LeggedEnv(VecEnv):
     def _update_state(self) -> None:
         """Reads the robot's state (``self.robot``, see ``envs/state.py`` for which fields are live views of
         the sim's memory) and the goal in its frame. Idempotent: it runs again after resets, for all worlds;
-        whatever accumulates over steps belongs in ``_advance_state``."""
+        whatever accumulates over steps belongs in ``_advance_state``. (Not quite for the contacts: the reset's
+        forward pass recomputes every world's contacts and sensors at its state after the step, so a foot at
+        the contact threshold can read otherwise than in the step's last substep, which the air times used.)"""
         self.robot = r = RobotState.read(self.sim, self.sensors, self.cfg.env.base_yaw)
         self.p_goal_b = quat_rotate_inverse(r.base_quat, self.goal_pos_w - r.base_pos)
         self.goal_dist = self.p_goal_b.norm(dim=-1)

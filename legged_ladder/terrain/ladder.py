@@ -197,10 +197,11 @@ class LadderRanges:
     # start, the trap or rung starts (docs/TRAINING_LOG.md). Below 1 (ours, a candidate) long ladders come
     # before steep ones; on the riser levels that leaves fewer ladders short enough for boards (riser_rungs)
     length_grow_until_progress: float = 1.0
-    # the share of the curriculum's floor-start ladders whose angle is drawn uniformly over all of theta_deg
-    # instead of at the world's progress, without risers (at 90 deg their boards would stack into a wall before the
-    # rungs); their length, rungs and spacing stay at the world's level, and their
-    # episodes do not move it (LadderTerrain.theta_free: unscored, so the levels stay on the ladders they draw).
+    # the share of the curriculum's floor-start ladders (not the rung, trap and bank starts: LadderTerrain.free_ok)
+    # whose angle is drawn uniformly over all of theta_deg instead of at the world's progress, without risers (at
+    # 90 deg their boards would stack into a wall before the rungs); their length, rungs and spacing stay at the
+    # world's level, their episodes do not move it (LadderTerrain.theta_free: unscored) and the open/long/steep
+    # goal rates leave them out (paper_masks), so that those keep measuring the levels' ladders.
     # 0 (the default, the paper's "longer, steeper" on one scale). Why (ours, a candidate): under 60-90 deg the
     # committed teacher of iteration 15841 held 3% of its ladder worlds at levels 7-9, so 1.2% of its ladders were
     # 80 deg or steeper, and all of those 1.5 m or longer; it reached 7 of 32 goals on 0.5-0.9 m ladders at 90 deg
@@ -519,6 +520,9 @@ class LadderTerrain:
         # per world, whether its ladder's angle was drawn over the whole range (LadderRanges.theta_free_share): such
         # an episode does not move the world's level
         self.theta_free = torch.zeros(n, dtype=torch.bool, device=dev)
+        # per world, whether its next ladder may take a free angle: set False by the env for the worlds whose next
+        # episode starts on or before the ladder (rung, trap and bank starts), so that only floor starts take them
+        self.free_ok = torch.ones(n, dtype=torch.bool, device=dev)
         # made once: a tensor from Python data on a GPU is a copy from the host that waits for the stream
         self._parked_pos = torch.tensor([0.0, 0.0, PARKED_Z_M], device=dev)
         self._identity_quat = torch.tensor([1.0, 0.0, 0.0, 0.0], device=dev)
@@ -534,18 +538,15 @@ class LadderTerrain:
         if self.fixed is None:
             angle = None if self.angle_progress is None else self.angle_progress[env_ids]
             share = cfg.ladder.theta_free_share
-            if share > 0:  # floor starts alone: the rung starts' angles keep their own curriculum
+            if share > 0:  # the floor starts alone (free_ok)
                 free = torch.rand(len(env_ids), device=self.sim.device, generator=self.gen) < share
-                if angle is not None:
-                    free &= angle.isnan()
+                free &= self.free_ok[env_ids]
             batch = sample_ladders(cfg.ladder, progress, self.gen, angle, free)
         else:
             batch = self.fixed.take(env_ids)
         if self.bank_ladders is not None:  # a bank start's world takes its state's ladder (no host wait)
             pick = self.bank_pick[env_ids]
             batch = self.bank_ladders.take(pick.clamp(min=0)).where(pick >= 0, batch)
-            if free is not None:
-                free &= pick < 0
         self.theta_free[env_ids] = False if free is None else free
         self.place(env_ids, batch)
         plat = batch.platform_top_point(cfg.ladder_goal_past_edge_m)
@@ -590,8 +591,9 @@ class LadderTerrain:
 
     def paper_masks(self, env_ids: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """(open, long, steep) [len(env_ids)]: the worlds' ladders without riser boards, of them those at least
-        PAPER_MIN_LENGTH_M long, and of those the ones at PAPER_MIN_THETA_DEG or steeper (the paper's ladders)."""
-        open_ = ~self.params.risers[env_ids]
+        PAPER_MIN_LENGTH_M long, and of those the ones at PAPER_MIN_THETA_DEG or steeper (the paper's ladders); the
+        free-angle ladders (theta_free) left out, so that these rates keep measuring the ladders of the levels."""
+        open_ = ~self.params.risers[env_ids] & ~self.theta_free[env_ids]
         long_ = open_ & (self.params.length_m[env_ids] >= PAPER_MIN_LENGTH_M)
         return open_, long_, long_ & (self.params.theta_deg[env_ids] >= PAPER_MIN_THETA_DEG)
 

@@ -144,16 +144,22 @@ def test_free_angles_draw_the_whole_angle_range_at_any_level(p):
 
 def test_episodes_on_free_angle_ladders_leave_the_levels_where_they_are(teacher_env):
     """terrain.ladder.theta_free_share: a ladder world resets to a free-angle ladder in that share of its fresh
-    episodes, and such an episode, when it ends, is not scored for the curriculum."""
+    episodes that start on the floor (not the rung, trap or bank starts drawn with the terrain), and such an
+    episode, when it ends, is not scored for the curriculum, nor counted among the level's open ladders."""
     env = teacher_env  # worlds 0-1 ladders, 2-3 rough
-    lad, cur, cfg = env.terrain.ladder, env.terrain.curriculum, env.cfg.terrain.ladder
-    saved = (cur.level.clone(), lad.theta_free.clone(), cfg.theta_free_share, env.episode_steps.clone())
-    saved_len = env.episode_length_buf.clone()
+    lad, cur, cfg, starts = env.terrain.ladder, env.terrain.curriculum, env.cfg.terrain.ladder, env.cfg.ladder_starts
+    saved = (cur.level.clone(), env.episode_steps.clone(), env.episode_length_buf.clone(), env.extras)
+    saved_cfg = (cfg.theta_free_share, env.cfg.domain_rand.resume_previous_state_prob)
+    saved_starts = (starts.open_prob, starts.rung_progress, starts.trap_prob, starts.trap_progress)
+    gens = {id(g): g for g in (env.gen, env.terrain.gen, lad.gen)}.values()  # the later tests' random streams
+    saved_gens = [(g, g.get_state()) for g in gens]
     try:
+        env.cfg.domain_rand.resume_previous_state_prob = 0.0  # fresh episodes all: each takes a new ladder
         cfg.theta_free_share = 1.0
         env.episode_steps[:] = env.episode_length_buf[:] = 5  # simulated from their start: scored as a rule
         lad.theta_free[:2] = torch.tensor([True, False])
         assert env._scored(torch.arange(4)).tolist() == [False, True, True, True]
+        assert lad.paper_masks(torch.arange(2))[0].tolist() == [False, not bool(lad.params.risers[1])]
         cfg.theta_free_share = 0.0  # off: every ladder is scored, whatever its flag
         assert env._scored(torch.arange(4)).all()
         cfg.theta_free_share = 1.0
@@ -162,15 +168,42 @@ def test_episodes_on_free_angle_ladders_leave_the_levels_where_they_are(teacher_
         env.reset_idx(torch.arange(4))
         assert lad.theta_free.tolist() == [True, True, False, False]  # the ladder worlds' new ladders, all free
         assert (lad.params.theta_deg[:2] != cfg.theta_deg[0]).all() and cur.level[:2].tolist() == [0, 0]
+        assert not env.started_on_ladder[:2].any()  # floor starts (no staircase on a free ladder: it has no risers)
+        # rung starts drawn with the terrain (rung_progress), then trap starts (trap_progress): no free angle
+        for open_prob, trap_prob in ((1.0, 0.0), (0.0, 1.0)):
+            starts.open_prob, starts.rung_progress, starts.trap_prob, starts.trap_progress = (
+                open_prob,
+                1.0,
+                trap_prob,
+                0.4,
+            )
+            env.reset_idx(torch.arange(4))
+            assert not lad.theta_free.any() and not lad.free_ok[:2].any(), (open_prob, trap_prob)
+        # rung starts drawn at spawn (no rung_progress): the free ladders take none, the level's ladders do
+        saved_hold, starts.rung_hold = starts.rung_hold, "pocket"  # (held at any angle)
+        starts.open_prob, starts.rung_progress, starts.trap_prob, starts.trap_progress = 1.0, None, 0.0, None
+        cur.level[:2] = 6  # ladders with rungs enough for a rung start
+        try:
+            for share, on_rungs in ((1.0, False), (0.0, True)):
+                cfg.theta_free_share = share
+                env.reset_idx(torch.arange(4))
+                assert env.started_on_rungs[:2].tolist() == [on_rungs] * 2, share
+        finally:
+            starts.rung_hold = saved_hold
+        starts.open_prob, starts.rung_progress, starts.trap_prob, starts.trap_progress = saved_starts
         cfg.theta_free_share = 0.0
         env.reset_idx(torch.arange(4))
-        assert not lad.theta_free.any() and (lad.params.theta_deg[:2] == cfg.theta_deg[0]).all()
+        assert not lad.theta_free.any()
     finally:
-        cfg.theta_free_share = saved[2]
+        cfg.theta_free_share = saved_cfg[0]
+        starts.open_prob, starts.rung_progress, starts.trap_prob, starts.trap_progress = saved_starts
         env.episode_steps[:] = 0
-        env.reset_idx(torch.arange(4))
-        cur.level[:], lad.theta_free[:], _, env.episode_steps[:] = saved
-        env.episode_length_buf[:] = saved_len
+        env.reset_idx(torch.arange(4))  # the fixture's worlds back on their levels' ladders, unscored
+        cur.level[:], env.episode_steps[:], env.episode_length_buf[:], env.extras = saved
+        env.cfg.domain_rand.resume_previous_state_prob = saved_cfg[1]
+        lad.free_ok[:] = True
+        for g, state in saved_gens:
+            g.set_state(state)
 
 
 def test_goals_on_ladders_of_80_deg_and_steeper_are_logged_apart(teacher_env):
@@ -181,6 +214,7 @@ def test_goals_on_ladders_of_80_deg_and_steeper_are_logged_apart(teacher_env):
     env, name = teacher_env, "Metrics/goal_reached_ladder_vertical"
     lad = env.terrain.ladder.params
     saved = (lad.theta_deg.clone(), lad.length_m.clone(), env.started_on_ladder.clone(), env.goal_reached_ever.clone())
+    saved_extras = env.extras
     try:
         lad.theta_deg[:2], lad.length_m[:2] = VERTICAL_MIN_THETA_DEG + 5.0, 0.6  # short: no long or steep climb
         env.started_on_ladder[:], env.goal_reached_ever[:] = False, torch.tensor([True, False, True, True])
@@ -198,6 +232,7 @@ def test_goals_on_ladders_of_80_deg_and_steeper_are_logged_apart(teacher_env):
         assert name not in env.extras["log"]
     finally:
         lad.theta_deg[:], lad.length_m[:], env.started_on_ladder[:], env.goal_reached_ever[:] = saved
+        env.extras = saved_extras
 
 
 def test_risers_can_be_switched_off():
