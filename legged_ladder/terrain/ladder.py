@@ -194,8 +194,9 @@ class LadderRanges:
     # min(1, p / this) instead of p. 1 (the default, the paper's "longer, steeper" on one scale) keeps the
     # ladders of iteration 8220's mean level (5.7 of 9) at most 2.04 m long. At 45 deg that teacher
     # reached 14 of 18 goals on 1-2.11 m ladders from the start and none of 14 on 2.36-2.91 m ones, from the
-    # start, the trap or rung starts (docs/TRAINING_LOG.md). Below 1 (ours, a candidate) long ladders come
-    # before steep ones; on the riser levels that leaves fewer ladders short enough for boards (riser_rungs)
+    # start, the trap or rung starts (docs/TRAINING_LOG.md). Below 1 (ours; 0.7 trained since iteration 14100)
+    # long ladders come before steep ones; on the riser levels that leaves fewer ladders short enough for boards
+    # (riser_rungs)
     length_grow_until_progress: float = 1.0
     # the share of the curriculum's floor-start ladders (not the rung, trap and bank starts: LadderTerrain.free_ok)
     # whose angle is drawn uniformly over all of theta_deg instead of at the world's progress, without risers (at
