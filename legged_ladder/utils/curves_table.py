@@ -21,6 +21,10 @@ DEFAULT_COLUMNS = (
     "goal_reached_ladder",
     "goal_reached_ladder_long",
     "goal_reached_ladder_steep",
+    "goal_reached_ladder_steep_unhelped",  # (ladder_assist.world_share runs only)
+    "goal_reached_ladder_steep_long",
+    "goal_reached_ladder_vertical",
+    "hind_foot_rise_ladder_steep_m",
     "ended_in_trap_ladder",
     "goal_reached_ladder_trap_start",
     "goal_reached_ladder_start",
