@@ -434,7 +434,7 @@ def test_base_velocity_group_is_exact_and_can_feed_the_critic(teacher_env, tiny_
     assert list(sizes.values())[0][1] == list(actor.values())[0][1] + 6  # the critic's input has 6 more
 
 
-def test_histories_advance_once_per_step_while_other_worlds_reset(teacher_env):
+def test_histories_advance_once_per_step_while_other_worlds_reset(teacher_env, monkeypatch):
     """Joint velocity and tracking-error histories of a world that does not reset hold its values at 0,
     -0.02 and -0.04 s also in steps where another world resets, and its foot air time grows by one dt."""
     env = teacher_env
@@ -442,7 +442,16 @@ def test_histories_advance_once_per_step_while_other_worlds_reset(teacher_env):
     env._update_state()
     env._advance_state(torch.arange(4))
     gen = torch.Generator().manual_seed(3)
-    qd, err = [], []
+    qd, err, contact, advance = [], [], [], env._advance_state
+
+    def advance_recording(env_ids=None):
+        """The contacts that the step's own advance reads (the reset's forward pass may move a foot at the
+        contact threshold before the observations are read)."""
+        if env_ids is None:
+            contact.append(env.robot.foot_contact[3].clone())
+        return advance(env_ids)
+
+    monkeypatch.setattr(env, "_advance_state", advance_recording)
     for k in range(4):
         if k == 3:
             env.episode_length_buf[0] = env.max_episode_length - 1  # world 0 times out in this step
@@ -450,11 +459,12 @@ def test_histories_advance_once_per_step_while_other_worlds_reset(teacher_env):
         _, _, dones, _ = env.step(0.3 * torch.randn(4, 12, generator=gen))
         qd.append(env.sim.joint_vel[3].clone())
         err.append((env.q_target[3] - env.sim.joint_pos[3]).clone())
-    assert bool(dones[0]) and not bool(dones[3])
+    monkeypatch.undo()
+    assert bool(dones[0]) and not bool(dones[3]) and len(contact) == 4
     torch.testing.assert_close(env.joint_vel_hist[3], torch.stack([qd[3], qd[2], qd[1]]))
     torch.testing.assert_close(env.tracking_err_hist[3], torch.stack([err[3], err[2], err[1]]))
     air = env.foot_air_time[3]
-    grew = ~env.robot.foot_contact[3]
+    grew = ~contact[-1]
     torch.testing.assert_close(air[grew], air_before[grew] + env.dt)
     assert (air[~grew] == 0).all()
     # the reset world starts its history from its fresh state
