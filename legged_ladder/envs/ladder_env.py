@@ -463,6 +463,7 @@ class LadderEnv(LeggedEnv):
         progress = super()._terrain_progress(env_ids)
         s = self.cfg.ladder_starts
         rung_off, trap_off = self._starts_off_level()
+        drawn_here = []  # the starts drawn with the terrain: they keep their ladders (no free angle)
         if (rung_off or trap_off) and self.terrain.has_ladders:
             draw = torch.rand(len(env_ids), device=self.device, generator=self.gen)
             self.start_draw[env_ids] = draw
@@ -473,9 +474,11 @@ class LadderEnv(LeggedEnv):
                 if self.rung_curriculum is not None:  # their angle from their rung-start level
                     angle = self.rung_curriculum.progress(env_ids)
                     self.terrain.ladder.angle_progress[env_ids] = torch.where(chosen, angle, math.nan)
+                drawn_here.append(chosen)
             if trap_off:
                 trap = ladder & self._trap_drawn(draw)
                 progress = torch.where(trap, torch.full_like(progress, s.trap_progress), progress)
+                drawn_here.append(trap)
         if self.start_bank is not None:  # bank starts: the bank row whose ladder (and state) the world takes
             m = len(env_ids)
             banked = self.terrain.is_ladder[env_ids] & (
@@ -483,15 +486,12 @@ class LadderEnv(LeggedEnv):
             )
             row = torch.randint(len(self.start_bank), (m,), device=self.device, generator=self.gen)
             self.terrain.ladder.bank_pick[env_ids] = torch.where(banked, row, -1)
+            drawn_here.append(banked)
         if self.terrain.has_ladders and self.cfg.terrain.ladder.theta_free_share > 0:
-            # free angles for the floor starts alone: the starts drawn here keep their ladders (and the rung starts
-            # their angle curriculum); those drawn at spawn skip the free ladders (_spawn_states)
+            # free angles for the floor starts alone (the starts drawn at spawn skip free ladders: _spawn_states)
             ok = torch.ones(len(env_ids), dtype=torch.bool, device=self.device)
-            if rung_off or trap_off:
-                draw = self.start_draw[env_ids]
-                ok &= ~((draw < s.open_prob) & rung_off) & ~(self._trap_drawn(draw) & trap_off)
-            if self.start_bank is not None:
-                ok &= self.terrain.ladder.bank_pick[env_ids] < 0
+            for starts in drawn_here:
+                ok &= ~starts
             self.terrain.ladder.free_ok[env_ids] = ok
         return progress
 
