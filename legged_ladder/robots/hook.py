@@ -43,9 +43,14 @@ class HookParams:
     pocket_offset_m: tuple[float, float] = (0.0, -0.01)  # pocket centre (x, z) from the foot centre
     stem_height_m: float = 0.05  # the stem reaches this far above the foot centre (shank capsule end)
     stem_radius_m: float = 0.02
+    # at most this many CoACD hulls (collision geoms per foot): each hull near a rung is one more convex
+    # narrowphase pair, the costliest part of the collision stage on ladders (#17)
+    collision_hulls: int = 8
 
     def __post_init__(self):
         errors = []
+        if self.collision_hulls < 1:
+            errors.append(f"collision_hulls={self.collision_hulls} must be >= 1")
         for name in ("opening_radius_m", "thickness_m", "width_m", "stem_radius_m"):
             if getattr(self, name) <= 0:
                 errors.append(f"{name}={getattr(self, name)} must be positive")
@@ -62,8 +67,12 @@ class HookParams:
         return np.array([self.pocket_offset_m[0], 0.0, self.pocket_offset_m[1]])
 
     def key(self) -> str:
-        """Hash of the parameters: the cache folder of this design's hulls."""
-        return hashlib.sha256(json.dumps(asdict(self), sort_keys=True).encode()).hexdigest()[:12]
+        """Hash of the parameters: the cache folder of this design's hulls. The hull count enters the hash only
+        when it is not 8, so that the designs cached before it was a parameter keep their folders (and hulls)."""
+        fields = asdict(self)
+        if fields["collision_hulls"] == 8:
+            del fields["collision_hulls"]
+        return hashlib.sha256(json.dumps(fields, sort_keys=True).encode()).hexdigest()[:12]
 
 
 # Screened designs (the paper's Fig. 2 top row shows several); "hook" is the default, best one.
@@ -73,6 +82,9 @@ HOOK_VARIANTS: dict[str, HookParams] = {
     "hook_fwd": HookParams(mouth_direction_deg=-45.0),  # opens down and forward: catches when pushed, not pulled
     "hook_wide": HookParams(mouth_angle_deg=180.0, lip_radius_m=0.0),  # a half pipe: pushes only
     "hook_tight": HookParams(opening_radius_m=0.022),  # pocket smaller than a 2.5 cm rung
+    # the default design in 6 hulls instead of 8: the same screened grip (README, "Terrain and feet"), fewer
+    # convex pairs per foot on a rung (#17)
+    "hook_6hulls": HookParams(collision_hulls=6),
 }
 
 
@@ -148,7 +160,6 @@ def opening_radius(mesh: trimesh.Trimesh, p: HookParams) -> float:
 def convex_hulls(
     p: HookParams,
     cache_dir: Path = MESH_CACHE,
-    max_hulls: int = 8,
     max_hull_vertices: int = 32,
     threshold: float = 0.05,
 ) -> list[Path]:
@@ -165,7 +176,7 @@ def convex_hulls(
     parts = coacd.run_coacd(
         coacd.Mesh(mesh.vertices, mesh.faces),
         threshold=threshold,
-        max_convex_hull=max_hulls,
+        max_convex_hull=p.collision_hulls,
         max_ch_vertex=max_hull_vertices,
         decimate=True,
         preprocess_mode="off",

@@ -118,3 +118,36 @@ def test_a_seated_rung_loads_the_hook_not_the_shank(trim, monkeypatch):
         assert all("_foot" in name for name in touched)
     else:
         assert {"LF_SHANK", "RF_SHANK", "LH_SHANK", "RH_SHANK"} <= touched
+
+
+def test_hull_count_keeps_the_cached_designs_folders_and_sets_the_collision_geoms():
+    """collision_hulls (#17) enters the cache key only when it is not 8: the trained hook keeps its folder
+    (and so its hulls); the 6-hull variant has 6 collision geoms per foot and the same mass."""
+    assert H.HOOK_VARIANTS["hook"].key() == "23e168d8c4db"
+    assert H.HOOK_VARIANTS["hook_6hulls"].key() != H.HOOK_VARIANTS["hook"].key()
+    with pytest.raises(ValueError, match="collision_hulls=0 must be >= 1"):
+        H.HookParams(collision_hulls=0)
+    import mujoco
+
+    counts = {}
+    for foot in ("hook", "hook_6hulls"):
+        m = build_model(foot)
+        lf = m.body("LF_FOOT").id
+        counts[foot] = sum(
+            1
+            for g in range(m.ngeom)
+            if m.geom_bodyid[g] == lf and m.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH and m.geom_contype[g]
+        )
+        counts[foot + "_mass"] = float(m.body_subtreemass[0])
+    assert counts["hook"] == 8 and counts["hook_6hulls"] == 6
+    assert counts["hook_6hulls_mass"] == pytest.approx(counts["hook_mass"], rel=1e-6)
+
+
+def test_six_hull_hook_holds_what_the_eight_hull_hook_holds():
+    """The screen's tension at the 2.5 and 3.5 cm rungs (worst of the fan, mean over angles) within 10%."""
+    from legged_ladder.robots.hook_screen import screen, summary
+
+    kw = dict(radii=(0.025, 0.035), tests=("tension",))
+    eight, six = screen("hook", **kw), screen("hook_6hulls", **kw)
+    for r in (0.025, 0.035):
+        assert summary(six, r, "tension") == pytest.approx(summary(eight, r, "tension"), rel=0.10)
