@@ -207,7 +207,8 @@ class LadderRanges:
     # committed teacher of iteration 15841 held 3% of its ladder worlds at levels 7-9, so 1.2% of its ladders were
     # 80 deg or steeper, and all of those 1.5 m or longer; it reached 7 of 32 goals on 0.5-0.9 m ladders at 90 deg
     # (0.5-0.6 m ones, mounted with the front feet) and 18 of 32 at 80 deg, and no 90 deg goal on 1-3 m
-    # (docs/TRAINING_LOG.md, seventeenth session)
+    # (docs/TRAINING_LOG.md, seventeenth session). Tried at 0.3 from 15841 for 230 iterations: the 80-90 deg judge
+    # cells rose, the paper's 60 deg 1-3 m cells fell 44 -> 30 of 128 (not kept; eighteenth session)
     theta_free_share: float = 0.0
 
     def __post_init__(self):
