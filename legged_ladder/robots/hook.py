@@ -29,6 +29,9 @@ MESH_CACHE = RESOURCES / "robots" / "anymal_d" / "meshes"
 # plastic (1240 kg/m^3): 0.3 * 2700 + 0.7 * 1240 = 1680 kg/m^3.
 HOOK_DENSITY_KG_M3 = 1680.0
 POCKET_CLEARANCE_M = 0.003  # the shank capsule keeps this far outside the pocket (free_the_pocket)
+# the hull cap of every design cached before HookParams.collision_hulls existed: at this count the cache key leaves
+# the field out, so that those designs keep their folders (and hulls)
+CACHED_DESIGNS_HULLS = 8
 
 
 @dataclass(frozen=True)
@@ -45,7 +48,7 @@ class HookParams:
     stem_radius_m: float = 0.02
     # at most this many CoACD hulls (collision geoms per foot): each hull near a rung is one more convex
     # narrowphase pair, the costliest part of the collision stage on ladders (#17)
-    collision_hulls: int = 8
+    collision_hulls: int = CACHED_DESIGNS_HULLS
 
     def __post_init__(self):
         errors = []
@@ -67,10 +70,10 @@ class HookParams:
         return np.array([self.pocket_offset_m[0], 0.0, self.pocket_offset_m[1]])
 
     def key(self) -> str:
-        """Hash of the parameters: the cache folder of this design's hulls. The hull count enters the hash only
-        when it is not 8, so that the designs cached before it was a parameter keep their folders (and hulls)."""
+        """Hash of the parameters: the cache folder of this design's hulls (the hull count only where it is not
+        CACHED_DESIGNS_HULLS)."""
         fields = asdict(self)
-        if fields["collision_hulls"] == 8:
+        if fields["collision_hulls"] == CACHED_DESIGNS_HULLS:
             del fields["collision_hulls"]
         return hashlib.sha256(json.dumps(fields, sort_keys=True).encode()).hexdigest()[:12]
 
